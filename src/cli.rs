@@ -1,0 +1,6 @@
+//! The `foamgrowth` command line.
+
+/// Entry point.
+pub fn main() -> std::process::ExitCode {
+    std::process::ExitCode::SUCCESS
+}

@@ -1,0 +1,1 @@
+//! Input and output: case files, sweeps, time series, summaries, plots.

@@ -1,0 +1,24 @@
+//! # foamgrowth
+//!
+//! Bubble growth in viscoelastic (Oldroyd-B) polymer foams: the models of
+//! Everitt, Harlen & Wilson, *Competition and interaction of polydisperse
+//! bubbles in polymer foams*, J. Non-Newtonian Fluid Mech. (2006).
+//!
+//! The crate is layered (see `ARCHITECTURE.md`):
+//!
+//! * [`physics`] — what every model shares: parameters and their
+//!   nondimensionalisation (Tables 1–2), the gas law with Henry's law (eq 17),
+//!   the Oldroyd-B constitutive law (eqs 11–13) and the hexagonal unit-cell
+//!   geometry (Fig. 1).
+//! * [`ode`] — a stiff integrator (ROS34PW2 Rosenbrock–Wanner) for systems whose
+//!   Jacobian is tridiagonal plus low rank, the structure of every 1-D model.
+//! * [`radial`] — the radially symmetric models: `spheres`, `circles`, `shell`.
+//! * [`io`] — case files (TOML), sweeps, time series (CSV), summaries (JSON), plots.
+//! * [`cli`] — the `foamgrowth` command line.
+
+pub mod cli;
+pub mod io;
+pub mod model;
+pub mod ode;
+pub mod physics;
+pub mod radial;

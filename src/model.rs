@@ -1,0 +1,137 @@
+//! What every model run produces, independent of the model: a stream of
+//! samples (the time series), and an outcome (final state, invariant errors,
+//! events, solver statistics).
+
+use serde::Serialize;
+
+/// Receives the time series as it is computed, so that nothing is lost when a
+/// run stops early: the CSV writer and in-memory collectors implement it.
+pub trait Observer {
+    /// Called once, before the first sample, with the column names (after `t`).
+    fn start(&mut self, columns: &[String]) -> std::io::Result<()>;
+    /// One row: time and the values of the columns.
+    fn sample(&mut self, t: f64, values: &[f64]) -> std::io::Result<()>;
+}
+
+/// An observer that keeps every sample in memory.
+#[derive(Debug, Clone, Default)]
+pub struct Collect {
+    /// Column names (excluding `t`).
+    pub columns: Vec<String>,
+    /// Sample times.
+    pub t: Vec<f64>,
+    /// Rows, one per sample.
+    pub rows: Vec<Vec<f64>>,
+}
+
+impl Collect {
+    /// The time series of column `name`, if present.
+    pub fn column(&self, name: &str) -> Option<Vec<f64>> {
+        let i = self.columns.iter().position(|c| c == name)?;
+        Some(self.rows.iter().map(|r| r[i]).collect())
+    }
+}
+
+impl Observer for Collect {
+    fn start(&mut self, columns: &[String]) -> std::io::Result<()> {
+        self.columns = columns.to_vec();
+        Ok(())
+    }
+    fn sample(&mut self, t: f64, values: &[f64]) -> std::io::Result<()> {
+        self.t.push(t);
+        self.rows.push(values.to_vec());
+        Ok(())
+    }
+}
+
+/// Several observers fed the same samples.
+pub struct Tee<'a>(pub Vec<&'a mut dyn Observer>);
+
+impl Observer for Tee<'_> {
+    fn start(&mut self, columns: &[String]) -> std::io::Result<()> {
+        self.0.iter_mut().try_for_each(|o| o.start(columns))
+    }
+    fn sample(&mut self, t: f64, values: &[f64]) -> std::io::Result<()> {
+        self.0.iter_mut().try_for_each(|o| o.sample(t, values))
+    }
+}
+
+/// The largest violation seen of one invariant over a run.
+#[derive(Debug, Clone, Serialize)]
+pub struct InvariantReport {
+    /// Name, e.g. `gas_conservation`.
+    pub name: String,
+    /// What is measured, in words.
+    pub description: String,
+    /// Largest absolute residual over all samples and steps.
+    pub max_abs: f64,
+}
+
+/// Something that happened during a run, such as a bubble dissolving away.
+#[derive(Debug, Clone, Serialize)]
+pub struct ModelEvent {
+    /// Time of the event.
+    pub t: f64,
+    /// Description.
+    pub what: String,
+}
+
+/// Integrator statistics.
+#[derive(Debug, Clone, Default, Serialize)]
+pub struct SolverStats {
+    /// Accepted steps.
+    pub steps: usize,
+    /// Rejected steps.
+    pub rejected: usize,
+    /// Right-hand-side evaluations.
+    pub rhs_evaluations: usize,
+    /// Jacobian evaluations.
+    pub jacobians: usize,
+}
+
+/// How a run ended.
+#[derive(Debug, Clone, Serialize)]
+#[serde(tag = "status", rename_all = "snake_case")]
+pub enum RunStatus {
+    /// Reached the final time.
+    Completed,
+    /// Stopped early, with a diagnostic; all samples up to `t` were delivered.
+    Failed {
+        /// Time reached.
+        t: f64,
+        /// What went wrong.
+        message: String,
+    },
+}
+
+/// The outcome of one run.
+#[derive(Debug, Clone, Serialize)]
+pub struct RunOutcome {
+    /// What the `size_i` columns measure, e.g. `volume / (4π/3 R0³)`.
+    pub size_label: String,
+    /// Column names of the time series (after `t`).
+    pub columns: Vec<String>,
+    /// Time of the last sample.
+    pub t_final: f64,
+    /// Last sample.
+    pub final_values: Vec<f64>,
+    /// Invariant residuals over the run.
+    pub invariants: Vec<InvariantReport>,
+    /// Events such as a bubble vanishing.
+    pub events: Vec<ModelEvent>,
+    /// Integrator statistics.
+    pub solver: SolverStats,
+    /// Completed or failed.
+    pub status: RunStatus,
+}
+
+impl RunOutcome {
+    /// Final value of column `name`.
+    pub fn final_value(&self, name: &str) -> Option<f64> {
+        self.columns.iter().position(|c| c == name).map(|i| self.final_values[i])
+    }
+    /// Largest residual of invariant `name`.
+    pub fn invariant(&self, name: &str) -> Option<f64> {
+        self.invariants.iter().find(|i| i.name == name).map(|i| i.max_abs)
+    }
+}

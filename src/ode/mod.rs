@@ -1,0 +1,1 @@
+//! Stiff ODE integration.

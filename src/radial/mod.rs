@@ -1,0 +1,237 @@
+//! The radially symmetric models (SPEC §1): `spheres`, `circles` and `shell`.
+//!
+//! Each bubble is followed in a Lagrangian "volume" coordinate `x`, the fluid
+//! volume (or area) between the bubble surface and a material point, so that
+//! `κ r^d = s + x` with `s` the bubble size (`v = R³` for spheres, `a = πR²` for
+//! circles). In this coordinate the upper-convected derivative of (13) becomes
+//! an ordinary time derivative at fixed `x` (eqs 34–35), and the method of lines
+//! turns each model into a stiff ODE system whose Jacobian is tridiagonal plus
+//! low rank, integrated by [`crate::ode`].
+
+pub mod cell;
+pub mod circles;
+pub mod closed_form;
+pub mod grid;
+pub mod shell;
+pub mod spheres;
+mod system;
+
+use crate::model::{Observer, RunOutcome};
+use crate::physics::params::{Dimensionless, ParamError, require};
+use serde::{Deserialize, Serialize};
+
+pub use cell::Dimension;
+
+/// When samples of the time series are taken.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Sampling {
+    /// `n` + 1 equally spaced times from 0 to `t_end`.
+    Linear {
+        /// Number of intervals.
+        n: usize,
+    },
+    /// 0, then `n` logarithmically spaced times from `t_first` to `t_end`.
+    Log {
+        /// Number of logarithmic samples.
+        n: usize,
+        /// First positive sample time.
+        t_first: f64,
+    },
+    /// Exactly these times (ascending, within `[0, t_end]`).
+    Times {
+        /// The times.
+        times: Vec<f64>,
+    },
+}
+
+impl Sampling {
+    /// The sample times for a run to `t_end`, always starting at 0 and ending at `t_end`.
+    pub fn times(&self, t_end: f64) -> Vec<f64> {
+        let mut t: Vec<f64> = match self {
+            Sampling::Linear { n } => (0..=*n).map(|i| t_end * i as f64 / *n as f64).collect(),
+            Sampling::Log { n, t_first } => {
+                let mut v = vec![0.0];
+                let (a, b) = (t_first.ln(), t_end.ln());
+                let m = (*n).max(2);
+                v.extend((0..m).map(|i| (a + (b - a) * i as f64 / (m - 1) as f64).exp()));
+                v
+            }
+            Sampling::Times { times } => {
+                let mut v = vec![0.0];
+                v.extend(times.iter().copied().filter(|&x| x > 0.0 && x < t_end));
+                v
+            }
+        };
+        t.retain(|&x| x <= t_end);
+        if t.last().is_none_or(|&l| l < t_end) {
+            t.push(t_end);
+        }
+        t.dedup();
+        t
+    }
+}
+
+/// Discretisation and integration settings shared by the 1-D models.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Numerics {
+    /// Lagrangian cells across the fluid around each bubble.
+    pub cells: usize,
+    /// Relative tolerance of the integrator's error control.
+    pub rtol: f64,
+    /// Absolute tolerance of the integrator's error control.
+    pub atol: f64,
+    /// Final time (dimensionless, in units of τ).
+    pub t_end: f64,
+    /// When samples are written.
+    pub sampling: Sampling,
+    /// Step budget; a run that exhausts it stops with a diagnostic.
+    pub max_steps: usize,
+    /// Unbounded fluid (spheres): the grid reaches this many times the largest
+    /// size a bubble can reach, and the tail beyond is closed analytically.
+    pub far_field: f64,
+    /// Grid clustering at the bubble surface: cells grow geometrically from the
+    /// surface, the first being about `cluster` × (uniform cell) wide. 1 = uniform
+    /// in the logarithmic coordinate; smaller resolves thinner boundary layers.
+    pub cluster: f64,
+}
+
+impl Default for Numerics {
+    fn default() -> Self {
+        Self {
+            cells: 64,
+            rtol: 1e-6,
+            atol: 1e-9,
+            t_end: 200.0,
+            sampling: Sampling::Log { n: 200, t_first: 1e-3 },
+            max_steps: 200_000,
+            far_field: 1e4,
+            cluster: 1.0,
+        }
+    }
+}
+
+impl Numerics {
+    /// Check ranges; `prefix` names the case-file table.
+    pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
+        let f = |n: &str| format!("{prefix}.{n}");
+        if self.cells < 4 || self.cells > 100_000 {
+            return Err(ParamError::new(f("cells"), self.cells, "an integer from 4 to 100000"));
+        }
+        require(&f("rtol"), self.rtol, self.rtol > 1e-14 && self.rtol < 1.0, "a number in (1e-14, 1)")?;
+        require(&f("atol"), self.atol, self.atol > 0.0 && self.atol < 1.0, "a number in (0, 1)")?;
+        require(&f("t_end"), self.t_end, self.t_end > 0.0 && self.t_end.is_finite(), "a finite time > 0")?;
+        require(&f("far_field"), self.far_field, self.far_field >= 10.0 && self.far_field.is_finite(), "a finite number >= 10")?;
+        require(&f("cluster"), self.cluster, self.cluster > 0.0 && self.cluster <= 1.0, "a number in (0, 1]")?;
+        if self.max_steps == 0 {
+            return Err(ParamError::new(f("max_steps"), 0, "an integer >= 1"));
+        }
+        match &self.sampling {
+            Sampling::Linear { n } | Sampling::Log { n, .. } if *n == 0 => {
+                return Err(ParamError::new(f("sampling.n"), n, "an integer >= 1"));
+            }
+            Sampling::Log { t_first, .. } => require(
+                &f("sampling.t_first"),
+                *t_first,
+                *t_first > 0.0 && *t_first < self.t_end,
+                "a time in (0, t_end)",
+            )?,
+            Sampling::Times { times } => {
+                for &t in times {
+                    require(&f("sampling.times"), t, t >= 0.0 && t <= self.t_end, "times in [0, t_end]")?;
+                }
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+}
+
+/// `spheres`: N spherical bubbles, each in unbounded fluid for the momentum
+/// balance, sharing one gas reservoir of fluid volume (4π/3)X (eqs 26–35).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SpheresCase {
+    /// Fluid groups (N is not used: diffusion is instantaneous).
+    pub fluid: Dimensionless,
+    /// Initial volumes `v_i = R_i³` (lengths in units of R0).
+    pub volumes: Vec<f64>,
+    /// Fluid volume of the gas reservoir, X (in units of (4π/3) R0³).
+    pub reservoir: f64,
+}
+
+/// `circles`: N circular bubbles, each in an annulus of fluid area X_i, with
+/// instantaneous diffusion (the 2-D analogue of `spheres`, eqs 23–24 corrected).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CirclesCase {
+    /// Fluid groups (N is not used).
+    pub fluid: Dimensionless,
+    /// Initial bubble areas `a_i = π R_i²`.
+    pub areas: Vec<f64>,
+    /// Fluid area of each bubble's annulus, X_i.
+    pub fluid_areas: Vec<f64>,
+    /// Weight of each bubble in the gas balance (1/12, 1/6 for the hexagonal
+    /// domain; 1 for free bubbles). Total gas is `Σ w_i (π a_i + Φ π X_i)`.
+    pub weights: Vec<f64>,
+}
+
+/// `shell`: one bubble in a finite fluid shell with gas diffusion, Oldroyd-B
+/// stress and surface tension (the cell model of refs [5], [6]).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ShellCase {
+    /// Fluid groups, with finite N.
+    pub fluid: Dimensionless,
+    /// Sphere or circle.
+    pub dimension: Dimension,
+    /// Initial bubble radius (units of R0).
+    pub radius: f64,
+    /// Fluid volume of the shell (units of (4π/3)R0³ for a sphere; area for a circle).
+    pub fluid_size: f64,
+}
+
+/// Any 1-D case.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "model", rename_all = "snake_case")]
+pub enum Case {
+    /// See [`SpheresCase`].
+    Spheres(SpheresCase),
+    /// See [`CirclesCase`].
+    Circles(CirclesCase),
+    /// See [`ShellCase`].
+    Shell(ShellCase),
+}
+
+/// A case that cannot be run, or output that cannot be written.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    /// Bad input.
+    #[error(transparent)]
+    Param(#[from] ParamError),
+    /// The observer failed (e.g. disk full).
+    #[error("writing output: {0}")]
+    Io(#[from] std::io::Error),
+}
+
+impl Case {
+    /// Validate every input; errors name the case-file field.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        match self {
+            Case::Spheres(c) => spheres::validate(c),
+            Case::Circles(c) => circles::validate(c),
+            Case::Shell(c) => shell::validate(c),
+        }
+    }
+
+    /// Run the case, streaming samples to `observer`. A run that goes wrong
+    /// mid-way returns `Ok` with [`crate::model::RunStatus::Failed`]: everything
+    /// sampled before has been delivered.
+    pub fn run(&self, numerics: &Numerics, observer: &mut dyn Observer) -> Result<RunOutcome, ModelError> {
+        self.validate()?;
+        numerics.validate("numerics")?;
+        match self {
+            Case::Spheres(c) => spheres::run(c, numerics, observer),
+            Case::Circles(c) => circles::run(c, numerics, observer),
+            Case::Shell(c) => shell::run(c, numerics, observer),
+        }
+    }
+}

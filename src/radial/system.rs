@@ -1,0 +1,1 @@
+//! Assembly of models into ODE systems.
