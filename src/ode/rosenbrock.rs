@@ -35,7 +35,7 @@ const B: [f64; 4] = [2.421_238_070_609_535e-1, -1.223_250_583_904_515, 1.545_260
 const BHAT: [f64; 4] = [3.781_090_314_581_937e-1, -9.604_229_221_242_318e-2, 0.5, 2.179_332_607_542_295e-1];
 
 /// Error-control and step-size settings.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Options {
     /// Relative tolerance.
     pub rtol: f64,
@@ -47,11 +47,14 @@ pub struct Options {
     pub h_max: f64,
     /// Step budget (accepted + rejected).
     pub max_steps: usize,
+    /// Per-component absolute tolerances replacing `atol` (e.g. `rtol` for
+    /// logarithmic unknowns, whose absolute error is a relative error).
+    pub atol_per_component: Option<Vec<f64>>,
 }
 
 impl Default for Options {
     fn default() -> Self {
-        Self { rtol: 1e-6, atol: 1e-9, h_init: None, h_max: f64::INFINITY, max_steps: 1_000_000 }
+        Self { rtol: 1e-6, atol: 1e-9, h_init: None, h_max: f64::INFINITY, max_steps: 1_000_000, atol_per_component: None }
     }
 }
 
@@ -342,16 +345,22 @@ impl Integrator {
     }
 }
 
+fn atol(o: &Options, i: usize) -> f64 {
+    o.atol_per_component.as_ref().map_or(o.atol, |a| a[i])
+}
+
 fn rms(v: &[f64], y: &[f64], o: &Options) -> f64 {
-    let s: f64 = v.iter().zip(y).map(|(a, b)| (a / (o.atol + o.rtol * b.abs())).powi(2)).sum();
+    let s: f64 = v.iter().zip(y).enumerate().map(|(i, (a, b))| (a / (atol(o, i) + o.rtol * b.abs())).powi(2)).sum();
     (s / v.len().max(1) as f64).sqrt()
 }
 
+/// Weighted RMS norm of the error estimate `e` (Hairer's `err`).
 fn rms_pair(e: &[f64], y0: &[f64], y1: &[f64], o: &Options) -> f64 {
     let s: f64 = e
         .iter()
         .zip(y0.iter().zip(y1))
-        .map(|(a, (b, c))| (a / (o.atol + o.rtol * b.abs().max(c.abs()))).powi(2))
+        .enumerate()
+        .map(|(i, (a, (b, c)))| (a / (atol(o, i) + o.rtol * b.abs().max(c.abs()))).powi(2))
         .sum();
     (s / e.len().max(1) as f64).sqrt()
 }
@@ -431,7 +440,7 @@ mod tests {
         let exact0 = 1.0 / (1.0 + 1.0);
         let mut errs = vec![];
         for &h in &[0.1, 0.05, 0.025] {
-            let o = Options { rtol: 1e3, atol: 1e3, h_init: Some(h), h_max: h, max_steps: 10_000 };
+            let o = Options { rtol: 1e3, atol: 1e3, h_init: Some(h), h_max: h, ..Options::default() };
             let (y, _) = solve(&Nonlinear, &[1.0, 1.0, 0.0], 1.0, o);
             errs.push((y[0] - exact0).abs());
         }

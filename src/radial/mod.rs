@@ -158,6 +158,13 @@ pub struct SpheresCase {
     pub volumes: Vec<f64>,
     /// Fluid volume of the gas reservoir, X (in units of (4π/3) R0³).
     pub reservoir: f64,
+    /// Not part of the paper's model: truncate the polymer stress integral of
+    /// eq (33) at this fluid volume around every bubble (the viscous term stays
+    /// that of unbounded fluid), i.e. polymer only within `x < elastic_extent`.
+    /// This is what a finite Lagrangian grid of fixed extent computes; it is
+    /// kept to study the paper's Fig. 13 (see docs/fig13.md). `None`: unbounded.
+    #[serde(default)]
+    pub elastic_extent: Option<f64>,
 }
 
 /// `circles`: N circular bubbles, each in an annulus of fluid area X_i, with

@@ -1,1 +1,481 @@
-//! Assembly of models into ODE systems.
+//! The method-of-lines system shared by the three 1-D models, and the run loop.
+//!
+//! Unknowns, in this order (so that `∂φ/∂y|_g` is tridiagonal):
+//!
+//! ```text
+//! y = [ ln s_1 … ln s_n | (ln A_rr, ln A_θθ) at each cell, bubble by bubble | m, c_0 … c_{M−1} ]
+//! ```
+//!
+//! the last block only with gas diffusion (`shell`): `m = π(P_g) s` is the gas
+//! in the bubble and `c_j` the dissolved concentration of cell j. The global
+//! couplings are `g = [s_1 … s_n, σ_1 … σ_n, P_g]` with `σ_k = ṡ_k/s_k` from
+//! the growth law of [`RadialCell`] and P_g from the gas balance: eq (26) for
+//! instantaneous diffusion, `P_g = (m/s − r_a)/(1 − r_a)` otherwise.
+//!
+//! Diffusion is a finite-volume scheme in the Lagrangian coordinate,
+//! `d(c_j Δx_j)/dt = J_{j−½} − J_{j+½}`, `J = −N K ∂c/∂x`, with Henry's law (17)
+//! at the bubble face and no flux at the outer face, and `dm/dt = −J_½`; the
+//! total `m + Σ c_j Δx_j` is then a linear invariant of the semi-discrete
+//! system, which the Rosenbrock integrator keeps to round-off.
+
+use super::cell::RadialCell;
+use super::{ModelError, Numerics};
+use crate::model::{InvariantReport, ModelEvent, Observer, RunOutcome, RunStatus};
+use crate::ode::{Integrator, Options, StructuredSystem};
+use crate::physics::gas::GasLaw;
+use crate::physics::oldroyd_b::principal_log_rate;
+use crate::physics::params::Dimensionless;
+
+/// Where the bubbles get their gas.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum GasSupply {
+    /// Instantaneous diffusion: one P_g for all, from the gas balance with
+    /// `total` gas and a reservoir of fluid size `reservoir`.
+    Instant { total: f64, reservoir: f64 },
+    /// Diffusion through the single bubble's shell with diffusivity N.
+    Diffusive,
+}
+
+/// A bubble whose size falls below this fraction of its initial size has dissolved.
+pub(crate) const VANISHED: f64 = 1e-6;
+
+/// The semi-discrete 1-D model.
+#[derive(Debug, Clone)]
+pub(crate) struct RadialSystem {
+    pub fluid: Dimensionless,
+    pub gas: GasLaw,
+    pub cells: Vec<RadialCell>,
+    /// Weight of each bubble in the gas balance.
+    pub weights: Vec<f64>,
+    pub alive: Vec<bool>,
+    pub supply: GasSupply,
+    m: usize,
+}
+
+impl RadialSystem {
+    pub fn new(fluid: Dimensionless, cells: Vec<RadialCell>, weights: Vec<f64>, supply: GasSupply) -> Self {
+        let m = cells[0].grid.len();
+        assert!(cells.iter().all(|c| c.grid.len() == m));
+        let alive = vec![true; cells.len()];
+        Self { fluid, gas: GasLaw::new(fluid.pa_over_pg0, fluid.phi), cells, weights, alive, supply, m }
+    }
+
+    fn bubbles(&self) -> usize {
+        self.cells.len()
+    }
+
+    /// Index of `ln A_rr` of cell j of bubble k (`ln A_θθ` follows).
+    fn stretch_index(&self, k: usize, j: usize) -> usize {
+        self.bubbles() + 2 * (k * self.m + j)
+    }
+
+    /// Index of the bubble gas content m (diffusive supply only).
+    fn gas_index(&self) -> usize {
+        self.bubbles() * (1 + 2 * self.m)
+    }
+
+    /// The initial state: A = I, P_g = 1, c = Φ.
+    pub fn initial_state(&self) -> Vec<f64> {
+        let mut y = vec![0.0; self.len()];
+        for (k, c) in self.cells.iter().enumerate() {
+            y[k] = c.initial_size.ln();
+        }
+        if self.supply == GasSupply::Diffusive {
+            let i = self.gas_index();
+            y[i] = self.gas.bubble_content(1.0, self.cells[0].initial_size);
+            let c0 = self.gas.henry_concentration(1.0);
+            y[i + 1..].iter_mut().for_each(|c| *c = c0);
+        }
+        y
+    }
+
+    /// Bubble size s_k (0 once dissolved).
+    pub fn size(&self, y: &[f64], k: usize) -> f64 {
+        if self.alive[k] { y[k].exp() } else { 0.0 }
+    }
+
+    /// Gas pressure P_g for the sizes `s`.
+    fn pressure(&self, y: &[f64], s: &[f64]) -> f64 {
+        match self.supply {
+            GasSupply::Instant { total, reservoir } => {
+                let bubbles: f64 = s.iter().zip(&self.weights).map(|(s, w)| s * w).sum();
+                self.gas.equilibrium_pressure(total, bubbles, reservoir)
+            }
+            GasSupply::Diffusive => self.gas.excess(y[self.gas_index()] / s[0]),
+        }
+    }
+
+    /// `∫ (A_rr − A_θθ)/(x + s) dx` for bubble k, calling `each(j, w_j)` with
+    /// the quadrature weights.
+    fn stretch_integral(&self, y: &[f64], k: usize, s: f64, mut each: impl FnMut(usize, f64)) -> f64 {
+        let grid = &self.cells[k].grid;
+        let mut lo = s.ln();
+        let mut total = 0.0;
+        let last = grid.len() - 1;
+        for j in 0..grid.len() {
+            let hi = (grid.faces[j + 1] + s).ln();
+            let mut w = hi - lo;
+            lo = hi;
+            if grid.unbounded && j == last {
+                w += (grid.centres[j] + s) / (grid.faces[j + 1] + s);
+            }
+            let i = self.stretch_index(k, j);
+            total += w * (y[i].exp() - y[i + 1].exp());
+            each(j, w);
+        }
+        total
+    }
+
+    /// Total gas (bubbles plus solution), in units of `p_g0/(RT)` × size.
+    pub fn gas_total(&self, y: &[f64]) -> f64 {
+        let s: Vec<f64> = (0..self.bubbles()).map(|k| self.size(y, k)).collect();
+        match self.supply {
+            GasSupply::Instant { reservoir, .. } => {
+                let pg = self.pressure(y, &s);
+                let bubbles: f64 = s.iter().zip(&self.weights).map(|(s, w)| s * w).sum();
+                self.gas.equilibrium_total(pg, bubbles, reservoir)
+            }
+            GasSupply::Diffusive => {
+                let i = self.gas_index();
+                let widths = self.cells[0].grid.widths();
+                y[i] + y[i + 1..].iter().zip(&widths).map(|(c, w)| c * w).sum::<f64>()
+            }
+        }
+    }
+
+    /// Smallest eigenvalue of A over every cell (A is diagonal in these flows).
+    pub fn min_eigenvalue(&self, y: &[f64]) -> f64 {
+        let a = &y[self.bubbles()..self.bubbles() * (1 + 2 * self.m)];
+        a.iter().fold(f64::INFINITY, |m, v| m.min(*v)).exp()
+    }
+
+    /// Absolute tolerances: the logarithmic unknowns (sizes, stretches) get
+    /// `rtol`, since an absolute error δ in `ln A` is a relative error δ in A;
+    /// gas content and concentrations get `atol`.
+    fn absolute_tolerances(&self, numerics: &Numerics) -> Vec<f64> {
+        let mut a = vec![numerics.rtol; self.len()];
+        a[self.gas_index()..].iter_mut().for_each(|v| *v = numerics.atol);
+        a
+    }
+
+    /// Indices of the unknowns that enter the couplings non-locally.
+    fn global_columns(&self) -> Vec<usize> {
+        let mut c: Vec<usize> = (0..self.bubbles()).collect();
+        if self.supply == GasSupply::Diffusive {
+            c.push(self.gas_index());
+        }
+        c
+    }
+}
+
+impl StructuredSystem for RadialSystem {
+    fn len(&self) -> usize {
+        self.gas_index() + if self.supply == GasSupply::Diffusive { 1 + self.m } else { 0 }
+    }
+
+    fn couplings_len(&self) -> usize {
+        2 * self.bubbles() + 1
+    }
+
+    fn couplings(&self, y: &[f64], g: &mut [f64]) {
+        let n = self.bubbles();
+        for k in 0..n {
+            g[k] = self.size(y, k);
+        }
+        let pg = self.pressure(y, &g[..n]);
+        g[2 * n] = pg;
+        for k in 0..n {
+            g[n + k] = if self.alive[k] {
+                let s = g[k];
+                let integral = if self.fluid.beta > 0.0 { self.stretch_integral(y, k, s, |_, _| {}) } else { 0.0 };
+                self.cells[k].relative_growth_rate(s, pg, integral, &self.fluid)
+            } else {
+                0.0
+            };
+        }
+    }
+
+    fn local_rhs(&self, y: &[f64], g: &[f64], dy: &mut [f64]) {
+        let n = self.bubbles();
+        for k in 0..n {
+            let (s, sigma) = (g[k], g[n + k]);
+            dy[k] = sigma;
+            let cell = &self.cells[k];
+            for (j, &x) in cell.grid.centres.iter().enumerate() {
+                let i = self.stretch_index(k, j);
+                let (l_rr, l_tt) = if self.alive[k] { cell.stretch_rates(s, sigma * s, x) } else { (0.0, 0.0) };
+                dy[i] = principal_log_rate(y[i], l_rr);
+                dy[i + 1] = principal_log_rate(y[i + 1], l_tt);
+            }
+        }
+        if self.supply == GasSupply::Diffusive {
+            let cell = &self.cells[0];
+            let (s, pg) = (g[0], g[2 * n]);
+            let grid = &cell.grid;
+            let i0 = self.gas_index();
+            let c = &y[i0 + 1..];
+            let nd = self.fluid.n;
+            let surface = self.gas.henry_concentration(pg);
+            // Flux J_{j−½} through the inner face of cell j (positive outward).
+            let mut j_in = -nd * cell.dimension.diffusion_kernel(s) * (c[0] - surface) / grid.centres[0];
+            dy[i0] = -j_in;
+            for j in 0..self.m {
+                let j_out = if j + 1 < self.m {
+                    -nd * cell.dimension.diffusion_kernel(s + grid.faces[j + 1]) * (c[j + 1] - c[j])
+                        / (grid.centres[j + 1] - grid.centres[j])
+                } else {
+                    0.0
+                };
+                dy[i0 + 1 + j] = (j_in - j_out) / (grid.faces[j + 1] - grid.faces[j]);
+                j_in = j_out;
+            }
+        }
+    }
+
+    /// Exact in the stretches; differenced in the few global unknowns (sizes, m).
+    fn coupling_gradient(&self, y: &[f64], g: &[f64], grad: &mut [f64]) {
+        let n = self.bubbles();
+        let len = self.len();
+        grad.iter_mut().for_each(|v| *v = 0.0);
+        for k in 0..n {
+            if !self.alive[k] {
+                continue;
+            }
+            let s = g[k];
+            grad[k * len + k] = s;
+            if self.fluid.beta > 0.0 {
+                let cell = &self.cells[k];
+                let d = cell.dimension.d();
+                let coef = (d - 1.0) / d * self.fluid.beta / cell.resistance(s, self.fluid.beta);
+                let row = (n + k) * len;
+                self.stretch_integral(y, k, s, |j, w| {
+                    let i = self.stretch_index(k, j);
+                    grad[row + i] = coef * w * y[i].exp();
+                    grad[row + i + 1] = -coef * w * y[i + 1].exp();
+                });
+            }
+        }
+        let r = self.couplings_len();
+        let mut yp = y.to_vec();
+        let mut gp = vec![0.0; r];
+        for col in self.global_columns() {
+            let h = f64::EPSILON.sqrt() * y[col].abs().max(1.0);
+            yp[col] = y[col] + h;
+            self.couplings(&yp, &mut gp);
+            yp[col] = y[col];
+            for q in 0..r {
+                grad[q * len + col] = (gp[q] - g[q]) / h;
+            }
+        }
+    }
+}
+
+/// Column names of a run: sizes, pressures, radii, relative ratios, residuals.
+fn columns(n: usize, diffusive: bool) -> Vec<String> {
+    let mut c = vec![];
+    for k in 1..=n {
+        c.push(format!("size_{k}"));
+    }
+    for k in 1..=n {
+        c.push(format!("pg_{k}"));
+    }
+    for k in 1..=n {
+        c.push(format!("radius_{k}"));
+    }
+    for k in 2..=n {
+        c.push(format!("rel_ratio_{k}"));
+    }
+    if diffusive {
+        c.push("c_surface".into());
+        c.push("dissolved_gas".into());
+    }
+    c.push("gas_error".into());
+    c.push("min_eig_A".into());
+    c
+}
+
+impl RadialSystem {
+    /// One sample row for state `y`.
+    fn row(&self, y: &[f64], total0: f64) -> Vec<f64> {
+        let n = self.bubbles();
+        let mut g = vec![0.0; self.couplings_len()];
+        self.couplings(y, &mut g);
+        let pg = g[2 * n];
+        let mut row: Vec<f64> = g[..n].to_vec();
+        row.extend(std::iter::repeat_n(pg, n));
+        row.extend((0..n).map(|k| self.cells[k].dimension.radius(g[k])));
+        let s10 = self.cells[0].initial_size;
+        for k in 1..n {
+            row.push((g[k] / g[0]) / (self.cells[k].initial_size / s10));
+        }
+        if self.supply == GasSupply::Diffusive {
+            let i = self.gas_index();
+            row.push(self.gas.henry_concentration(pg));
+            row.push(self.gas_total(y) - y[i]);
+        }
+        row.push((self.gas_total(y) - total0) / total0);
+        row.push(self.min_eigenvalue(y));
+        row
+    }
+}
+
+/// Integrate a model from its initial state to `numerics.t_end`, streaming
+/// samples, checking invariants at every step and handling dissolving bubbles.
+pub(crate) fn integrate(
+    mut sys: RadialSystem,
+    numerics: &Numerics,
+    observer: &mut dyn Observer,
+) -> Result<RunOutcome, ModelError> {
+    let n = sys.bubbles();
+    let diffusive = sys.supply == GasSupply::Diffusive;
+    let cols = columns(n, diffusive);
+    observer.start(&cols)?;
+    let y0 = sys.initial_state();
+    let total0 = sys.gas_total(&y0);
+    let times = numerics.sampling.times(numerics.t_end);
+    let opts = Options {
+        rtol: numerics.rtol,
+        atol: numerics.atol,
+        max_steps: numerics.max_steps,
+        atol_per_component: Some(sys.absolute_tolerances(numerics)),
+        ..Options::default()
+    };
+    let mut events = vec![];
+    let mut gas_error: f64 = 0.0;
+    let mut min_eig = f64::INFINITY;
+    let mut last_row = sys.row(&y0, total0);
+    observer.sample(0.0, &last_row)?;
+    let mut t_last = 0.0;
+    let mut status = RunStatus::Completed;
+    let mut it = match Integrator::new(&sys, 0.0, &y0, opts) {
+        Ok(it) => Some(it),
+        Err(e) => {
+            status = RunStatus::Failed { t: 0.0, message: e.to_string() };
+            None
+        }
+    };
+    let mut next = 1;
+    let mut buf = vec![0.0; y0.len()];
+    let gas_tolerance = 1e-9;
+    while let Some(integ) = it.as_mut() {
+        if integ.t() >= numerics.t_end {
+            break;
+        }
+        if let Err(e) = integ.step(&sys, numerics.t_end) {
+            status = RunStatus::Failed { t: integ.t(), message: e.to_string() };
+            break;
+        }
+        let t = integ.t();
+        while next < times.len() && times[next] <= t {
+            integ.interpolate(times[next], &mut buf);
+            last_row = sys.row(&buf, total0);
+            observer.sample(times[next], &last_row)?;
+            t_last = times[next];
+            next += 1;
+        }
+        // Run-time invariants on the step state.
+        let y = integ.y().to_vec();
+        let err = ((sys.gas_total(&y) - total0) / total0).abs();
+        gas_error = gas_error.max(err);
+        min_eig = min_eig.min(sys.min_eigenvalue(&y));
+        if !(err <= gas_tolerance) {
+            status = RunStatus::Failed {
+                t,
+                message: format!("gas conservation violated: relative error {err:e} exceeds {gas_tolerance:e}"),
+            };
+            break;
+        }
+        // Dissolving bubbles (Ostwald ripening with finite Γ).
+        let mut changed = false;
+        for k in 0..n {
+            if sys.alive[k] && y[k] < (VANISHED * sys.cells[k].initial_size).ln() {
+                sys.alive[k] = false;
+                changed = true;
+                events.push(ModelEvent {
+                    t,
+                    what: format!("bubble {} dissolved (size below {VANISHED:e} of its initial size); its gas stays in the system", k + 1),
+                });
+            }
+        }
+        if changed {
+            if sys.alive.iter().all(|a| !a) || diffusive {
+                // Nothing left to grow: stop here, recording the final state.
+                last_row = sys.row(&y, total0);
+                observer.sample(t, &last_row)?;
+                t_last = t;
+                break;
+            }
+            if let Err(e) = integ.reset(&sys, &y) {
+                status = RunStatus::Failed { t, message: e.to_string() };
+                break;
+            }
+        }
+    }
+    let solver = it.map(|i| i.stats().clone()).unwrap_or_default();
+    let invariants = vec![
+        InvariantReport {
+            name: "gas_conservation".into(),
+            description: "max over steps of |total gas − initial| / initial (bubbles + solution)".into(),
+            max_abs: gas_error,
+        },
+        InvariantReport {
+            name: "min_eigenvalue_A".into(),
+            description: "smallest eigenvalue of A over all cells and steps (must stay > 0)".into(),
+            max_abs: min_eig,
+        },
+    ];
+    Ok(RunOutcome {
+        size_label: sys.cells[0].dimension.size_label().into(),
+        columns: cols,
+        t_final: t_last,
+        final_values: last_row,
+        invariants,
+        events,
+        solver,
+        status,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ode::finite_difference_gradient;
+    use crate::radial::Dimension;
+    use crate::radial::grid::LagrangianGrid;
+
+    fn cell(dim: Dimension, s0: f64, fluid: Option<f64>, m: usize) -> RadialCell {
+        let extent = fluid.unwrap_or(1e4 * 50.0);
+        RadialCell { dimension: dim, initial_size: s0, fluid, grid: LagrangianGrid::new(m, s0, extent, fluid.is_none()) }
+    }
+
+    #[test]
+    fn analytic_coupling_gradient_matches_differences() {
+        let fluid = Dimensionless { beta: 0.7, de: 2.0, gamma: 5.0, ..Dimensionless::default() };
+        for diffusive in [false, true] {
+            let (cells, supply) = if diffusive {
+                (vec![cell(Dimension::Sphere, 1.0, Some(20.0), 8)], GasSupply::Diffusive)
+            } else {
+                (
+                    vec![cell(Dimension::Sphere, 1.0, None, 8), cell(Dimension::Sphere, 0.3, None, 8)],
+                    GasSupply::Instant { total: 1.3 + 0.32 * 10.0, reservoir: 10.0 },
+                )
+            };
+            let nb = cells.len();
+            let sys = RadialSystem::new(Dimensionless { n: 0.5, ..fluid }, cells, vec![1.0; nb], supply);
+            let mut y = sys.initial_state();
+            for (i, v) in y.iter_mut().enumerate().skip(nb) {
+                *v += 0.3 * ((i as f64) * 0.7).sin();
+            }
+            let r = sys.couplings_len();
+            let mut g = vec![0.0; r];
+            sys.couplings(&y, &mut g);
+            let mut exact = vec![0.0; r * sys.len()];
+            let mut fd = vec![0.0; r * sys.len()];
+            sys.coupling_gradient(&y, &g, &mut exact);
+            finite_difference_gradient(&sys, &y, &g, &mut fd);
+            for (a, b) in exact.iter().zip(&fd) {
+                assert!((a - b).abs() < 1e-5 * (1.0 + b.abs()), "{a} vs {b}");
+            }
+        }
+    }
+}
