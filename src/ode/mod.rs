@@ -24,6 +24,7 @@
 pub mod linalg;
 pub mod rosenbrock;
 
+pub use linalg::Tridiagonal;
 pub use rosenbrock::{Integrator, Options, SolverError};
 
 /// An autonomous ODE system `y' = φ(y, g(y))` with tridiagonal `∂φ/∂y|_g`.
@@ -48,11 +49,66 @@ pub trait StructuredSystem {
         finite_difference_gradient(self, y, g, grad);
     }
 
+    /// The local Jacobian: `t = ∂φ/∂y|_g` (tridiagonal) and `u = ∂φ/∂g`
+    /// (n × r, column k at `u[k n..]`), given `f = φ(y, g)`. Returns the number
+    /// of evaluations of φ it made. The default differences φ (3 + r
+    /// evaluations); systems override it with exact derivatives, which the
+    /// tests compare against [`finite_difference_local_jacobian`].
+    fn local_jacobian(&self, y: &[f64], g: &[f64], f: &[f64], t: &mut Tridiagonal, u: &mut [f64]) -> usize {
+        finite_difference_local_jacobian(self, y, g, f, t, u)
+    }
+
     /// The full right-hand side `f(y) = φ(y, g(y))`.
     fn rhs(&self, y: &[f64], g: &mut [f64], dy: &mut [f64]) {
         self.couplings(y, g);
         self.local_rhs(y, g, dy);
     }
+}
+
+/// Forward-difference local Jacobian (the default of
+/// [`StructuredSystem::local_jacobian`]): T by three colored differences of
+/// φ (columns three apart never share a row), U by one difference per coupling.
+pub fn finite_difference_local_jacobian<S: StructuredSystem + ?Sized>(
+    sys: &S,
+    y: &[f64],
+    g: &[f64],
+    f0: &[f64],
+    t: &mut Tridiagonal,
+    u: &mut [f64],
+) -> usize {
+    let n = sys.len();
+    let r = sys.couplings_len();
+    let mut yp = y.to_vec();
+    let mut fp = vec![0.0; n];
+    let delta: Vec<f64> = y.iter().map(|v| f64::EPSILON.sqrt() * v.abs().max(1.0)).collect();
+    for color in 0..3 {
+        for j in (color..n).step_by(3) {
+            yp[j] = y[j] + delta[j];
+        }
+        sys.local_rhs(&yp, g, &mut fp);
+        for j in (color..n).step_by(3) {
+            yp[j] = y[j];
+            let inv = 1.0 / delta[j];
+            if j > 0 {
+                t.upper[j - 1] = (fp[j - 1] - f0[j - 1]) * inv;
+            }
+            t.diag[j] = (fp[j] - f0[j]) * inv;
+            if j + 1 < n {
+                t.lower[j + 1] = (fp[j + 1] - f0[j + 1]) * inv;
+            }
+        }
+    }
+    let mut gp = g.to_vec();
+    for k in 0..r {
+        let d = f64::EPSILON.sqrt() * g[k].abs().max(1.0);
+        gp[k] = g[k] + d;
+        sys.local_rhs(y, &gp, &mut fp);
+        gp[k] = g[k];
+        for m in 0..n {
+            u[k * n + m] = (fp[m] - f0[m]) / d;
+        }
+    }
+    3 + r
 }
 
 /// Forward-difference `∂g/∂y` (the default of [`StructuredSystem::coupling_gradient`]).

@@ -296,51 +296,18 @@ impl Integrator {
         self.last_rejected = true;
     }
 
-    /// `J = T + U Vᵀ` at the current state: T by three colored differences of
-    /// the local rate, U by differences in each coupling, Vᵀ from the system.
+    /// `J = T + U Vᵀ` at the current state, from the system's local Jacobian
+    /// (by default: differences) and its coupling gradient.
     fn jacobian<S: StructuredSystem + ?Sized>(&mut self, sys: &S) -> StructuredJacobian {
         let n = sys.len();
         let r = sys.couplings_len();
         self.stats.jacobians += 1;
         sys.couplings(&self.y, &mut self.g);
-        let g = self.g.clone();
-        let f0 = &self.f;
         let mut t = Tridiagonal::zeros(n);
-        let mut yp = self.y.clone();
-        let mut fp = vec![0.0; n];
-        let delta: Vec<f64> = self.y.iter().map(|v| f64::EPSILON.sqrt() * v.abs().max(1.0)).collect();
-        for color in 0..3 {
-            for j in (color..n).step_by(3) {
-                yp[j] = self.y[j] + delta[j];
-            }
-            sys.local_rhs(&yp, &g, &mut fp);
-            self.stats.rhs_evaluations += 1;
-            for j in (color..n).step_by(3) {
-                yp[j] = self.y[j];
-                let inv = 1.0 / delta[j];
-                if j > 0 {
-                    t.upper[j - 1] = (fp[j - 1] - f0[j - 1]) * inv;
-                }
-                t.diag[j] = (fp[j] - f0[j]) * inv;
-                if j + 1 < n {
-                    t.lower[j + 1] = (fp[j + 1] - f0[j + 1]) * inv;
-                }
-            }
-        }
         let mut u = vec![0.0; n * r];
-        let mut gp = g.clone();
-        for kk in 0..r {
-            let d = f64::EPSILON.sqrt() * g[kk].abs().max(1.0);
-            gp[kk] = g[kk] + d;
-            sys.local_rhs(&self.y, &gp, &mut fp);
-            self.stats.rhs_evaluations += 1;
-            gp[kk] = g[kk];
-            for m in 0..n {
-                u[kk * n + m] = (fp[m] - f0[m]) / d;
-            }
-        }
+        self.stats.rhs_evaluations += sys.local_jacobian(&self.y, &self.g, &self.f, &mut t, &mut u);
         let mut vt = vec![0.0; n * r];
-        sys.coupling_gradient(&self.y, &g, &mut vt);
+        sys.coupling_gradient(&self.y, &self.g, &mut vt);
         StructuredJacobian { t, u, vt, rank: r }
     }
 }

@@ -75,6 +75,14 @@ impl Dimension {
         }
     }
 
+    /// `dK/d(s + x)`.
+    pub fn diffusion_kernel_derivative(self, s_plus_x: f64) -> f64 {
+        match self {
+            Dimension::Circle => 4.0 * PI,
+            Dimension::Sphere => 12.0 * s_plus_x.cbrt(),
+        }
+    }
+
     /// Name used in column labels and summaries.
     pub fn size_label(self) -> &'static str {
         match self {

@@ -21,9 +21,9 @@
 use super::cell::RadialCell;
 use super::{ModelError, Numerics};
 use crate::model::{InvariantReport, ModelEvent, Observer, RunOutcome, RunStatus};
-use crate::ode::{Integrator, Options, StructuredSystem};
+use crate::ode::{Integrator, Options, StructuredSystem, Tridiagonal};
 use crate::physics::gas::GasLaw;
-use crate::physics::oldroyd_b::principal_log_rate;
+use crate::physics::oldroyd_b::{principal_log_rate, principal_log_rate_derivative};
 use crate::physics::params::Dimensionless;
 
 /// Where the bubbles get their gas.
@@ -230,6 +230,85 @@ impl StructuredSystem for RadialSystem {
                 j_in = j_out;
             }
         }
+    }
+
+    /// Exact: the stretch rows are diagonal, the concentrations tridiagonal.
+    fn local_jacobian(&self, y: &[f64], g: &[f64], _f: &[f64], t: &mut Tridiagonal, u: &mut [f64]) -> usize {
+        let n = self.bubbles();
+        let len = self.len();
+        u.iter_mut().for_each(|v| *v = 0.0);
+        for k in 0..n {
+            u[(n + k) * len + k] = 1.0;
+            let (s, sigma) = (g[k], g[n + k]);
+            let cell = &self.cells[k];
+            let d = cell.dimension.d();
+            for (j, &x) in cell.grid.centres.iter().enumerate() {
+                let i = self.stretch_index(k, j);
+                t.diag[i] = principal_log_rate_derivative(y[i]);
+                t.diag[i + 1] = principal_log_rate_derivative(y[i + 1]);
+                if self.alive[k] {
+                    // 2 L = 2 c σ s/(x + s): c = −(d−1)/d for rr, 1/d for θθ.
+                    let ds = 2.0 * sigma * x / ((x + s) * (x + s));
+                    let dsigma = 2.0 * s / (x + s);
+                    let (c_rr, c_tt) = (-(d - 1.0) / d, 1.0 / d);
+                    u[k * len + i] = c_rr * ds;
+                    u[k * len + i + 1] = c_tt * ds;
+                    u[(n + k) * len + i] = c_rr * dsigma;
+                    u[(n + k) * len + i + 1] = c_tt * dsigma;
+                }
+            }
+        }
+        if self.supply == GasSupply::Diffusive {
+            let cell = &self.cells[0];
+            let dim = cell.dimension;
+            let grid = &cell.grid;
+            let (s, pg) = (g[0], g[2 * n]);
+            let i0 = self.gas_index();
+            let c = &y[i0 + 1..];
+            let nd = self.fluid.n;
+            let m = self.m;
+            // Conductances G_i of face i (G_0 at the bubble) and their s-derivatives.
+            let conductance = |i: usize| -> (f64, f64) {
+                if i == 0 {
+                    (nd * dim.diffusion_kernel(s) / grid.centres[0], nd * dim.diffusion_kernel_derivative(s) / grid.centres[0])
+                } else if i < m {
+                    let h = grid.centres[i] - grid.centres[i - 1];
+                    let x = s + grid.faces[i];
+                    (nd * dim.diffusion_kernel(x) / h, nd * dim.diffusion_kernel_derivative(x) / h)
+                } else {
+                    (0.0, 0.0)
+                }
+            };
+            let surface = self.gas.henry_concentration(pg);
+            let dsurface = self.gas.phi * (1.0 - self.gas.pa_over_pg0);
+            let (g0, g0s) = conductance(0);
+            // J_0 = −G_0 (c_0 − c_s): dm/dt = −J_0.
+            t.upper[i0] = g0;
+            u[i0] = g0s * (c[0] - surface);
+            u[2 * n * len + i0] = -g0 * dsurface;
+            let mut dj_in_ds = -g0s * (c[0] - surface);
+            let mut g_in = g0;
+            for j in 0..m {
+                let row = i0 + 1 + j;
+                let dx = grid.faces[j + 1] - grid.faces[j];
+                let (g_out, g_out_s) = conductance(j + 1);
+                let dj_out_ds = if j + 1 < m { -g_out_s * (c[j + 1] - c[j]) } else { 0.0 };
+                t.diag[row] = -(g_in + g_out) / dx;
+                if j > 0 {
+                    t.lower[row] = g_in / dx;
+                }
+                if j + 1 < m {
+                    t.upper[row] = g_out / dx;
+                }
+                u[row] = (dj_in_ds - dj_out_ds) / dx;
+                if j == 0 {
+                    u[2 * n * len + row] = g0 * dsurface / dx;
+                }
+                dj_in_ds = dj_out_ds;
+                g_in = g_out;
+            }
+        }
+        0
     }
 
     /// Exact in the stretches; differenced in the few global unknowns (sizes, m).
@@ -446,6 +525,43 @@ mod tests {
     fn cell(dim: Dimension, s0: f64, fluid: Option<f64>, m: usize) -> RadialCell {
         let extent = fluid.unwrap_or(1e4 * 50.0);
         RadialCell { dimension: dim, initial_size: s0, fluid, grid: LagrangianGrid::new(m, s0, extent, fluid.is_none()) }
+    }
+
+    #[test]
+    fn analytic_local_jacobian_matches_differences() {
+        let fluid = Dimensionless { beta: 0.7, de: 2.0, gamma: 5.0, n: 0.5, ..Dimensionless::default() };
+        for dim in [Dimension::Sphere, Dimension::Circle] {
+            for diffusive in [false, true] {
+                let (cells, supply) = if diffusive {
+                    (vec![cell(dim, 1.0, Some(20.0), 7)], GasSupply::Diffusive)
+                } else {
+                    (vec![cell(dim, 1.0, None, 7), cell(dim, 0.3, None, 7)], GasSupply::Instant { total: 4.5, reservoir: 10.0 })
+                };
+                let nb = cells.len();
+                let sys = RadialSystem::new(fluid, cells, vec![1.0; nb], supply);
+                let mut y = sys.initial_state();
+                for (i, v) in y.iter_mut().enumerate() {
+                    *v += 0.2 * ((i as f64) * 1.3).sin();
+                }
+                let (n, r) = (sys.len(), sys.couplings_len());
+                let mut g = vec![0.0; r];
+                let mut f = vec![0.0; n];
+                sys.rhs(&y, &mut g, &mut f);
+                let (mut t1, mut t2) = (Tridiagonal::zeros(n), Tridiagonal::zeros(n));
+                let (mut u1, mut u2) = (vec![0.0; n * r], vec![0.0; n * r]);
+                sys.local_jacobian(&y, &g, &f, &mut t1, &mut u1);
+                crate::ode::finite_difference_local_jacobian(&sys, &y, &g, &f, &mut t2, &mut u2);
+                let close = |a: f64, b: f64| (a - b).abs() < 1e-5 * (1.0 + b.abs());
+                for i in 0..n {
+                    assert!(close(t1.diag[i], t2.diag[i]), "{dim:?} {diffusive} diag {i}: {} vs {}", t1.diag[i], t2.diag[i]);
+                    assert!(i == 0 || close(t1.lower[i], t2.lower[i]), "lower {i}: {} vs {}", t1.lower[i], t2.lower[i]);
+                    assert!(i + 1 == n || close(t1.upper[i], t2.upper[i]), "upper {i}: {} vs {}", t1.upper[i], t2.upper[i]);
+                }
+                for (q, (a, b)) in u1.iter().zip(&u2).enumerate() {
+                    assert!(close(*a, *b), "{dim:?} {diffusive} U[{}][{}]: {a} vs {b}", q / n, q % n);
+                }
+            }
+        }
     }
 
     #[test]
