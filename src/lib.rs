@@ -22,3 +22,4 @@ pub mod model;
 pub mod ode;
 pub mod physics;
 pub mod radial;
+pub mod study;
