@@ -23,3 +23,4 @@ pub mod ode;
 pub mod physics;
 pub mod radial;
 pub mod study;
+pub mod verify;

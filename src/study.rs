@@ -87,3 +87,82 @@ mod tests {
         assert!(observed_order(1.0, 1.0, 1.0, 2.0).is_none());
     }
 }
+
+/// A grid study (fixed rtol, cells doubling) and a tolerance study (fixed
+/// cells, rtol decreasing) of one quantity of one case.
+#[derive(Debug, Clone, Serialize)]
+pub struct ConvergenceReport {
+    /// Name of the studied column (final value).
+    pub quantity: String,
+    /// Grid levels, coarse to fine.
+    pub grid: Vec<LevelResult>,
+    /// Tolerance levels, loose to tight.
+    pub tolerance: Vec<LevelResult>,
+}
+
+impl ConvergenceReport {
+    /// Run both studies. `cells` should double from level to level.
+    pub fn run(case: &Case, base: &Numerics, quantity: &str, cells: &[usize], grid_rtol: f64, rtols: &[f64], tol_cells: usize) -> Result<Self, String> {
+        let q = [quantity.to_string()];
+        let grid_levels: Vec<Level> = cells.iter().map(|&c| Level { cells: c, rtol: grid_rtol }).collect();
+        let tol_levels: Vec<Level> = rtols.iter().map(|&r| Level { cells: tol_cells, rtol: r }).collect();
+        Ok(Self {
+            quantity: quantity.to_string(),
+            grid: run_levels(case, base, &grid_levels, &q)?,
+            tolerance: run_levels(case, base, &tol_levels, &q)?,
+        })
+    }
+
+    fn values(levels: &[LevelResult]) -> Vec<f64> {
+        levels.iter().map(|l| l.values[0]).collect()
+    }
+
+    /// Observed grid orders (one per triple of successive levels).
+    pub fn grid_orders(&self) -> Vec<Option<f64>> {
+        let v = Self::values(&self.grid);
+        v.windows(3).map(|w| observed_order(w[0], w[1], w[2], 2.0)).collect()
+    }
+
+    /// Richardson estimate of the grid limit from the three finest levels
+    /// (`None` if their order cannot be measured).
+    pub fn grid_limit(&self) -> Option<f64> {
+        let v = Self::values(&self.grid);
+        if v.len() < 3 {
+            return None;
+        }
+        let n = v.len();
+        let p = observed_order(v[n - 3], v[n - 2], v[n - 1], 2.0)?;
+        Some(richardson(v[n - 2], v[n - 1], p, 2.0))
+    }
+
+    /// Markdown tables of both studies.
+    pub fn to_markdown(&self) -> String {
+        let mut s = String::new();
+        let g = Self::values(&self.grid);
+        let orders = self.grid_orders();
+        s += &format!(
+            "Grid study of `{}` at rtol = {:e}:\n\n| cells | value | change from previous | observed order | steps |\n|---:|---:|---:|---:|---:|\n",
+            self.quantity,
+            self.grid.first().map_or(f64::NAN, |l| l.level.rtol)
+        );
+        for (i, l) in self.grid.iter().enumerate() {
+            let change = if i > 0 { format!("{:.3e}", (g[i] - g[i - 1]).abs()) } else { "".into() };
+            let order = if i >= 2 { orders[i - 2].map_or("–".into(), |p| format!("{p:.2}")) } else { "".into() };
+            s += &format!("| {} | {:.12} | {} | {} | {} |\n", l.level.cells, g[i], change, order, l.steps);
+        }
+        if let Some(lim) = self.grid_limit() {
+            s += &format!("\nRichardson limit: {lim:.12}\n");
+        }
+        let t = Self::values(&self.tolerance);
+        let reference = t.last().copied().unwrap_or(f64::NAN);
+        s += &format!(
+            "\nTolerance study of `{}` with {} cells (reference: the tightest rtol):\n\n| rtol | value | difference from reference | steps |\n|---:|---:|---:|---:|\n",
+            self.quantity,
+            self.tolerance.first().map_or(0, |l| l.level.cells)
+        );
+        for (i, l) in self.tolerance.iter().enumerate() {
+            s += &format!("| {:e} | {:.12} | {:.3e} | {} |\n", l.level.rtol, t[i], (t[i] - reference).abs(), l.steps);
+        }
+        s
+    }
+}
