@@ -14,15 +14,29 @@ fn main() {
 }
 
 fn fluid(beta: f64, de: f64) -> Dimensionless {
-    Dimensionless { de, beta, ..Dimensionless::default() }
+    Dimensionless {
+        de,
+        beta,
+        ..Dimensionless::default()
+    }
 }
 
 fn numerics() -> Numerics {
-    Numerics { t_end: 200.0, rtol: 1e-6, sampling: Sampling::Log { n: 200, t_first: 1e-3 }, ..Numerics::default() }
+    Numerics {
+        t_end: 200.0,
+        rtol: 1e-6,
+        sampling: Sampling::Log { n: 200, t_first: 1e-3 },
+        ..Numerics::default()
+    }
 }
 
 fn two_spheres(beta: f64, de: f64, ratio: f64) -> Case {
-    Case::Spheres(SpheresCase { fluid: fluid(beta, de), volumes: vec![1.0, ratio], reservoir: 10.0, elastic_extent: None })
+    Case::Spheres(SpheresCase {
+        fluid: fluid(beta, de),
+        volumes: vec![1.0, ratio],
+        reservoir: 10.0,
+        elastic_extent: None,
+    })
 }
 
 /// One two-bubble spheres run to t = 200 at rtol 1e-6, 64 cells per bubble, 200 samples.
@@ -37,8 +51,10 @@ fn two_bubble_spheres(beta: f64) {
 #[divan::bench(sample_count = 10)]
 fn fig13_sweep() {
     let fluids = [(0.0, 9.0), (5.0 / 6.0, 1.5), (10.0 / 11.0, 9.0 / 11.0)];
-    let members: Vec<Case> =
-        fluids.iter().flat_map(|&(b, d)| (1..=40).map(move |i| two_spheres(b, d, i as f64 / 40.0))).collect();
+    let members: Vec<Case> = fluids
+        .iter()
+        .flat_map(|&(b, d)| (1..=40).map(move |i| two_spheres(b, d, i as f64 / 40.0)))
+        .collect();
     let n = numerics();
     let done: usize = members
         .par_iter()
@@ -54,7 +70,12 @@ fn fig13_sweep() {
 #[divan::bench]
 fn shell_sphere() {
     let case = Case::Shell(ShellCase {
-        fluid: Dimensionless { de: 4.5, beta: 0.5, n: 1.0, ..Dimensionless::default() },
+        fluid: Dimensionless {
+            de: 4.5,
+            beta: 0.5,
+            n: 1.0,
+            ..Dimensionless::default()
+        },
         dimension: foamgrowth::radial::Dimension::Sphere,
         radius: 1.0,
         fluid_size: 10.0,

@@ -1,6 +1,557 @@
 //! The `foamgrowth` command line.
+//!
+//! ```text
+//! foamgrowth run [CASE.toml] [--out DIR] [--quiet]
+//! foamgrowth check [CASE.toml]
+//! foamgrowth converge CASE.toml [--quantity COL] [--cells 16,32,..] [--rtols 1e-4,..] [--out FILE]
+//! foamgrowth verify [--out FILE]
+//! ```
+//!
+//! * `run` runs a case (the embedded [`DEFAULT_CASE`] without `CASE`) into `DIR`
+//!   (default `out/<case file stem>`, or `out/default`): `timeseries.csv`,
+//!   `summary.json`, `plot.png`, `plot.svg`; a sweep writes `sweep.csv`,
+//!   `sweep.png`, `sweep.svg` and `members/<index>_<label>/`.
+//! * `check` parses and validates the case (every sweep member too) and prints
+//!   it as understood, without running.
+//! * `converge` runs a grid study (cells doubling) and a tolerance study of one
+//!   final value of a case (of every member of a sweep) and prints Markdown
+//!   tables with observed orders ([`crate::study`]).
+//! * `verify` runs every known-answer check of SPEC §5–6 ([`crate::verify`])
+//!   and prints them as a Markdown table; exit code 1 if one fails.
+//!
+//! Exit codes: 0 success; 1 an error (unreadable file, unwritable output, or a
+//! run or sweep member that did not complete); 2 invalid input (the case file,
+//! or the command line). Errors are printed to stderr as `error: <message>`.
+//! Progress bars go to stderr and are hidden when stderr is not a terminal,
+//! when `CI` is set, or with `--quiet`.
 
-/// Entry point.
-pub fn main() -> std::process::ExitCode {
-    std::process::ExitCode::SUCCESS
+use crate::io::case::{CaseError, CaseFile};
+use crate::io::output::{self, RunContext, RunRecord, format_f64};
+use crate::io::plot::{self, RunPlot};
+use crate::io::sweep::{self, MemberRun, Sweep};
+use crate::io::{DEFAULT_CASE, Input, load_input, parse_input};
+use crate::model::{Collect, Observer};
+use clap::{Args, Parser, Subcommand};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::ffi::OsString;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// Bubble growth in viscoelastic polymer foams (Everitt, Harlen & Wilson 2006).
+#[derive(Debug, Parser)]
+#[command(name = "foamgrowth", version, about)]
+pub struct Cli {
+    /// What to do.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run a case (or a sweep) and write its outputs.
+    Run(RunArgs),
+    /// Parse and validate a case (every sweep member too) and print it as understood.
+    Check(CheckArgs),
+    /// Grid and tolerance refinement study of one final value of a case (or of every sweep member).
+    Converge(ConvergeArgs),
+    /// Run every known-answer check (SPEC §5–6) and print the table of docs/verification.md.
+    Verify(VerifyArgs),
+}
+
+/// Arguments of `foamgrowth converge`.
+#[derive(Debug, Args)]
+pub struct ConvergeArgs {
+    /// The case file (TOML), with or without `[sweep]`.
+    pub case: PathBuf,
+    /// The final column to study [default: rel_ratio_2 with two or more bubbles, else size_1].
+    #[arg(short = 'y', long)]
+    pub quantity: Option<String>,
+    /// Cells per bubble of the grid study (each twice the previous).
+    #[arg(long, value_delimiter = ',', default_value = "16,32,64,128,256")]
+    pub cells: Vec<usize>,
+    /// Relative tolerance of the grid study.
+    #[arg(long, default_value_t = 1e-10)]
+    pub grid_rtol: f64,
+    /// Relative tolerances of the tolerance study (the last is the reference).
+    #[arg(long, value_delimiter = ',', default_value = "1e-4,1e-6,1e-8,1e-10")]
+    pub rtols: Vec<f64>,
+    /// Cells of the tolerance study [default: the case's numerics.cells].
+    #[arg(long)]
+    pub tol_cells: Option<usize>,
+    /// Also write the Markdown report to this file.
+    #[arg(short, long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+}
+
+/// Arguments of `foamgrowth verify`.
+#[derive(Debug, Args)]
+pub struct VerifyArgs {
+    /// Also write the Markdown table to this file.
+    #[arg(short, long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+}
+
+/// Arguments of `foamgrowth run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// The case file (TOML); without it, the built-in default case.
+    pub case: Option<PathBuf>,
+    /// Output directory [default: out/STEM, STEM being the case file's name without extension].
+    #[arg(short, long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+/// Arguments of `foamgrowth check`.
+#[derive(Debug, Args)]
+pub struct CheckArgs {
+    /// The case file (TOML); without it, the built-in default case.
+    pub case: Option<PathBuf>,
+}
+
+/// `println!` that ignores a closed stdout (e.g. piped into `head`) instead of panicking.
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($arg)*);
+    }};
+}
+
+/// `print!` that ignores a closed stdout.
+macro_rules! out_raw {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = write!(std::io::stdout(), $($arg)*);
+    }};
+}
+
+/// `eprintln!` that ignores a closed stderr.
+macro_rules! err {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr(), $($arg)*);
+    }};
+}
+
+/// Exit code for invalid input.
+const INVALID: u8 = 2;
+
+/// Entry point: parse `std::env::args_os()` and run.
+pub fn main() -> ExitCode {
+    run_cli(std::env::args_os())
+}
+
+/// Parse `args` (including the program name) and run the command.
+pub fn run_cli<I, T>(args: I) -> ExitCode
+where
+    I: IntoIterator<Item = T>,
+    T: Into<OsString> + Clone,
+{
+    let args: Vec<OsString> = args.into_iter().map(Into::into).collect();
+    let command_line: Vec<String> = args.iter().map(|a| a.to_string_lossy().into_owned()).collect();
+    let cli = match Cli::try_parse_from(&args) {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            return ExitCode::from(if e.use_stderr() { INVALID } else { 0 });
+        }
+    };
+    let result = match cli.command {
+        Command::Run(a) => run(&a, &command_line),
+        Command::Check(a) => check(&a),
+        Command::Converge(a) => converge(&a),
+        Command::Verify(a) => verify(&a),
+    };
+    match result {
+        Ok(code) => code,
+        Err(Failure { message, code }) => {
+            err!("error: {message}");
+            ExitCode::from(code)
+        }
+    }
+}
+
+/// An error to report, with its exit code.
+struct Failure {
+    message: String,
+    code: u8,
+}
+
+impl Failure {
+    fn new(message: impl std::fmt::Display) -> Self {
+        Self {
+            message: message.to_string(),
+            code: 1,
+        }
+    }
+}
+
+/// Read the case named on the command line (or the default case): the input and
+/// the name used for the default output directory.
+fn read_input(case: Option<&Path>) -> Result<(Input, String), Failure> {
+    match case {
+        None => parse_input(DEFAULT_CASE)
+            .map(|i| (i, "default".to_string()))
+            .map_err(|e| input_failure("default case", &e)),
+        Some(p) => {
+            let stem = p
+                .file_stem()
+                .map_or("case".into(), |s| s.to_string_lossy().into_owned());
+            load_input(p)
+                .map(|i| (i, stem))
+                .map_err(|e| input_failure(&p.display().to_string(), &e))
+        }
+    }
+}
+
+fn input_failure(what: &str, e: &CaseError) -> Failure {
+    let code = if e.is_invalid_input() { INVALID } else { 1 };
+    let message = match e {
+        CaseError::Read { .. } => e.to_string(),
+        _ => format!("{what}: {e}"),
+    };
+    Failure { message, code }
+}
+
+fn check(args: &CheckArgs) -> Result<ExitCode, Failure> {
+    let (input, _) = read_input(args.case.as_deref())?;
+    let name = args
+        .case
+        .as_ref()
+        .map_or("the default case".to_string(), |p| p.display().to_string());
+    match input {
+        Input::Single(c) => {
+            out!("{name}: valid case");
+            out_raw!("{c}");
+        }
+        Input::Sweep(s) => {
+            out!("{name}: valid sweep of {} members", s.members.len());
+            for k in &s.keys {
+                let values: Vec<String> = k
+                    .values
+                    .iter()
+                    .map(|t| {
+                        let v: Vec<String> = t.iter().map(sweep::label_value).collect();
+                        if v.len() == 1 {
+                            v[0].clone()
+                        } else {
+                            format!("({})", v.join(", "))
+                        }
+                    })
+                    .collect();
+                out!("  {} ({} values): {}", k.key, k.values.len(), values.join(", "));
+            }
+            out!("members:");
+            for m in &s.members {
+                out!("  {} {}", m.info.index, m.info.label);
+            }
+            if let Some(m) = s.members.first() {
+                out!("member 0 as understood:");
+                out_raw!("{}", m.case);
+            }
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+fn write_report(path: Option<&Path>, text: &str) -> Result<(), Failure> {
+    out_raw!("{text}");
+    if let Some(p) = path {
+        std::fs::write(p, text).map_err(|e| Failure::new(format!("writing `{}`: {e}", p.display())))?;
+    }
+    Ok(())
+}
+
+fn converge(args: &ConvergeArgs) -> Result<ExitCode, Failure> {
+    use crate::study::ConvergenceReport;
+    use rayon::prelude::*;
+    let (input, _) = read_input(Some(&args.case))?;
+    let members: Vec<(String, CaseFile)> = match input {
+        Input::Single(c) => vec![("case".to_string(), *c)],
+        Input::Sweep(s) => s.members.into_iter().map(|m| (m.info.label, m.case)).collect(),
+    };
+    let bad = |field: &str, v: String, allowed: &str| Failure {
+        message: format!("invalid `{field}` = {v}: {allowed}"),
+        code: INVALID,
+    };
+    if args.cells.len() < 3 || args.cells.windows(2).any(|w| w[1] != 2 * w[0]) || args.cells[0] < 4 {
+        return Err(bad(
+            "--cells",
+            format!("{:?}", args.cells),
+            "three or more cell counts from 4, each twice the previous",
+        ));
+    }
+    if args.rtols.len() < 2 || args.rtols.iter().any(|r| !(*r > 1e-14 && *r < 1.0)) {
+        return Err(bad(
+            "--rtols",
+            format!("{:?}", args.rtols),
+            "two or more tolerances in (1e-14, 1)",
+        ));
+    }
+    if !(args.grid_rtol > 1e-14 && args.grid_rtol < 1.0) {
+        return Err(bad(
+            "--grid-rtol",
+            args.grid_rtol.to_string(),
+            "a tolerance in (1e-14, 1)",
+        ));
+    }
+    let quantity = |c: &CaseFile| {
+        args.quantity.clone().unwrap_or_else(|| match &c.case {
+            crate::radial::Case::Spheres(s) if s.volumes.len() > 1 => "rel_ratio_2".into(),
+            crate::radial::Case::Circles(s) if s.areas.len() > 1 => "rel_ratio_2".into(),
+            _ => "size_1".into(),
+        })
+    };
+    let pb = progress_bar(
+        members.len() as u64,
+        show_progress(false),
+        "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} members",
+    );
+    let reports: Vec<Result<ConvergenceReport, String>> = members
+        .par_iter()
+        .map(|(_, c)| {
+            let tol_cells = args.tol_cells.unwrap_or(c.numerics.cells);
+            let r = ConvergenceReport::run(
+                &c.case,
+                &c.numerics,
+                &quantity(c),
+                &args.cells,
+                args.grid_rtol,
+                &args.rtols,
+                tol_cells,
+            );
+            pb.inc(1);
+            r
+        })
+        .collect();
+    pb.finish_and_clear();
+    let mut text = format!("# Convergence study of `{}`\n\n", args.case.display());
+    if members.len() == 1 {
+        text += &reports[0].as_ref().map_err(Failure::new)?.to_markdown();
+    } else {
+        let n = args.cells.len();
+        text += &format!(
+            "Grid study at rtol = {:e} ({} cells); tolerance study with the case's cells, reference rtol = {:e}.\n\n\
+             | member | quantity | value ({} cells) | change {}→{} cells | observed order | Richardson limit | difference at rtol = {:e} |\n\
+             |---|---|---:|---:|---:|---:|---:|\n",
+            args.grid_rtol,
+            args.cells.iter().map(|c| c.to_string()).collect::<Vec<_>>().join(", "),
+            args.rtols[args.rtols.len() - 1],
+            args.cells[n - 1],
+            args.cells[n - 2],
+            args.cells[n - 1],
+            args.rtols[0],
+        );
+        for ((label, _), r) in members.iter().zip(&reports) {
+            match r {
+                Ok(r) => {
+                    let g: Vec<f64> = r.grid.iter().map(|l| l.values[0]).collect();
+                    let t: Vec<f64> = r.tolerance.iter().map(|l| l.values[0]).collect();
+                    let order = r
+                        .grid_orders()
+                        .last()
+                        .copied()
+                        .flatten()
+                        .map_or("–".into(), |p| format!("{p:.2}"));
+                    let limit = r.grid_limit().map_or("–".into(), |v| format!("{v:.10}"));
+                    text += &format!(
+                        "| {label} | `{}` | {:.10} | {:.2e} | {order} | {limit} | {:.2e} |\n",
+                        r.quantity,
+                        g[n - 1],
+                        (g[n - 1] - g[n - 2]).abs(),
+                        (t[0] - t[t.len() - 1]).abs()
+                    );
+                }
+                Err(e) => text += &format!("| {label} | | failed: {e} | | | | |\n"),
+            }
+        }
+    }
+    write_report(args.out.as_deref(), &text)?;
+    if reports.iter().all(|r| r.is_ok()) {
+        Ok(ExitCode::SUCCESS)
+    } else {
+        Err(Failure::new("some members failed"))
+    }
+}
+
+fn verify(args: &VerifyArgs) -> Result<ExitCode, Failure> {
+    let checks = crate::verify::all();
+    let failed = checks.iter().filter(|c| !c.passed).count();
+    let text = format!(
+        "{}\n{} checks, {} hold, {} fail.\n",
+        crate::verify::to_markdown(&checks),
+        checks.len(),
+        checks.len() - failed,
+        failed
+    );
+    write_report(args.out.as_deref(), &text)?;
+    if failed == 0 {
+        Ok(ExitCode::SUCCESS)
+    } else {
+        Err(Failure::new(format!("{failed} checks fail")))
+    }
+}
+
+/// True when progress should be drawn.
+fn show_progress(quiet: bool) -> bool {
+    !quiet && std::env::var_os("CI").is_none() && std::io::stderr().is_terminal()
+}
+
+fn progress_bar(len: u64, visible: bool, template: &str) -> ProgressBar {
+    if !visible {
+        return ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::hidden());
+    }
+    let pb = ProgressBar::new(len);
+    pb.set_style(ProgressStyle::with_template(template).unwrap_or_else(|_| ProgressStyle::default_bar()));
+    pb
+}
+
+/// Advances a progress bar with each sample.
+struct Progress<'a>(&'a ProgressBar);
+
+impl Observer for Progress<'_> {
+    fn start(&mut self, _columns: &[String]) -> std::io::Result<()> {
+        Ok(())
+    }
+    fn sample(&mut self, t: f64, _values: &[f64]) -> std::io::Result<()> {
+        self.0.inc(1);
+        self.0.set_message(format!("t = {}", short(t)));
+        Ok(())
+    }
+}
+
+fn short(x: f64) -> String {
+    sweep::label_value(&toml::Value::Float(x))
+}
+
+fn run(args: &RunArgs, command_line: &[String]) -> Result<ExitCode, Failure> {
+    let (input, stem) = read_input(args.case.as_deref())?;
+    let out = args.out.clone().unwrap_or_else(|| Path::new("out").join(&stem));
+    std::fs::create_dir_all(&out).map_err(|e| Failure::new(format!("creating `{}`: {e}", out.display())))?;
+    let visible = show_progress(args.quiet);
+    match input {
+        Input::Single(case) => run_single(&case, &out, command_line, visible),
+        Input::Sweep(s) => run_many(&s, &out, command_line, visible),
+    }
+}
+
+fn run_single(case: &CaseFile, out: &Path, command_line: &[String], visible: bool) -> Result<ExitCode, Failure> {
+    let samples = case.numerics.sampling.times(case.numerics.t_end).len() as u64;
+    let pb = progress_bar(
+        samples,
+        visible,
+        "{spinner} [{elapsed_precise}] {bar:40} {pos}/{len} samples, {msg}",
+    );
+    let ctx = RunContext {
+        command_line,
+        member: None,
+    };
+    let record = output::run_to_dir(case, out, &ctx, &output::model_runner, Some(&mut Progress(&pb)));
+    pb.finish_and_clear();
+    let record = record.map_err(Failure::new)?;
+    let mut files = vec![output::TIMESERIES_FILE.to_string(), output::SUMMARY_FILE.to_string()];
+    if !record.series.t.is_empty() {
+        let size_label = record.outcome.as_ref().map_or("size", |o| o.size_label.as_str());
+        let plot = RunPlot::for_case(case, size_label);
+        let s = &record.series;
+        match plot::run_panels(&plot, &s.t, &s.columns, &s.rows).and_then(|p| plot::write_plots(out, "plot", &p)) {
+            Ok(_) => files.extend(["plot.png".to_string(), "plot.svg".to_string()]),
+            Err(e) => err!("warning: {e}"),
+        }
+    }
+    out!("{}", result_line(&record));
+    out!("output: {} ({})", out.display(), files.join(", "));
+    if record.completed() {
+        Ok(ExitCode::SUCCESS)
+    } else {
+        Err(Failure::new(format!("the run did not complete: {}", record.message())))
+    }
+}
+
+/// `completed at t = 200: size_1 = 3.2, size_2 = 0.4 (1.23 s)`.
+fn result_line(record: &RunRecord) -> String {
+    match &record.outcome {
+        Ok(o) => {
+            let sizes: Vec<String> = o
+                .columns
+                .iter()
+                .zip(&o.final_values)
+                .filter(|(c, _)| c.starts_with("size_"))
+                .map(|(c, v)| format!("{c} = {}", format_f64(*v)))
+                .collect();
+            format!(
+                "{} at t = {}: {} ({:.2} s)",
+                record.status(),
+                format_f64(o.t_final),
+                sizes.join(", "),
+                record.wall_time_s
+            )
+        }
+        Err(e) => format!("{}: {e} ({:.2} s)", record.status(), record.wall_time_s),
+    }
+}
+
+fn run_many(s: &Sweep, out: &Path, command_line: &[String], visible: bool) -> Result<ExitCode, Failure> {
+    let pb = progress_bar(
+        s.members.len() as u64,
+        visible,
+        "[{elapsed_precise}] {bar:40} {pos}/{len} members, eta {eta}",
+    );
+    let on_done = |_: &MemberRun| pb.inc(1);
+    let result = sweep::run_sweep(s, out, command_line, &output::model_runner, &on_done);
+    pb.finish_and_clear();
+    let run = result.map_err(Failure::new)?;
+    let mut files = vec![sweep::TABLE_FILE.to_string(), format!("{}/", sweep::MEMBERS_DIR)];
+    let panel = if s.plot.x.as_deref() == Some("t") {
+        let members: Vec<(&str, &Collect)> = run
+            .members
+            .iter()
+            .filter_map(|m| m.record.as_ref().ok().map(|r| (m.info.label.as_str(), &r.series)))
+            .collect();
+        plot::sweep_time_panel(s, &members)
+    } else {
+        plot::sweep_panel(s, &run.table)
+    };
+    match panel.and_then(|p| plot::write_plots(out, "sweep", &[p])) {
+        Ok(_) => files.extend(["sweep.png".to_string(), "sweep.svg".to_string()]),
+        Err(e) => err!("warning: {e}"),
+    }
+    let bad: Vec<&MemberRun> = run.members.iter().filter(|m| m.status() != "completed").collect();
+    const SHOWN: usize = 10;
+    for m in bad.iter().take(SHOWN) {
+        err!(
+            "warning: member {} ({}): {}: {}",
+            m.info.index,
+            m.info.label,
+            m.status(),
+            m.message()
+        );
+    }
+    if bad.len() > SHOWN {
+        err!(
+            "warning: ... and {} more members that did not complete (see sweep.csv)",
+            bad.len() - SHOWN
+        );
+    }
+    out!(
+        "sweep: {} members, {} completed, {} not ({:.2} s)",
+        run.members.len(),
+        run.members.len() - bad.len(),
+        bad.len(),
+        run.wall_time_s
+    );
+    out!("output: {} ({})", out.display(), files.join(", "));
+    if bad.is_empty() {
+        Ok(ExitCode::SUCCESS)
+    } else {
+        Err(Failure::new(format!(
+            "{} of {} sweep members did not complete",
+            bad.len(),
+            run.members.len()
+        )))
+    }
 }

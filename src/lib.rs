@@ -16,6 +16,10 @@
 //! * [`io`] — case files (TOML), sweeps, time series (CSV), summaries (JSON), plots.
 //! * [`cli`] — the `foamgrowth` command line.
 
+// Index loops in the numerical kernels mirror the formulas (i, j, k as in the
+// equations); iterator rewrites would obscure them.
+#![allow(clippy::needless_range_loop)]
+
 pub mod cli;
 pub mod io;
 pub mod model;

@@ -128,7 +128,10 @@ pub struct RunOutcome {
 impl RunOutcome {
     /// Final value of column `name`.
     pub fn final_value(&self, name: &str) -> Option<f64> {
-        self.columns.iter().position(|c| c == name).map(|i| self.final_values[i])
+        self.columns
+            .iter()
+            .position(|c| c == name)
+            .and_then(|i| self.final_values.get(i).copied())
     }
     /// Largest residual of invariant `name`.
     pub fn invariant(&self, name: &str) -> Option<f64> {

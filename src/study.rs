@@ -39,20 +39,37 @@ pub struct LevelResult {
 }
 
 /// Run `case` at each level (in parallel) and collect the final values of `quantities`.
-pub fn run_levels(case: &Case, base: &Numerics, levels: &[Level], quantities: &[String]) -> Result<Vec<LevelResult>, String> {
+pub fn run_levels(
+    case: &Case,
+    base: &Numerics,
+    levels: &[Level],
+    quantities: &[String],
+) -> Result<Vec<LevelResult>, String> {
     levels
         .par_iter()
         .map(|&level| {
-            let num = Numerics { cells: level.cells, rtol: level.rtol, atol: base.atol * level.rtol / base.rtol, ..base.clone() };
+            let num = Numerics {
+                cells: level.cells,
+                rtol: level.rtol,
+                atol: base.atol * level.rtol / base.rtol,
+                ..base.clone()
+            };
             let mut sink = Collect::default();
             let out = case.run(&num, &mut sink).map_err(|e| e.to_string())?;
             let ok = matches!(out.status, RunStatus::Completed);
             let values = quantities
                 .iter()
-                .map(|q| out.final_value(q).ok_or_else(|| format!("no column `{q}`; columns are {:?}", out.columns)))
+                .map(|q| {
+                    out.final_value(q)
+                        .ok_or_else(|| format!("no column `{q}`; columns are {:?}", out.columns))
+                })
                 .map(|v| v.map(|v| if ok { v } else { f64::NAN }))
                 .collect::<Result<Vec<_>, _>>()?;
-            Ok(LevelResult { level, values, steps: out.solver.steps })
+            Ok(LevelResult {
+                level,
+                values,
+                steps: out.solver.steps,
+            })
         })
         .collect()
 }
@@ -102,10 +119,30 @@ pub struct ConvergenceReport {
 
 impl ConvergenceReport {
     /// Run both studies. `cells` should double from level to level.
-    pub fn run(case: &Case, base: &Numerics, quantity: &str, cells: &[usize], grid_rtol: f64, rtols: &[f64], tol_cells: usize) -> Result<Self, String> {
+    pub fn run(
+        case: &Case,
+        base: &Numerics,
+        quantity: &str,
+        cells: &[usize],
+        grid_rtol: f64,
+        rtols: &[f64],
+        tol_cells: usize,
+    ) -> Result<Self, String> {
         let q = [quantity.to_string()];
-        let grid_levels: Vec<Level> = cells.iter().map(|&c| Level { cells: c, rtol: grid_rtol }).collect();
-        let tol_levels: Vec<Level> = rtols.iter().map(|&r| Level { cells: tol_cells, rtol: r }).collect();
+        let grid_levels: Vec<Level> = cells
+            .iter()
+            .map(|&c| Level {
+                cells: c,
+                rtol: grid_rtol,
+            })
+            .collect();
+        let tol_levels: Vec<Level> = rtols
+            .iter()
+            .map(|&r| Level {
+                cells: tol_cells,
+                rtol: r,
+            })
+            .collect();
         Ok(Self {
             quantity: quantity.to_string(),
             grid: run_levels(case, base, &grid_levels, &q)?,
@@ -146,9 +183,20 @@ impl ConvergenceReport {
             self.grid.first().map_or(f64::NAN, |l| l.level.rtol)
         );
         for (i, l) in self.grid.iter().enumerate() {
-            let change = if i > 0 { format!("{:.3e}", (g[i] - g[i - 1]).abs()) } else { "".into() };
-            let order = if i >= 2 { orders[i - 2].map_or("–".into(), |p| format!("{p:.2}")) } else { "".into() };
-            s += &format!("| {} | {:.12} | {} | {} | {} |\n", l.level.cells, g[i], change, order, l.steps);
+            let change = if i > 0 {
+                format!("{:.3e}", (g[i] - g[i - 1]).abs())
+            } else {
+                "".into()
+            };
+            let order = if i >= 2 {
+                orders[i - 2].map_or("–".into(), |p| format!("{p:.2}"))
+            } else {
+                "".into()
+            };
+            s += &format!(
+                "| {} | {:.12} | {} | {} | {} |\n",
+                l.level.cells, g[i], change, order, l.steps
+            );
         }
         if let Some(lim) = self.grid_limit() {
             s += &format!("\nRichardson limit: {lim:.12}\n");
@@ -161,7 +209,13 @@ impl ConvergenceReport {
             self.tolerance.first().map_or(0, |l| l.level.cells)
         );
         for (i, l) in self.tolerance.iter().enumerate() {
-            s += &format!("| {:e} | {:.12} | {:.3e} | {} |\n", l.level.rtol, t[i], (t[i] - reference).abs(), l.steps);
+            s += &format!(
+                "| {:e} | {:.12} | {:.3e} | {} |\n",
+                l.level.rtol,
+                t[i],
+                (t[i] - reference).abs(),
+                l.steps
+            );
         }
         s
     }

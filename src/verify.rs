@@ -37,15 +37,36 @@ pub struct Check {
 
 impl Check {
     fn below(id: &'static str, source: &'static str, what: impl Into<String>, measured: f64, limit: f64) -> Self {
-        Self { id, source, what: what.into(), measured, criterion: format!("< {limit:e}"), passed: measured < limit }
+        Self {
+            id,
+            source,
+            what: what.into(),
+            measured,
+            criterion: format!("< {limit:e}"),
+            passed: measured < limit,
+        }
     }
     fn above(id: &'static str, source: &'static str, what: impl Into<String>, measured: f64, limit: f64) -> Self {
-        Self { id, source, what: what.into(), measured, criterion: format!("> {limit}"), passed: measured > limit }
+        Self {
+            id,
+            source,
+            what: what.into(),
+            measured,
+            criterion: format!("> {limit}"),
+            passed: measured > limit,
+        }
     }
 }
 
 fn numerics(cells: usize, rtol: f64, t_end: f64) -> Numerics {
-    Numerics { cells, rtol, atol: rtol * 1e-3, t_end, sampling: Sampling::Log { n: 60, t_first: 1e-4 }, ..Numerics::default() }
+    Numerics {
+        cells,
+        rtol,
+        atol: rtol * 1e-3,
+        t_end,
+        sampling: Sampling::Log { n: 60, t_first: 1e-4 },
+        ..Numerics::default()
+    }
 }
 
 fn run(case: &Case, num: &Numerics) -> (Collect, RunOutcome) {
@@ -56,21 +77,42 @@ fn run(case: &Case, num: &Numerics) -> (Collect, RunOutcome) {
 }
 
 fn spheres(fluid: Dimensionless, volumes: Vec<f64>, reservoir: f64) -> Case {
-    Case::Spheres(SpheresCase { fluid, volumes, reservoir, elastic_extent: None })
+    Case::Spheres(SpheresCase {
+        fluid,
+        volumes,
+        reservoir,
+        elastic_extent: None,
+    })
 }
 
 /// Table 2 converts to the groups of Table 1 (De = 9, Φ ≈ 0.32; Fig. 10's β = 1/2 gives De = 4.5).
 pub fn table1_from_table2() -> Check {
-    let p = Physical { diffusivity: 10e-12, ..Physical::default() };
+    let p = Physical {
+        diffusivity: 10e-12,
+        ..Physical::default()
+    };
     let d = p.to_dimensionless();
     let d2 = Physical { g: 1e5, ..p }.to_dimensionless();
-    let err = [(d.de - 9.0).abs(), (d.n - 10.0).abs(), (d.phi - 8.3 * 370.0 * 10.5e-5).abs(), (d2.de - 4.5).abs(), (d2.beta - 0.5).abs()]
-        .into_iter()
-        .fold(0.0, f64::max);
-    Check::below("table1_from_table2", "Tables 1–2", "largest |group − expected| (De, N, Φ; β, De at G τ = μ)", err, 1e-12)
+    let err = [
+        (d.de - 9.0).abs(),
+        (d.n - 10.0).abs(),
+        (d.phi - 8.3 * 370.0 * 10.5e-5).abs(),
+        (d2.de - 4.5).abs(),
+        (d2.beta - 0.5).abs(),
+    ]
+    .into_iter()
+    .fold(0.0, f64::max);
+    Check::below(
+        "table1_from_table2",
+        "Tables 1–2",
+        "largest |group − expected| (De, N, Φ; β, De at G τ = μ)",
+        err,
+        1e-12,
+    )
 }
 
 /// The unit cell of SPEC §3 and the table of SPEC §5.
+#[allow(clippy::approx_constant)] // 0.3927 is the table's value, not π/8
 pub fn unit_cell_table() -> Check {
     let gas = GasLaw::new(0.1, 0.32);
     let mut err: f64 = 0.0;
@@ -80,17 +122,32 @@ pub fn unit_cell_table() -> Check {
     ] {
         let c = HexCell::paper(cfg, 3.0);
         let total = gas.equilibrium_total(1.0, c.gas_area(), c.fluid_area());
-        let got = [c.gas_area(), c.gas_fraction(), c.fluid_area(), gas.final_size(total, c.fluid_area())];
+        let got = [
+            c.gas_area(),
+            c.gas_fraction(),
+            c.fluid_area(),
+            gas.final_size(total, c.fluid_area()),
+        ];
         for (g, t) in got.iter().zip(table) {
             err = err.max((g - t).abs());
         }
     }
-    Check::below("unit_cell_table", "SPEC §3, §5", "largest |computed − tabulated| (gas area, fraction, fluid area, final gas area)", err, 1e-4)
+    Check::below(
+        "unit_cell_table",
+        "SPEC §3, §5",
+        "largest |computed − tabulated| (gas area, fraction, fluid area, final gas area)",
+        err,
+        1e-4,
+    )
 }
 
 /// Newtonian spheres follow the closed form t(V) and end at V∞ = 10 V₀ + 9ΦX.
 pub fn newtonian_spheres_closed_form() -> Check {
-    let fluid = Dimensionless { de: 9.0, beta: 0.0, ..Dimensionless::default() };
+    let fluid = Dimensionless {
+        de: 9.0,
+        beta: 0.0,
+        ..Dimensionless::default()
+    };
     let volumes = vec![1.0, 0.4, 0.05];
     let x = 5.0;
     let (c, out) = run(&spheres(fluid, volumes.clone(), x), &numerics(16, 1e-9, 60.0));
@@ -125,8 +182,16 @@ pub fn newtonian_circles_closed_form() -> Check {
     let areas = cell.bubble_areas().to_vec();
     let xs = cell.partition_by_circumference().to_vec();
     let weights = DOMAIN_WEIGHTS.to_vec();
-    let fluid = Dimensionless { de: 9.0, ..Dimensionless::default() };
-    let case = Case::Circles(CirclesCase { fluid, areas: areas.clone(), fluid_areas: xs.clone(), weights: weights.clone() });
+    let fluid = Dimensionless {
+        de: 9.0,
+        ..Dimensionless::default()
+    };
+    let case = Case::Circles(CirclesCase {
+        fluid,
+        areas: areas.clone(),
+        fluid_areas: xs.clone(),
+        weights: weights.clone(),
+    });
     let (c, out) = run(&case, &numerics(16, 1e-9, 50.0));
     let mut err: f64 = 0.0;
     for row in &c.rows {
@@ -167,18 +232,40 @@ pub fn circles_split_by_area_self_similar() -> Check {
             err = err.max((row[0] / row[1] - areas[0] / areas[1]).abs() / (areas[0] / areas[1]));
         }
     }
-    Check::below("circles_split_by_area_self_similar", "paper §4.2, SPEC §7", "largest relative change of a1/a2 (both configurations)", err, 1e-10)
+    Check::below(
+        "circles_split_by_area_self_similar",
+        "paper §4.2, SPEC §7",
+        "largest relative change of a1/a2 (both configurations)",
+        err,
+        1e-10,
+    )
 }
 
 /// At t = 0⁺ only the solvent resists (spheres and circles; finite Γ subtracts the capillary term).
 pub fn early_growth_rates() -> Check {
     let mut err: f64 = 0.0;
     for &(beta, gamma) in &[(0.0, f64::INFINITY), (0.5, f64::INFINITY), (0.8, 4.0)] {
-        let fluid = Dimensionless { de: 3.0, beta, gamma, ..Dimensionless::default() };
+        let fluid = Dimensionless {
+            de: 3.0,
+            beta,
+            gamma,
+            ..Dimensionless::default()
+        };
         let t = 1e-6;
-        let num = Numerics { sampling: Sampling::Times { times: vec![t] }, ..numerics(32, 1e-10, 2.0 * t) };
+        let num = Numerics {
+            sampling: Sampling::Times { times: vec![t] },
+            ..numerics(32, 1e-10, 2.0 * t)
+        };
         let (c, _) = run(&spheres(fluid, vec![1.0, 0.3], 10.0), &num);
-        let (c2, _) = run(&Case::Circles(CirclesCase { fluid, areas: vec![3.0], fluid_areas: vec![5.0], weights: vec![1.0] }), &num);
+        let (c2, _) = run(
+            &Case::Circles(CirclesCase {
+                fluid,
+                areas: vec![3.0],
+                fluid_areas: vec![5.0],
+                weights: vec![1.0],
+            }),
+            &num,
+        );
         let i = c.t.iter().position(|&x| x == t).expect("sample at t");
         for (k, s0) in [1.0f64, 0.3].into_iter().enumerate() {
             let rate = (c.rows[i][k] / s0).ln() / t;
@@ -186,7 +273,12 @@ pub fn early_growth_rates() -> Check {
             err = err.max((rate - exact).abs() / exact.abs());
         }
         let rate = (c2.rows[i][0] / 3.0).ln() / t;
-        let exact = closed_form::initial_relative_rate(Dimension::Circle, &fluid, (3.0 / std::f64::consts::PI).sqrt(), Some(5.0));
+        let exact = closed_form::initial_relative_rate(
+            Dimension::Circle,
+            &fluid,
+            (3.0 / std::f64::consts::PI).sqrt(),
+            Some(5.0),
+        );
         err = err.max((rate - exact).abs() / exact.abs());
     }
     Check::below(
@@ -238,11 +330,26 @@ pub fn prescribed_kinematics_stretch() -> Check {
     let mut err: f64 = 0.0;
     for dim in [Dimension::Sphere, Dimension::Circle] {
         let s0 = dim.size(1.0);
-        let cell = RadialCell { dimension: dim, initial_size: s0, fluid: Some(10.0), grid: LagrangianGrid::new(12, s0, 10.0, false) };
+        let cell = RadialCell {
+            dimension: dim,
+            initial_size: s0,
+            fluid: Some(10.0),
+            grid: LagrangianGrid::new(12, s0, 10.0, false),
+        };
         let sys = Prescribed { cell, rate: 4.0 };
         let y0 = vec![0.0; sys.len()];
         let t_end = 2.5;
-        let mut it = Integrator::new(&sys, 0.0, &y0, Options { rtol: 1e-10, atol: 1e-12, ..Options::default() }).expect("finite");
+        let mut it = Integrator::new(
+            &sys,
+            0.0,
+            &y0,
+            Options {
+                rtol: 1e-10,
+                atol: 1e-12,
+                ..Options::default()
+            },
+        )
+        .expect("finite");
         while it.t() < t_end {
             it.step(&sys, t_end).expect("step");
         }
@@ -268,9 +375,19 @@ pub fn shell_gas_conservation_and_limit() -> Vec<Check> {
     let mut limit_err: f64 = 0.0;
     let mut min_eig = f64::INFINITY;
     for dimension in [Dimension::Sphere, Dimension::Circle] {
-        let fluid = Dimensionless { de: 4.5, beta: 0.5, n: 2.0, ..Dimensionless::default() };
+        let fluid = Dimensionless {
+            de: 4.5,
+            beta: 0.5,
+            n: 2.0,
+            ..Dimensionless::default()
+        };
         let x = 8.0;
-        let case = Case::Shell(ShellCase { fluid, dimension, radius: 1.0, fluid_size: x });
+        let case = Case::Shell(ShellCase {
+            fluid,
+            dimension,
+            radius: 1.0,
+            fluid_size: x,
+        });
         let (_, out) = run(&case, &numerics(48, 1e-7, 400.0));
         gas_err = gas_err.max(out.invariant("gas_conservation").unwrap_or(f64::INFINITY));
         min_eig = min_eig.min(out.invariant("min_eigenvalue_A").unwrap_or(f64::NAN));
@@ -286,8 +403,20 @@ pub fn shell_gas_conservation_and_limit() -> Vec<Check> {
             gas_err,
             1e-13,
         ),
-        Check::above("shell_positive_definite", "SPEC §5", "shell: smallest eigenvalue of A over all cells and steps", min_eig, 0.0),
-        Check::below("shell_gas_limit", "SPEC §5", "shell at t = 400: relative error of s against 10 s0 + 9ΦX", limit_err, 1e-4),
+        Check::above(
+            "shell_positive_definite",
+            "SPEC §5",
+            "shell: smallest eigenvalue of A over all cells and steps",
+            min_eig,
+            0.0,
+        ),
+        Check::below(
+            "shell_gas_limit",
+            "SPEC §5",
+            "shell at t = 400: relative error of s against 10 s0 + 9ΦX",
+            limit_err,
+            1e-4,
+        ),
     ]
 }
 
@@ -295,7 +424,11 @@ pub fn shell_gas_conservation_and_limit() -> Vec<Check> {
 pub fn spheres_scale_invariance() -> Check {
     let mut err: f64 = 0.0;
     for &(beta, de) in &[(5.0 / 6.0, 1.5), (10.0 / 11.0, 9.0 / 11.0)] {
-        let fluid = Dimensionless { de, beta, ..Dimensionless::default() };
+        let fluid = Dimensionless {
+            de,
+            beta,
+            ..Dimensionless::default()
+        };
         let (_, out) = run(&spheres(fluid, vec![1.0, 0.05], 10.0), &numerics(32, 1e-7, 200.0));
         err = err.max((out.final_value("rel_ratio_2").unwrap_or(f64::NAN) - 1.0).abs());
     }
@@ -311,17 +444,27 @@ pub fn spheres_scale_invariance() -> Check {
 /// Finite Γ: the small bubble dissolves (Ostwald ripening), its gas is kept,
 /// and the survivor ends in capillary equilibrium De P_g = 2/(ΓR).
 pub fn ostwald_ripening() -> Check {
-    let fluid = Dimensionless { de: 9.0, beta: 0.0, gamma: 2.0, ..Dimensionless::default() };
+    let fluid = Dimensionless {
+        de: 9.0,
+        beta: 0.0,
+        gamma: 2.0,
+        ..Dimensionless::default()
+    };
     let (_, out) = run(&spheres(fluid, vec![1.0, 0.2], 2.0), &numerics(16, 1e-7, 400.0));
-    let dissolved = out.events.len() == 1 && out.events[0].what.contains("bubble 2") && out.final_value("size_2") == Some(0.0);
+    let dissolved =
+        out.events.len() == 1 && out.events[0].what.contains("bubble 2") && out.final_value("size_2") == Some(0.0);
     let pg = out.final_value("pg_1").unwrap_or(f64::NAN);
     let r = out.final_value("radius_1").unwrap_or(f64::NAN);
-    let err = (9.0 * pg - 2.0 / (2.0 * r)).abs().max(out.invariant("gas_conservation").unwrap_or(f64::INFINITY));
+    let err = (9.0 * pg - 2.0 / (2.0 * r))
+        .abs()
+        .max(out.invariant("gas_conservation").unwrap_or(f64::INFINITY));
     let t = out.events.first().map_or(f64::NAN, |e| e.t);
     let mut c = Check::below(
         "ostwald_ripening",
         "paper §3.3",
-        format!("Γ = 2: bubble 2 dissolves (at t = {t:.3}); largest of |De P_g − 2/(ΓR)| of the survivor and the gas error"),
+        format!(
+            "Γ = 2: bubble 2 dissolves (at t = {t:.3}); largest of |De P_g − 2/(ΓR)| of the survivor and the gas error"
+        ),
         err,
         1e-4,
     );
@@ -331,26 +474,58 @@ pub fn ostwald_ripening() -> Check {
 
 /// Equal bubbles stay equal (the monodisperse limit).
 pub fn monodisperse_limit() -> Check {
-    let fluid = Dimensionless { de: 4.5, beta: 0.5, gamma: 20.0, ..Dimensionless::default() };
+    let fluid = Dimensionless {
+        de: 4.5,
+        beta: 0.5,
+        gamma: 20.0,
+        ..Dimensionless::default()
+    };
     let (c, _) = run(&spheres(fluid, vec![0.7, 0.7, 0.7], 3.0), &numerics(16, 1e-7, 50.0));
-    let err = c.rows.iter().map(|r| ((r[0] - r[1]).abs().max((r[1] - r[2]).abs())) / r[0]).fold(0.0, f64::max);
-    Check::below("monodisperse_limit", "SPEC §5", "largest relative difference of the sizes of three equal spheres (β = 1/2, Γ = 20)", err, 1e-13)
+    let err = c
+        .rows
+        .iter()
+        .map(|r| ((r[0] - r[1]).abs().max((r[1] - r[2]).abs())) / r[0])
+        .fold(0.0, f64::max);
+    Check::below(
+        "monodisperse_limit",
+        "SPEC §5",
+        "largest relative difference of the sizes of three equal spheres (β = 1/2, Γ = 20)",
+        err,
+        1e-13,
+    )
 }
 
 /// Grid convergence of the large bubble's size at t = 1 (β = 5/6): observed order.
 pub fn grid_convergence_order() -> Check {
-    let fluid = Dimensionless { de: 1.5, beta: 5.0 / 6.0, ..Dimensionless::default() };
+    let fluid = Dimensionless {
+        de: 1.5,
+        beta: 5.0 / 6.0,
+        ..Dimensionless::default()
+    };
     let q = |cells| {
-        let num = Numerics { sampling: Sampling::Times { times: vec![1.0] }, ..numerics(cells, 1e-11, 1.0) };
-        run(&spheres(fluid, vec![1.0, 0.3], 10.0), &num).1.final_value("size_1").unwrap_or(f64::NAN)
+        let num = Numerics {
+            sampling: Sampling::Times { times: vec![1.0] },
+            ..numerics(cells, 1e-11, 1.0)
+        };
+        run(&spheres(fluid, vec![1.0, 0.3], 10.0), &num)
+            .1
+            .final_value("size_1")
+            .unwrap_or(f64::NAN)
     };
     let v: Vec<f64> = [16, 32, 64, 128].iter().map(|&m| q(m)).collect();
-    let p = [observed_order(v[0], v[1], v[2], 2.0), observed_order(v[1], v[2], v[3], 2.0)];
+    let p = [
+        observed_order(v[0], v[1], v[2], 2.0),
+        observed_order(v[1], v[2], v[3], 2.0),
+    ];
     let worst = p.iter().map(|p| p.unwrap_or(0.0)).fold(f64::INFINITY, f64::min);
     Check::above(
         "grid_convergence_order",
         "SPEC §6",
-        format!("spheres, β = 5/6: observed orders of v1(t = 1) from 16–32–64–128 cells: {:.2}, {:.2}", p[0].unwrap_or(f64::NAN), p[1].unwrap_or(f64::NAN)),
+        format!(
+            "spheres, β = 5/6: observed orders of v1(t = 1) from 16–32–64–128 cells: {:.2}, {:.2}",
+            p[0].unwrap_or(f64::NAN),
+            p[1].unwrap_or(f64::NAN)
+        ),
         worst,
         1.8,
     )
@@ -358,10 +533,20 @@ pub fn grid_convergence_order() -> Check {
 
 /// Tolerance convergence: the error falls with rtol and stays within 100 rtol.
 pub fn tolerance_convergence() -> Check {
-    let fluid = Dimensionless { de: 1.5, beta: 5.0 / 6.0, ..Dimensionless::default() };
+    let fluid = Dimensionless {
+        de: 1.5,
+        beta: 5.0 / 6.0,
+        ..Dimensionless::default()
+    };
     let q = |rtol| {
-        let num = Numerics { sampling: Sampling::Times { times: vec![2.0] }, ..numerics(24, rtol, 2.0) };
-        run(&spheres(fluid, vec![1.0, 0.3], 10.0), &num).1.final_value("size_1").unwrap_or(f64::NAN)
+        let num = Numerics {
+            sampling: Sampling::Times { times: vec![2.0] },
+            ..numerics(24, rtol, 2.0)
+        };
+        run(&spheres(fluid, vec![1.0, 0.3], 10.0), &num)
+            .1
+            .final_value("size_1")
+            .unwrap_or(f64::NAN)
     };
     let reference = q(1e-12);
     let rtols = [1e-4, 1e-6, 1e-8];
@@ -370,7 +555,10 @@ pub fn tolerance_convergence() -> Check {
     let mut c = Check::below(
         "tolerance_convergence",
         "SPEC §6",
-        format!("spheres, β = 5/6, v1(t = 2): relative errors {:.1e}, {:.1e}, {:.1e} at rtol 1e-4, 1e-6, 1e-8; largest error/rtol", errs[0], errs[1], errs[2]),
+        format!(
+            "spheres, β = 5/6, v1(t = 2): relative errors {:.1e}, {:.1e}, {:.1e} at rtol 1e-4, 1e-6, 1e-8; largest error/rtol",
+            errs[0], errs[1], errs[2]
+        ),
         ratio,
         100.0,
     );
@@ -390,7 +578,13 @@ pub fn all() -> Vec<Check> {
         prescribed_kinematics_stretch(),
     ];
     v.extend(shell_gas_conservation_and_limit());
-    v.extend([spheres_scale_invariance(), ostwald_ripening(), monodisperse_limit(), grid_convergence_order(), tolerance_convergence()]);
+    v.extend([
+        spheres_scale_invariance(),
+        ostwald_ripening(),
+        monodisperse_limit(),
+        grid_convergence_order(),
+        tolerance_convergence(),
+    ]);
     v
 }
 
@@ -398,7 +592,15 @@ pub fn all() -> Vec<Check> {
 pub fn to_markdown(checks: &[Check]) -> String {
     let mut s = String::from("| check | source | what | measured | criterion | holds |\n|---|---|---|---:|---|---|\n");
     for c in checks {
-        s += &format!("| `{}` | {} | {} | {:.3e} | {} | {} |\n", c.id, c.source, c.what, c.measured, c.criterion, if c.passed { "yes" } else { "**NO**" });
+        s += &format!(
+            "| `{}` | {} | {} | {:.3e} | {} | {} |\n",
+            c.id,
+            c.source,
+            c.what.replace('|', "\\|"),
+            c.measured,
+            c.criterion,
+            if c.passed { "yes" } else { "**NO**" }
+        );
     }
     s
 }

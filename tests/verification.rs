@@ -3,7 +3,11 @@
 use foamgrowth::verify::{self, Check};
 
 fn assert_holds(c: Check) {
-    assert!(c.passed, "{}: {} — measured {:e}, wanted {}", c.id, c.what, c.measured, c.criterion);
+    assert!(
+        c.passed,
+        "{}: {} — measured {:e}, wanted {}",
+        c.id, c.what, c.measured, c.criterion
+    );
 }
 
 #[test]
@@ -36,7 +40,9 @@ fn prescribed_kinematics_stretch() {
 }
 #[test]
 fn shell_gas_conservation_and_limit() {
-    verify::shell_gas_conservation_and_limit().into_iter().for_each(assert_holds);
+    verify::shell_gas_conservation_and_limit()
+        .into_iter()
+        .for_each(assert_holds);
 }
 #[test]
 fn spheres_scale_invariance() {

@@ -1,1 +1,44 @@
 //! Input and output: case files, sweeps, time series, summaries, plots.
+//!
+//! * [`case`] — the TOML case file of one run ([`case::CaseFile`]).
+//! * [`sweep`] — a case with a `[sweep]` table: many members, run in parallel,
+//!   tabulated in `sweep.csv`.
+//! * [`output`] — the files of one run: `timeseries.csv` (streamed by
+//!   [`output::CsvObserver`]) and `summary.json`.
+//! * [`plot`] — PNG and SVG plots of runs and sweeps.
+//!
+//! [`parse_input`] and [`load_input`] read either kind of case file.
+
+pub mod case;
+pub mod output;
+pub mod plot;
+pub mod sweep;
+
+pub use case::{CaseError, CaseFile, DEFAULT_CASE, load_case, parse_case};
+pub use sweep::Sweep;
+
+use std::path::Path;
+
+/// A case file: one run, or a sweep of many.
+#[derive(Debug, Clone)]
+pub enum Input {
+    /// A file without `[sweep]`.
+    Single(Box<CaseFile>),
+    /// A file with `[sweep]`, expanded into its members.
+    Sweep(Box<Sweep>),
+}
+
+/// Parse and validate a case file, with or without `[sweep]` (every member is validated).
+pub fn parse_input(text: &str) -> Result<Input, CaseError> {
+    let raw = case::parse_raw(text)?;
+    if raw.sweep.is_some() {
+        Ok(Input::Sweep(Box::new(sweep::expand(text, raw)?)))
+    } else {
+        Ok(Input::Single(Box::new(case::build_single(raw)?)))
+    }
+}
+
+/// Read, parse and validate a case file, with or without `[sweep]`.
+pub fn load_input(path: impl AsRef<Path>) -> Result<Input, CaseError> {
+    parse_input(&case::read_text(path.as_ref())?)
+}

@@ -28,7 +28,11 @@ pub struct Tridiagonal {
 impl Tridiagonal {
     /// Zero matrix of size n.
     pub fn zeros(n: usize) -> Self {
-        Self { lower: vec![0.0; n], diag: vec![0.0; n], upper: vec![0.0; n] }
+        Self {
+            lower: vec![0.0; n],
+            diag: vec![0.0; n],
+            upper: vec![0.0; n],
+        }
     }
 
     /// Size.
@@ -83,7 +87,11 @@ impl TridiagonalLu {
             }
             inv_pivot[i] = 1.0 / p;
         }
-        Some(Self { lower, inv_pivot, upper: a.upper.clone() })
+        Some(Self {
+            lower,
+            inv_pivot,
+            upper: a.upper.clone(),
+        })
     }
 
     /// Solve in place.
@@ -116,7 +124,9 @@ impl DenseLu {
         let scale = a.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(f64::MIN_POSITIVE);
         let mut perm: Vec<usize> = (0..n).collect();
         for k in 0..n {
-            let (p, pv) = (k..n).map(|i| (i, a[i * n + k].abs())).fold((k, -1.0), |b, c| if c.1 > b.1 { c } else { b });
+            let (p, pv) = (k..n)
+                .map(|i| (i, a[i * n + k].abs()))
+                .fold((k, -1.0), |b, c| if c.1 > b.1 { c } else { b });
             if pv <= 1e-300 * scale || !pv.is_finite() {
                 return None;
             }
@@ -208,7 +218,11 @@ impl StructuredJacobian {
         let mut s = vec![0.0; r * r];
         for i in 0..r {
             for k in 0..r {
-                let d: f64 = self.vt[i * n..(i + 1) * n].iter().zip(&z[k * n..(k + 1) * n]).map(|(a, b)| a * b).sum();
+                let d: f64 = self.vt[i * n..(i + 1) * n]
+                    .iter()
+                    .zip(&z[k * n..(k + 1) * n])
+                    .map(|(a, b)| a * b)
+                    .sum();
                 s[i * r + k] = if i == k { 1.0 } else { 0.0 } - d;
             }
         }
@@ -233,7 +247,9 @@ impl ShiftedSolver {
         let (n, r) = (self.n, self.r);
         self.lu.solve(b);
         if let Some(s) = &self.s_lu {
-            let mut w: Vec<f64> = (0..r).map(|k| vt[k * n..(k + 1) * n].iter().zip(b.iter()).map(|(a, c)| a * c).sum()).collect();
+            let mut w: Vec<f64> = (0..r)
+                .map(|k| vt[k * n..(k + 1) * n].iter().zip(b.iter()).map(|(a, c)| a * c).sum())
+                .collect();
             s.solve(&mut w);
             for k in 0..r {
                 if w[k] != 0.0 {
@@ -279,7 +295,12 @@ mod tests {
         }
         let u: Vec<f64> = (0..n * r).map(|i| ((i * 7 % 11) as f64 - 5.0) * 0.3).collect();
         let vt: Vec<f64> = (0..n * r).map(|i| ((i * 5 % 13) as f64 - 6.0) * 0.2).collect();
-        let j = StructuredJacobian { t, u, vt: vt.clone(), rank: r };
+        let j = StructuredJacobian {
+            t,
+            u,
+            vt: vt.clone(),
+            rank: r,
+        };
         let c = 0.37;
         let solver = j.factor_shifted(c).unwrap();
         let b: Vec<f64> = (0..n).map(|i| (i as f64).sin() + 1.0).collect();

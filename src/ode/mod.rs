@@ -32,6 +32,11 @@ pub trait StructuredSystem {
     /// Number of unknowns n.
     fn len(&self) -> usize;
 
+    /// True for a system without unknowns.
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
     /// Number of global couplings r.
     fn couplings_len(&self) -> usize;
 

@@ -18,21 +18,41 @@ use super::StructuredSystem;
 use super::linalg::{ShiftedSolver, StructuredJacobian, Tridiagonal};
 use crate::model::SolverStats;
 
+// Coefficients as published (17 significant digits).
+#[allow(clippy::excessive_precision)]
 const GAMMA: f64 = 4.358_665_215_084_590e-1;
+#[allow(clippy::excessive_precision)]
 const A: [[f64; 3]; 4] = [
     [0.0, 0.0, 0.0],
     [8.717_330_430_169_180e-1, 0.0, 0.0],
     [8.445_706_001_536_942e-1, -1.129_906_423_639_798e-1, 0.0],
     [0.0, 0.0, 1.0],
 ];
+#[allow(clippy::excessive_precision)]
 const G: [[f64; 3]; 4] = [
     [0.0, 0.0, 0.0],
     [-8.717_330_430_169_180e-1, 0.0, 0.0],
     [-9.033_805_701_304_408e-1, 5.418_067_238_809_533e-2, 0.0],
-    [2.421_238_070_609_535e-1, -1.223_250_583_904_515, 5.452_602_553_351_021e-1],
+    [
+        2.421_238_070_609_535e-1,
+        -1.223_250_583_904_515,
+        5.452_602_553_351_021e-1,
+    ],
 ];
-const B: [f64; 4] = [2.421_238_070_609_535e-1, -1.223_250_583_904_515, 1.545_260_255_335_102, 4.358_665_215_084_590e-1];
-const BHAT: [f64; 4] = [3.781_090_314_581_937e-1, -9.604_229_221_242_318e-2, 0.5, 2.179_332_607_542_295e-1];
+#[allow(clippy::excessive_precision)]
+const B: [f64; 4] = [
+    2.421_238_070_609_535e-1,
+    -1.223_250_583_904_515,
+    1.545_260_255_335_102,
+    4.358_665_215_084_590e-1,
+];
+#[allow(clippy::excessive_precision)]
+const BHAT: [f64; 4] = [
+    3.781_090_314_581_937e-1,
+    -9.604_229_221_242_318e-2,
+    0.5,
+    2.179_332_607_542_295e-1,
+];
 
 /// Error-control and step-size settings.
 #[derive(Debug, Clone, PartialEq)]
@@ -54,7 +74,14 @@ pub struct Options {
 
 impl Default for Options {
     fn default() -> Self {
-        Self { rtol: 1e-6, atol: 1e-9, h_init: None, h_max: f64::INFINITY, max_steps: 1_000_000, atol_per_component: None }
+        Self {
+            rtol: 1e-6,
+            atol: 1e-9,
+            h_init: None,
+            h_max: f64::INFINITY,
+            max_steps: 1_000_000,
+            atol_per_component: None,
+        }
     }
 }
 
@@ -124,7 +151,10 @@ impl Integrator {
             y_prev: y0.to_vec(),
             f_prev: f,
             last_rejected: false,
-            stats: SolverStats { rhs_evaluations: 1, ..SolverStats::default() },
+            stats: SolverStats {
+                rhs_evaluations: 1,
+                ..SolverStats::default()
+            },
             g,
         })
     }
@@ -257,7 +287,11 @@ impl Integrator {
             }
             let e = rms_pair(&err, &self.y, &y_new, &self.opts);
             if !e.is_finite() || e > 1.0 {
-                let fac = if e.is_finite() { (0.9 * e.powf(-1.0 / 3.0)).max(0.2) } else { 0.25 };
+                let fac = if e.is_finite() {
+                    (0.9 * e.powf(-1.0 / 3.0)).max(0.2)
+                } else {
+                    0.25
+                };
                 self.reject(1.0 / fac);
                 // the state did not change; the Jacobian can be reused
                 continue;
@@ -317,7 +351,12 @@ fn atol(o: &Options, i: usize) -> f64 {
 }
 
 fn rms(v: &[f64], y: &[f64], o: &Options) -> f64 {
-    let s: f64 = v.iter().zip(y).enumerate().map(|(i, (a, b))| (a / (atol(o, i) + o.rtol * b.abs())).powi(2)).sum();
+    let s: f64 = v
+        .iter()
+        .zip(y)
+        .enumerate()
+        .map(|(i, (a, b))| (a / (atol(o, i) + o.rtol * b.abs())).powi(2))
+        .sum();
     (s / v.len().max(1) as f64).sqrt()
 }
 
@@ -389,10 +428,30 @@ mod tests {
     #[test]
     fn linear_stiff_system_matches_matrix_exponential_solution() {
         // Eigen-decomposition free check: compare to a very tight run.
-        let s = Linear { lambda: vec![-1.0, -10.0, -1000.0, -1e5, -0.5] };
+        let s = Linear {
+            lambda: vec![-1.0, -10.0, -1000.0, -1e5, -0.5],
+        };
         let y0 = vec![1.0, 2.0, 3.0, 4.0, 5.0];
-        let (ya, st) = solve(&s, &y0, 3.0, Options { rtol: 1e-6, atol: 1e-10, ..Options::default() });
-        let (yb, _) = solve(&s, &y0, 3.0, Options { rtol: 1e-11, atol: 1e-14, ..Options::default() });
+        let (ya, st) = solve(
+            &s,
+            &y0,
+            3.0,
+            Options {
+                rtol: 1e-6,
+                atol: 1e-10,
+                ..Options::default()
+            },
+        );
+        let (yb, _) = solve(
+            &s,
+            &y0,
+            3.0,
+            Options {
+                rtol: 1e-11,
+                atol: 1e-14,
+                ..Options::default()
+            },
+        );
         for i in 0..5 {
             assert!((ya[i] - yb[i]).abs() < 1e-5 * yb[i].abs().max(1e-3), "{i}");
         }
@@ -407,7 +466,13 @@ mod tests {
         let exact0 = 1.0 / (1.0 + 1.0);
         let mut errs = vec![];
         for &h in &[0.1, 0.05, 0.025] {
-            let o = Options { rtol: 1e3, atol: 1e3, h_init: Some(h), h_max: h, ..Options::default() };
+            let o = Options {
+                rtol: 1e3,
+                atol: 1e3,
+                h_init: Some(h),
+                h_max: h,
+                ..Options::default()
+            };
             let (y, _) = solve(&Nonlinear, &[1.0, 1.0, 0.0], 1.0, o);
             errs.push((y[0] - exact0).abs());
         }
@@ -419,7 +484,11 @@ mod tests {
     #[test]
     fn error_control_meets_tolerance() {
         for &rtol in &[1e-4, 1e-6, 1e-8] {
-            let o = Options { rtol, atol: rtol * 1e-3, ..Options::default() };
+            let o = Options {
+                rtol,
+                atol: rtol * 1e-3,
+                ..Options::default()
+            };
             let (y, _) = solve(&Nonlinear, &[1.0, 1.0, 0.0], 4.0, o);
             let err = (y[0] - 0.2).abs() / 0.2;
             assert!(err < 50.0 * rtol, "rtol {rtol}: error {err:e}");

@@ -40,22 +40,39 @@ impl HexCell {
     /// The paper's cell: radii 1 and 1/2 in the given configuration, spacing `d`.
     pub fn paper(configuration: Configuration, spacing: f64) -> Self {
         match configuration {
-            Configuration::TwoLargeOneSmall => Self { spacing, r1: 0.5, r2: 1.0 },
-            Configuration::OneLargeTwoSmall => Self { spacing, r1: 1.0, r2: 0.5 },
+            Configuration::TwoLargeOneSmall => Self {
+                spacing,
+                r1: 0.5,
+                r2: 1.0,
+            },
+            Configuration::OneLargeTwoSmall => Self {
+                spacing,
+                r1: 1.0,
+                r2: 0.5,
+            },
         }
     }
 
     /// Check the bubbles fit: each radius positive and `r1 + r2 < d`, `2 r2 < d`.
     pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
         let f = |n: &str| format!("{prefix}.{n}");
-        require(&f("spacing"), self.spacing, self.spacing > 0.0 && self.spacing.is_finite(), "a finite number > 0")?;
+        require(
+            &f("spacing"),
+            self.spacing,
+            self.spacing > 0.0 && self.spacing.is_finite(),
+            "a finite number > 0",
+        )?;
         require(&f("r1"), self.r1, self.r1 > 0.0, "a number > 0")?;
         require(&f("r2"), self.r2, self.r2 > 0.0, "a number > 0")?;
         require(
             &f("spacing"),
             self.spacing,
             self.r1 + self.r2 < self.spacing && 2.0 * self.r2 < self.spacing,
-            &format!("a spacing above r1 + r2 = {} and 2 r2 = {} so that bubbles do not overlap", self.r1 + self.r2, 2.0 * self.r2),
+            &format!(
+                "a spacing above r1 + r2 = {} and 2 r2 = {} so that bubbles do not overlap",
+                self.r1 + self.r2,
+                2.0 * self.r2
+            ),
         )?;
         Ok(())
     }
@@ -117,6 +134,7 @@ mod tests {
     use super::*;
 
     #[test]
+    #[allow(clippy::approx_constant)] // 0.3927 is the table's value, not π/8
     fn spec_table_of_section5() {
         let s = 3f64.sqrt();
         let a = HexCell::paper(Configuration::TwoLargeOneSmall, 3.0);

@@ -36,7 +36,11 @@ pub fn advance_principal(a0: f64, l: f64, dt: f64) -> f64 {
     let k = 2.0 * l - 1.0;
     let e = (k * dt).exp();
     // (e − 1)/k, computed stably for small |k dt|.
-    let phi = if (k * dt).abs() < 1e-8 { dt * (1.0 + 0.5 * k * dt) } else { (e - 1.0) / k };
+    let phi = if (k * dt).abs() < 1e-8 {
+        dt * (1.0 + 0.5 * k * dt)
+    } else {
+        (e - 1.0) / k
+    };
     e * a0 + phi
 }
 
@@ -95,8 +99,14 @@ pub fn advance<const D: usize>(a: &[[f64; D]; D], l: &[[f64; D]; D], dt: f64) ->
 /// squaring with a degree-18 Taylor polynomial: accurate to round-off for the
 /// bordered constitutive matrices (`n ≤ 7`).
 fn expm(a: &[f64], n: usize) -> Vec<f64> {
-    let norm = (0..n).map(|i| (0..n).map(|j| a[i * n + j].abs()).sum::<f64>()).fold(0.0, f64::max);
-    let s = if norm > 0.5 { (norm / 0.5).log2().ceil() as i32 } else { 0 };
+    let norm = (0..n)
+        .map(|i| (0..n).map(|j| a[i * n + j].abs()).sum::<f64>())
+        .fold(0.0, f64::max);
+    let s = if norm > 0.5 {
+        (norm / 0.5).log2().ceil() as i32
+    } else {
+        0
+    };
     let scale = 0.5f64.powi(s);
     let x: Vec<f64> = a.iter().map(|v| v * scale).collect();
     let mul = |p: &[f64], q: &[f64]| {
@@ -219,7 +229,12 @@ mod tests {
         let ex = advance(&[[1.0, 0.0], [0.0, 1.0]], &l, 2.0);
         for i in 0..2 {
             for j in 0..2 {
-                assert!((ex[i][j] - rk[i][j]).abs() < 1e-10, "{i}{j}: {} vs {}", ex[i][j], rk[i][j]);
+                assert!(
+                    (ex[i][j] - rk[i][j]).abs() < 1e-10,
+                    "{i}{j}: {} vs {}",
+                    ex[i][j],
+                    rk[i][j]
+                );
             }
         }
     }

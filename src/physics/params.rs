@@ -34,7 +34,11 @@ pub struct ParamError {
 impl ParamError {
     /// Build an error for `field` with the offending `value`.
     pub fn new(field: impl Into<String>, value: impl fmt::Display, allowed: impl Into<String>) -> Self {
-        Self { field: field.into(), value: value.to_string(), allowed: allowed.into() }
+        Self {
+            field: field.into(),
+            value: value.to_string(),
+            allowed: allowed.into(),
+        }
     }
 }
 
@@ -51,14 +55,18 @@ pub fn require(field: &str, value: f64, ok: bool, allowed: &str) -> Result<(), P
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Dimensionless {
     /// Deborah number De = (p_g0 − p_a)τ/(μ + Gτ).
+    #[serde(rename = "De")]
     pub de: f64,
     /// Polymer fraction of the zero-shear viscosity, β = Gτ/(μ + Gτ); 0 is Newtonian.
     pub beta: f64,
     /// Dimensionless diffusivity N = 𝒟τ/R0² (∞ = instantaneous diffusion).
+    #[serde(rename = "N")]
     pub n: f64,
     /// Capillary number Γ = R0(μ + Gτ)/(Sτ) (∞ = no surface tension).
+    #[serde(rename = "Gamma")]
     pub gamma: f64,
     /// Dimensionless solubility Φ = RTH.
+    #[serde(rename = "Phi")]
     pub phi: f64,
     /// Ambient over initial gas pressure, p_a/p_g0 (0.1 in Table 2).
     pub pa_over_pg0: f64,
@@ -67,7 +75,14 @@ pub struct Dimensionless {
 impl Default for Dimensionless {
     /// The paper's defaults: De = 9, Newtonian, N = ∞, Γ = ∞, Φ = 0.32, p_a/p_g0 = 0.1.
     fn default() -> Self {
-        Self { de: 9.0, beta: 0.0, n: f64::INFINITY, gamma: f64::INFINITY, phi: 0.32, pa_over_pg0: 0.1 }
+        Self {
+            de: 9.0,
+            beta: 0.0,
+            n: f64::INFINITY,
+            gamma: f64::INFINITY,
+            phi: 0.32,
+            pa_over_pg0: 0.1,
+        }
     }
 }
 
@@ -76,11 +91,36 @@ impl Dimensionless {
     /// the case file (e.g. `"fluid"`), so errors read `fluid.beta`.
     pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
         let f = |name: &str| format!("{prefix}.{name}");
-        require(&f("De"), self.de, self.de > 0.0 && self.de.is_finite(), "a finite number > 0")?;
-        require(&f("beta"), self.beta, (0.0..1.0).contains(&self.beta), "0 <= beta < 1 (beta = 1 leaves no solvent viscosity)")?;
-        require(&f("N"), self.n, self.n > 0.0, "a number > 0, or inf for instantaneous diffusion")?;
-        require(&f("Gamma"), self.gamma, self.gamma > 0.0, "a number > 0, or inf for no surface tension")?;
-        require(&f("Phi"), self.phi, self.phi >= 0.0 && self.phi.is_finite(), "a finite number >= 0")?;
+        require(
+            &f("De"),
+            self.de,
+            self.de > 0.0 && self.de.is_finite(),
+            "a finite number > 0",
+        )?;
+        require(
+            &f("beta"),
+            self.beta,
+            (0.0..1.0).contains(&self.beta),
+            "0 <= beta < 1 (beta = 1 leaves no solvent viscosity)",
+        )?;
+        require(
+            &f("N"),
+            self.n,
+            self.n > 0.0,
+            "a number > 0, or inf for instantaneous diffusion",
+        )?;
+        require(
+            &f("Gamma"),
+            self.gamma,
+            self.gamma > 0.0,
+            "a number > 0, or inf for no surface tension",
+        )?;
+        require(
+            &f("Phi"),
+            self.phi,
+            self.phi >= 0.0 && self.phi.is_finite(),
+            "a finite number >= 0",
+        )?;
         require(
             &f("pa_over_pg0"),
             self.pa_over_pg0,
@@ -98,7 +138,11 @@ impl Dimensionless {
 
     /// `1/Γ`, zero for Γ = ∞: the coefficient of the capillary terms.
     pub fn inv_capillary(&self) -> f64 {
-        if self.gamma.is_infinite() { 0.0 } else { 1.0 / self.gamma }
+        if self.gamma.is_infinite() {
+            0.0
+        } else {
+            1.0 / self.gamma
+        }
     }
 }
 
@@ -106,26 +150,33 @@ impl Dimensionless {
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Physical {
     /// Elastic modulus G [Pa].
+    #[serde(rename = "G")]
     pub g: f64,
     /// Polymer relaxation time τ [s].
     pub tau: f64,
     /// Solvent viscosity μ [Pa s].
     pub mu: f64,
     /// Gas diffusivity 𝒟 [m²/s] (∞ allowed).
+    #[serde(rename = "D")]
     pub diffusivity: f64,
     /// Initial radius of the largest bubble R0 [m].
+    #[serde(rename = "R0")]
     pub r0: f64,
     /// Surface tension S [N/m].
+    #[serde(rename = "S")]
     pub surface_tension: f64,
     /// Ambient pressure p_a [Pa].
     pub pa: f64,
     /// Initial gas pressure p_g0 [Pa].
     pub pg0: f64,
     /// Henry's law constant H [mol N⁻¹ m⁻¹].
+    #[serde(rename = "H")]
     pub henry: f64,
     /// Temperature T [K].
+    #[serde(rename = "T")]
     pub temperature: f64,
     /// Gas constant R [J mol⁻¹ K⁻¹] (the paper uses 8.3).
+    #[serde(rename = "R")]
     pub gas_constant: f64,
 }
 
@@ -153,17 +204,57 @@ impl Physical {
     pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
         let f = |name: &str| format!("{prefix}.{name}");
         let pos = "a finite number > 0";
-        require(&f("G"), self.g, self.g >= 0.0 && self.g.is_finite(), "a finite number >= 0")?;
+        require(
+            &f("G"),
+            self.g,
+            self.g >= 0.0 && self.g.is_finite(),
+            "a finite number >= 0",
+        )?;
         require(&f("tau"), self.tau, self.tau > 0.0 && self.tau.is_finite(), pos)?;
-        require(&f("mu"), self.mu, self.mu > 0.0 && self.mu.is_finite(), "a finite number > 0 (the models need solvent viscosity)")?;
-        require(&f("D"), self.diffusivity, self.diffusivity > 0.0, "a number > 0, or inf")?;
+        require(
+            &f("mu"),
+            self.mu,
+            self.mu > 0.0 && self.mu.is_finite(),
+            "a finite number > 0 (the models need solvent viscosity)",
+        )?;
+        require(
+            &f("D"),
+            self.diffusivity,
+            self.diffusivity > 0.0,
+            "a number > 0, or inf",
+        )?;
         require(&f("R0"), self.r0, self.r0 > 0.0 && self.r0.is_finite(), pos)?;
-        require(&f("S"), self.surface_tension, self.surface_tension >= 0.0 && self.surface_tension.is_finite(), "a finite number >= 0")?;
+        require(
+            &f("S"),
+            self.surface_tension,
+            self.surface_tension >= 0.0 && self.surface_tension.is_finite(),
+            "a finite number >= 0",
+        )?;
         require(&f("pa"), self.pa, self.pa > 0.0 && self.pa.is_finite(), pos)?;
-        require(&f("pg0"), self.pg0, self.pg0 > self.pa && self.pg0.is_finite(), "a finite pressure above pa")?;
-        require(&f("H"), self.henry, self.henry >= 0.0 && self.henry.is_finite(), "a finite number >= 0")?;
-        require(&f("T"), self.temperature, self.temperature > 0.0 && self.temperature.is_finite(), pos)?;
-        require(&f("R"), self.gas_constant, self.gas_constant > 0.0 && self.gas_constant.is_finite(), pos)?;
+        require(
+            &f("pg0"),
+            self.pg0,
+            self.pg0 > self.pa && self.pg0.is_finite(),
+            "a finite pressure above pa",
+        )?;
+        require(
+            &f("H"),
+            self.henry,
+            self.henry >= 0.0 && self.henry.is_finite(),
+            "a finite number >= 0",
+        )?;
+        require(
+            &f("T"),
+            self.temperature,
+            self.temperature > 0.0 && self.temperature.is_finite(),
+            pos,
+        )?;
+        require(
+            &f("R"),
+            self.gas_constant,
+            self.gas_constant > 0.0 && self.gas_constant.is_finite(),
+            pos,
+        )?;
         Ok(())
     }
 
@@ -192,7 +283,12 @@ impl Physical {
 
     /// Scales to turn dimensionless results back into physical ones.
     pub fn scales(&self) -> Scales {
-        Scales { time: self.tau, length: self.r0, pressure: self.pg0 - self.pa, ambient: self.pa }
+        Scales {
+            time: self.tau,
+            length: self.r0,
+            pressure: self.pg0 - self.pa,
+            ambient: self.pa,
+        }
     }
 }
 
@@ -217,7 +313,10 @@ mod tests {
     #[test]
     fn table2_gives_table1() {
         // Table 2 with G = 0, μ = 1e5: De = 9e5·1/1e5 = 9, β = 0, Φ = 8.3·370·10.5e-5 ≈ 0.3225.
-        let p = Physical { diffusivity: 10e-12, ..Physical::default() };
+        let p = Physical {
+            diffusivity: 10e-12,
+            ..Physical::default()
+        };
         let d = p.to_dimensionless();
         assert!((d.de - 9.0).abs() < 1e-12);
         assert_eq!(d.beta, 0.0);
@@ -234,13 +333,22 @@ mod tests {
 
     #[test]
     fn validation_names_field_and_range() {
-        let d = Dimensionless { beta: 1.0, ..Dimensionless::default() };
+        let d = Dimensionless {
+            beta: 1.0,
+            ..Dimensionless::default()
+        };
         let e = d.validate("fluid").unwrap_err();
         assert_eq!(e.field, "fluid.beta");
         assert!(e.to_string().contains("0 <= beta < 1"));
-        let d = Dimensionless { de: f64::NAN, ..Dimensionless::default() };
+        let d = Dimensionless {
+            de: f64::NAN,
+            ..Dimensionless::default()
+        };
         assert_eq!(d.validate("fluid").unwrap_err().field, "fluid.De");
-        let p = Physical { pg0: 0.5e5, ..Physical::default() };
+        let p = Physical {
+            pg0: 0.5e5,
+            ..Physical::default()
+        };
         assert_eq!(p.validate("physical").unwrap_err().field, "physical.pg0");
     }
 }

@@ -27,14 +27,33 @@ pub fn validate(c: &CirclesCase) -> Result<(), ParamError> {
         ));
     }
     if c.weights.len() != n {
-        return Err(ParamError::new("bubbles.weights", format!("{:?}", c.weights), format!("one weight per bubble ({n})")));
+        return Err(ParamError::new(
+            "bubbles.weights",
+            format!("{:?}", c.weights),
+            format!("one weight per bubble ({n})"),
+        ));
     }
     for i in 0..n {
-        require(&format!("bubbles.areas[{i}]"), c.areas[i], c.areas[i] > 0.0 && c.areas[i].is_finite(), "a finite area > 0")?;
+        require(
+            &format!("bubbles.areas[{i}]"),
+            c.areas[i],
+            c.areas[i] > 0.0 && c.areas[i].is_finite(),
+            "a finite area > 0",
+        )?;
         let x = c.fluid_areas[i];
-        require(&format!("bubbles.fluid_areas[{i}]"), x, x > 0.0 && x.is_finite(), "a finite area > 0")?;
+        require(
+            &format!("bubbles.fluid_areas[{i}]"),
+            x,
+            x > 0.0 && x.is_finite(),
+            "a finite area > 0",
+        )?;
         let w = c.weights[i];
-        require(&format!("bubbles.weights[{i}]"), w, w > 0.0 && w.is_finite(), "a finite weight > 0")?;
+        require(
+            &format!("bubbles.weights[{i}]"),
+            w,
+            w > 0.0 && w.is_finite(),
+            "a finite weight > 0",
+        )?;
     }
     Ok(())
 }
@@ -65,6 +84,13 @@ pub fn run(c: &CirclesCase, numerics: &Numerics, observer: &mut dyn Observer) ->
             grid: LagrangianGrid::new(numerics.cells, a0 * numerics.cluster, x, false),
         })
         .collect();
-    let supply = GasSupply::Instant { total: total_gas(c), reservoir: reservoir(c) };
-    integrate(RadialSystem::new(c.fluid, cells, c.weights.clone(), supply), numerics, observer)
+    let supply = GasSupply::Instant {
+        total: total_gas(c),
+        reservoir: reservoir(c),
+    };
+    integrate(
+        RadialSystem::new(c.fluid, cells, c.weights.clone(), supply),
+        numerics,
+        observer,
+    )
 }

@@ -17,7 +17,8 @@ pub fn spheres_newtonian_time(v: f64, v0: f64, reservoir: f64, fluid: &Dimension
     let ra = fluid.pa_over_pg0;
     let y = fluid.phi * reservoir;
     let v_inf = gas.final_size(gas.equilibrium_total(1.0, v0, reservoir), reservoir);
-    4.0 * (1.0 - ra) / (3.0 * fluid.de * ra * v_inf) * (y * (v / v0).ln() - (v_inf + y) * ((v_inf - v) / (v_inf - v0)).ln())
+    4.0 * (1.0 - ra) / (3.0 * fluid.de * ra * v_inf)
+        * (y * (v / v0).ln() - (v_inf + y) * ((v_inf - v) / (v_inf - v0)).ln())
 }
 
 /// Newtonian circles with Γ = ∞ in annuli of fluid area X_i: with
@@ -45,9 +46,19 @@ pub fn circles_newtonian_final(areas: &[f64], fluid_areas: &[f64], weights: &[f6
     let bubbles: f64 = areas.iter().zip(weights).map(|(a, w)| a * w).sum();
     let reservoir: f64 = fluid_areas.iter().zip(weights).map(|(x, w)| x * w).sum();
     let target = gas.final_size(gas.equilibrium_total(1.0, bubbles, reservoir), reservoir);
-    let total = |tau: f64| circles_newtonian_areas(tau, areas, fluid_areas).iter().zip(weights).map(|(a, w)| a * w).sum::<f64>();
+    let total = |tau: f64| {
+        circles_newtonian_areas(tau, areas, fluid_areas)
+            .iter()
+            .zip(weights)
+            .map(|(a, w)| a * w)
+            .sum::<f64>()
+    };
     // τ′ is bounded by the first bubble to fill its annulus: K_i e^{τ′} < 1.
-    let tau_max = areas.iter().zip(fluid_areas).map(|(&a0, &x)| ((x + a0) / a0).ln()).fold(f64::INFINITY, f64::min);
+    let tau_max = areas
+        .iter()
+        .zip(fluid_areas)
+        .map(|(&a0, &x)| ((x + a0) / a0).ln())
+        .fold(f64::INFINITY, f64::min);
     let (mut lo, mut hi) = (0.0, tau_max);
     for _ in 0..200 {
         let mid = 0.5 * (lo + hi);

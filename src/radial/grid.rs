@@ -27,10 +27,20 @@ impl LagrangianGrid {
         let eta_max = (extent / scale).ln_1p();
         let d = eta_max / cells as f64;
         let faces: Vec<f64> = (0..=cells)
-            .map(|i| if i == cells { extent } else { scale * (d * i as f64).exp_m1() })
+            .map(|i| {
+                if i == cells {
+                    extent
+                } else {
+                    scale * (d * i as f64).exp_m1()
+                }
+            })
             .collect();
         let centres = (0..cells).map(|i| scale * (d * (i as f64 + 0.5)).exp_m1()).collect();
-        Self { faces, centres, unbounded }
+        Self {
+            faces,
+            centres,
+            unbounded,
+        }
     }
 
     /// Number of cells.

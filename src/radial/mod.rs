@@ -119,11 +119,36 @@ impl Numerics {
         if self.cells < 4 || self.cells > 100_000 {
             return Err(ParamError::new(f("cells"), self.cells, "an integer from 4 to 100000"));
         }
-        require(&f("rtol"), self.rtol, self.rtol > 1e-14 && self.rtol < 1.0, "a number in (1e-14, 1)")?;
-        require(&f("atol"), self.atol, self.atol > 0.0 && self.atol < 1.0, "a number in (0, 1)")?;
-        require(&f("t_end"), self.t_end, self.t_end > 0.0 && self.t_end.is_finite(), "a finite time > 0")?;
-        require(&f("far_field"), self.far_field, self.far_field >= 10.0 && self.far_field.is_finite(), "a finite number >= 10")?;
-        require(&f("cluster"), self.cluster, self.cluster > 0.0 && self.cluster <= 1.0, "a number in (0, 1]")?;
+        require(
+            &f("rtol"),
+            self.rtol,
+            self.rtol > 1e-14 && self.rtol < 1.0,
+            "a number in (1e-14, 1)",
+        )?;
+        require(
+            &f("atol"),
+            self.atol,
+            self.atol > 0.0 && self.atol < 1.0,
+            "a number in (0, 1)",
+        )?;
+        require(
+            &f("t_end"),
+            self.t_end,
+            self.t_end > 0.0 && self.t_end.is_finite(),
+            "a finite time > 0",
+        )?;
+        require(
+            &f("far_field"),
+            self.far_field,
+            self.far_field >= 10.0 && self.far_field.is_finite(),
+            "a finite number >= 10",
+        )?;
+        require(
+            &f("cluster"),
+            self.cluster,
+            self.cluster > 0.0 && self.cluster <= 1.0,
+            "a number in (0, 1]",
+        )?;
         if self.max_steps == 0 {
             return Err(ParamError::new(f("max_steps"), 0, "an integer >= 1"));
         }
@@ -139,7 +164,12 @@ impl Numerics {
             )?,
             Sampling::Times { times } => {
                 for &t in times {
-                    require(&f("sampling.times"), t, t >= 0.0 && t <= self.t_end, "times in [0, t_end]")?;
+                    require(
+                        &f("sampling.times"),
+                        t,
+                        t >= 0.0 && t <= self.t_end,
+                        "times in [0, t_end]",
+                    )?;
                 }
             }
             _ => {}

@@ -15,9 +15,24 @@ use crate::physics::params::{ParamError, require};
 /// Validate a case.
 pub fn validate(c: &ShellCase) -> Result<(), ParamError> {
     c.fluid.validate("fluid")?;
-    require("fluid.N", c.fluid.n, c.fluid.n.is_finite(), "a finite diffusivity for the shell model (use spheres/circles for N = inf)")?;
-    require("bubbles.radius", c.radius, c.radius > 0.0 && c.radius.is_finite(), "a finite radius > 0")?;
-    require("bubbles.fluid_size", c.fluid_size, c.fluid_size > 0.0 && c.fluid_size.is_finite(), "a finite fluid size > 0")?;
+    require(
+        "fluid.N",
+        c.fluid.n,
+        c.fluid.n.is_finite(),
+        "a finite diffusivity for the shell model (use spheres/circles for N = inf)",
+    )?;
+    require(
+        "bubbles.radius",
+        c.radius,
+        c.radius > 0.0 && c.radius.is_finite(),
+        "a finite radius > 0",
+    )?;
+    require(
+        "bubbles.fluid_size",
+        c.fluid_size,
+        c.fluid_size > 0.0 && c.fluid_size.is_finite(),
+        "a finite fluid size > 0",
+    )?;
     Ok(())
 }
 

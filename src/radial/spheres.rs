@@ -20,11 +20,26 @@ pub fn validate(c: &SpheresCase) -> Result<(), ParamError> {
         return Err(ParamError::new("bubbles.volumes", "[]", "at least one bubble"));
     }
     for (i, &v) in c.volumes.iter().enumerate() {
-        require(&format!("bubbles.volumes[{i}]"), v, v > 0.0 && v.is_finite(), "a finite volume > 0")?;
+        require(
+            &format!("bubbles.volumes[{i}]"),
+            v,
+            v > 0.0 && v.is_finite(),
+            "a finite volume > 0",
+        )?;
     }
-    require("bubbles.reservoir", c.reservoir, c.reservoir >= 0.0 && c.reservoir.is_finite(), "a finite fluid volume >= 0")?;
+    require(
+        "bubbles.reservoir",
+        c.reservoir,
+        c.reservoir >= 0.0 && c.reservoir.is_finite(),
+        "a finite fluid volume >= 0",
+    )?;
     if let Some(x) = c.elastic_extent {
-        require("bubbles.elastic_extent", x, x > 0.0 && x.is_finite(), "a finite fluid volume > 0, or absent for unbounded fluid")?;
+        require(
+            "bubbles.elastic_extent",
+            x,
+            x > 0.0 && x.is_finite(),
+            "a finite fluid volume > 0, or absent for unbounded fluid",
+        )?;
     }
     Ok(())
 }
@@ -41,7 +56,9 @@ pub(crate) fn system(c: &SpheresCase, numerics: &Numerics) -> RadialSystem {
     let total = total_gas(c);
     // The largest relative expansion any bubble can reach: all the gas out of
     // solution at P_g = 0, in the smallest bubble.
-    let s_max = gas.final_size(total, c.reservoir).max(c.volumes.iter().cloned().fold(0.0, f64::max));
+    let s_max = gas
+        .final_size(total, c.reservoir)
+        .max(c.volumes.iter().cloned().fold(0.0, f64::max));
     let s_min = c.volumes.iter().cloned().fold(f64::INFINITY, f64::min);
     let expansion = s_max / s_min;
     // Each grid is the same in the scaled coordinate x/s₀: with Γ = ∞ the
@@ -62,7 +79,15 @@ pub(crate) fn system(c: &SpheresCase, numerics: &Numerics) -> RadialSystem {
             }
         })
         .collect();
-    RadialSystem::new(c.fluid, cells, vec![1.0; c.volumes.len()], GasSupply::Instant { total, reservoir: c.reservoir })
+    RadialSystem::new(
+        c.fluid,
+        cells,
+        vec![1.0; c.volumes.len()],
+        GasSupply::Instant {
+            total,
+            reservoir: c.reservoir,
+        },
+    )
 }
 
 /// Run a case.

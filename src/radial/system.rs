@@ -57,7 +57,15 @@ impl RadialSystem {
         let m = cells[0].grid.len();
         assert!(cells.iter().all(|c| c.grid.len() == m));
         let alive = vec![true; cells.len()];
-        Self { fluid, gas: GasLaw::new(fluid.pa_over_pg0, fluid.phi), cells, weights, alive, supply, m }
+        Self {
+            fluid,
+            gas: GasLaw::new(fluid.pa_over_pg0, fluid.phi),
+            cells,
+            weights,
+            alive,
+            supply,
+            m,
+        }
     }
 
     fn bubbles(&self) -> usize {
@@ -170,7 +178,12 @@ impl RadialSystem {
 
 impl StructuredSystem for RadialSystem {
     fn len(&self) -> usize {
-        self.gas_index() + if self.supply == GasSupply::Diffusive { 1 + self.m } else { 0 }
+        self.gas_index()
+            + if self.supply == GasSupply::Diffusive {
+                1 + self.m
+            } else {
+                0
+            }
     }
 
     fn couplings_len(&self) -> usize {
@@ -187,7 +200,11 @@ impl StructuredSystem for RadialSystem {
         for k in 0..n {
             g[n + k] = if self.alive[k] {
                 let s = g[k];
-                let integral = if self.fluid.beta > 0.0 { self.stretch_integral(y, k, s, |_, _| {}) } else { 0.0 };
+                let integral = if self.fluid.beta > 0.0 {
+                    self.stretch_integral(y, k, s, |_, _| {})
+                } else {
+                    0.0
+                };
                 self.cells[k].relative_growth_rate(s, pg, integral, &self.fluid)
             } else {
                 0.0
@@ -203,7 +220,11 @@ impl StructuredSystem for RadialSystem {
             let cell = &self.cells[k];
             for (j, &x) in cell.grid.centres.iter().enumerate() {
                 let i = self.stretch_index(k, j);
-                let (l_rr, l_tt) = if self.alive[k] { cell.stretch_rates(s, sigma * s, x) } else { (0.0, 0.0) };
+                let (l_rr, l_tt) = if self.alive[k] {
+                    cell.stretch_rates(s, sigma * s, x)
+                } else {
+                    (0.0, 0.0)
+                };
                 dy[i] = principal_log_rate(y[i], l_rr);
                 dy[i + 1] = principal_log_rate(y[i + 1], l_tt);
             }
@@ -270,11 +291,17 @@ impl StructuredSystem for RadialSystem {
             // Conductances G_i of face i (G_0 at the bubble) and their s-derivatives.
             let conductance = |i: usize| -> (f64, f64) {
                 if i == 0 {
-                    (nd * dim.diffusion_kernel(s) / grid.centres[0], nd * dim.diffusion_kernel_derivative(s) / grid.centres[0])
+                    (
+                        nd * dim.diffusion_kernel(s) / grid.centres[0],
+                        nd * dim.diffusion_kernel_derivative(s) / grid.centres[0],
+                    )
                 } else if i < m {
                     let h = grid.centres[i] - grid.centres[i - 1];
                     let x = s + grid.faces[i];
-                    (nd * dim.diffusion_kernel(x) / h, nd * dim.diffusion_kernel_derivative(x) / h)
+                    (
+                        nd * dim.diffusion_kernel(x) / h,
+                        nd * dim.diffusion_kernel_derivative(x) / h,
+                    )
                 } else {
                     (0.0, 0.0)
                 }
@@ -429,7 +456,10 @@ pub(crate) fn integrate(
     let mut it = match Integrator::new(&sys, 0.0, &y0, opts) {
         Ok(it) => Some(it),
         Err(e) => {
-            status = RunStatus::Failed { t: 0.0, message: e.to_string() };
+            status = RunStatus::Failed {
+                t: 0.0,
+                message: e.to_string(),
+            };
             None
         }
     };
@@ -441,7 +471,10 @@ pub(crate) fn integrate(
             break;
         }
         if let Err(e) = integ.step(&sys, numerics.t_end) {
-            status = RunStatus::Failed { t: integ.t(), message: e.to_string() };
+            status = RunStatus::Failed {
+                t: integ.t(),
+                message: e.to_string(),
+            };
             break;
         }
         let t = integ.t();
@@ -457,7 +490,7 @@ pub(crate) fn integrate(
         let err = ((sys.gas_total(&y) - total0) / total0).abs();
         gas_error = gas_error.max(err);
         min_eig = min_eig.min(sys.min_eigenvalue(&y));
-        if !(err <= gas_tolerance) {
+        if err.is_nan() || err > gas_tolerance {
             status = RunStatus::Failed {
                 t,
                 message: format!("gas conservation violated: relative error {err:e} exceeds {gas_tolerance:e}"),
@@ -485,7 +518,10 @@ pub(crate) fn integrate(
                 break;
             }
             if let Err(e) = integ.reset(&sys, &y) {
-                status = RunStatus::Failed { t, message: e.to_string() };
+                status = RunStatus::Failed {
+                    t,
+                    message: e.to_string(),
+                };
                 break;
             }
         }
@@ -524,18 +560,35 @@ mod tests {
 
     fn cell(dim: Dimension, s0: f64, fluid: Option<f64>, m: usize) -> RadialCell {
         let extent = fluid.unwrap_or(1e4 * 50.0);
-        RadialCell { dimension: dim, initial_size: s0, fluid, grid: LagrangianGrid::new(m, s0, extent, fluid.is_none()) }
+        RadialCell {
+            dimension: dim,
+            initial_size: s0,
+            fluid,
+            grid: LagrangianGrid::new(m, s0, extent, fluid.is_none()),
+        }
     }
 
     #[test]
     fn analytic_local_jacobian_matches_differences() {
-        let fluid = Dimensionless { beta: 0.7, de: 2.0, gamma: 5.0, n: 0.5, ..Dimensionless::default() };
+        let fluid = Dimensionless {
+            beta: 0.7,
+            de: 2.0,
+            gamma: 5.0,
+            n: 0.5,
+            ..Dimensionless::default()
+        };
         for dim in [Dimension::Sphere, Dimension::Circle] {
             for diffusive in [false, true] {
                 let (cells, supply) = if diffusive {
                     (vec![cell(dim, 1.0, Some(20.0), 7)], GasSupply::Diffusive)
                 } else {
-                    (vec![cell(dim, 1.0, None, 7), cell(dim, 0.3, None, 7)], GasSupply::Instant { total: 4.5, reservoir: 10.0 })
+                    (
+                        vec![cell(dim, 1.0, None, 7), cell(dim, 0.3, None, 7)],
+                        GasSupply::Instant {
+                            total: 4.5,
+                            reservoir: 10.0,
+                        },
+                    )
                 };
                 let nb = cells.len();
                 let sys = RadialSystem::new(fluid, cells, vec![1.0; nb], supply);
@@ -553,9 +606,24 @@ mod tests {
                 crate::ode::finite_difference_local_jacobian(&sys, &y, &g, &f, &mut t2, &mut u2);
                 let close = |a: f64, b: f64| (a - b).abs() < 1e-5 * (1.0 + b.abs());
                 for i in 0..n {
-                    assert!(close(t1.diag[i], t2.diag[i]), "{dim:?} {diffusive} diag {i}: {} vs {}", t1.diag[i], t2.diag[i]);
-                    assert!(i == 0 || close(t1.lower[i], t2.lower[i]), "lower {i}: {} vs {}", t1.lower[i], t2.lower[i]);
-                    assert!(i + 1 == n || close(t1.upper[i], t2.upper[i]), "upper {i}: {} vs {}", t1.upper[i], t2.upper[i]);
+                    assert!(
+                        close(t1.diag[i], t2.diag[i]),
+                        "{dim:?} {diffusive} diag {i}: {} vs {}",
+                        t1.diag[i],
+                        t2.diag[i]
+                    );
+                    assert!(
+                        i == 0 || close(t1.lower[i], t2.lower[i]),
+                        "lower {i}: {} vs {}",
+                        t1.lower[i],
+                        t2.lower[i]
+                    );
+                    assert!(
+                        i + 1 == n || close(t1.upper[i], t2.upper[i]),
+                        "upper {i}: {} vs {}",
+                        t1.upper[i],
+                        t2.upper[i]
+                    );
                 }
                 for (q, (a, b)) in u1.iter().zip(&u2).enumerate() {
                     assert!(close(*a, *b), "{dim:?} {diffusive} U[{}][{}]: {a} vs {b}", q / n, q % n);
@@ -566,14 +634,25 @@ mod tests {
 
     #[test]
     fn analytic_coupling_gradient_matches_differences() {
-        let fluid = Dimensionless { beta: 0.7, de: 2.0, gamma: 5.0, ..Dimensionless::default() };
+        let fluid = Dimensionless {
+            beta: 0.7,
+            de: 2.0,
+            gamma: 5.0,
+            ..Dimensionless::default()
+        };
         for diffusive in [false, true] {
             let (cells, supply) = if diffusive {
                 (vec![cell(Dimension::Sphere, 1.0, Some(20.0), 8)], GasSupply::Diffusive)
             } else {
                 (
-                    vec![cell(Dimension::Sphere, 1.0, None, 8), cell(Dimension::Sphere, 0.3, None, 8)],
-                    GasSupply::Instant { total: 1.3 + 0.32 * 10.0, reservoir: 10.0 },
+                    vec![
+                        cell(Dimension::Sphere, 1.0, None, 8),
+                        cell(Dimension::Sphere, 0.3, None, 8),
+                    ],
+                    GasSupply::Instant {
+                        total: 1.3 + 0.32 * 10.0,
+                        reservoir: 10.0,
+                    },
                 )
             };
             let nb = cells.len();

@@ -1,0 +1,864 @@
+//! The files of one run, in its output directory.
+//!
+//! * `timeseries.csv` — header `t,<columns>`, then one row per sample, written
+//!   and flushed as the samples arrive ([`CsvObserver`]), so that a run that
+//!   stops early keeps everything computed. Numbers are written in the shortest
+//!   form that reads back to the same `f64` ([`format_f64`]); non-finite values
+//!   are `inf`, `-inf` and `nan`.
+//! * `summary.json` — the inputs as understood (the case, numerics, dimensionless
+//!   groups, physical inputs and conversion scales when given), the outcome
+//!   (final state, invariants, events, solver statistics, status), the wall time,
+//!   the foamgrowth version and the command line ([`Summary`]). Non-finite
+//!   numbers are written as the strings `"inf"`, `"-inf"` and `"nan"`, so the
+//!   file is always valid JSON ([`JsonSafe`]).
+//!
+//! [`run_to_dir`] runs a case and writes both files.
+
+use crate::io::case::{CaseFile, PhysicalInput, PlotSpec, group_entries, model_name, physical_entries};
+use crate::model::{Collect, Observer, RunOutcome, RunStatus, Tee};
+use crate::physics::geometry::HexCell;
+use crate::physics::params::Scales;
+use crate::radial::{Case, ModelError, Numerics};
+use serde::ser::{self, Serialize, SerializeMap, Serializer};
+use std::fs::File;
+use std::io::Write;
+use std::panic::{AssertUnwindSafe, catch_unwind};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Name of the time-series file in a run's directory.
+pub const TIMESERIES_FILE: &str = "timeseries.csv";
+/// Name of the summary file in a run's directory.
+pub const SUMMARY_FILE: &str = "summary.json";
+
+/// The shortest decimal form of `x` that parses back to the same `f64`: plain
+/// notation for moderate magnitudes, `1.5e-7` style otherwise, and `inf`,
+/// `-inf`, `nan` for non-finite values.
+pub fn format_f64(x: f64) -> String {
+    if x.is_nan() {
+        "nan".into()
+    } else if x.is_infinite() {
+        if x > 0.0 { "inf".into() } else { "-inf".into() }
+    } else if x == 0.0 || (1e-4..1e15).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// An [`Observer`] that writes the time series as CSV, flushing every row.
+pub struct CsvObserver<W: Write> {
+    out: csv::Writer<W>,
+    columns: usize,
+}
+
+impl CsvObserver<File> {
+    /// Create (or truncate) the file at `path`.
+    pub fn create(path: &Path) -> std::io::Result<Self> {
+        Ok(Self::new(File::create(path)?))
+    }
+}
+
+impl<W: Write> CsvObserver<W> {
+    /// Write to `w`.
+    pub fn new(w: W) -> Self {
+        Self {
+            out: csv::WriterBuilder::new().flexible(false).from_writer(w),
+            columns: 0,
+        }
+    }
+
+    /// Flush and return the underlying writer.
+    pub fn into_inner(self) -> std::io::Result<W> {
+        self.out.into_inner().map_err(|e| std::io::Error::other(e.to_string()))
+    }
+}
+
+fn csv_err(e: csv::Error) -> std::io::Error {
+    match e.into_kind() {
+        csv::ErrorKind::Io(e) => e,
+        k => std::io::Error::other(format!("{k:?}")),
+    }
+}
+
+impl<W: Write> Observer for CsvObserver<W> {
+    fn start(&mut self, columns: &[String]) -> std::io::Result<()> {
+        self.columns = columns.len();
+        let header = std::iter::once("t").chain(columns.iter().map(String::as_str));
+        self.out.write_record(header).map_err(csv_err)?;
+        self.out.flush()
+    }
+
+    fn sample(&mut self, t: f64, values: &[f64]) -> std::io::Result<()> {
+        if values.len() != self.columns {
+            return Err(std::io::Error::other(format!(
+                "time series row at t = {t} has {} values for {} columns",
+                values.len(),
+                self.columns
+            )));
+        }
+        let row = std::iter::once(t).chain(values.iter().copied()).map(format_f64);
+        self.out.write_record(row).map_err(csv_err)?;
+        self.out.flush()
+    }
+}
+
+// ---------------------------------------------------------------------------
+// JSON with non-finite numbers.
+
+/// Serializes the wrapped value with non-finite floats replaced by the strings
+/// `"inf"`, `"-inf"` and `"nan"` (plain serde_json would write `null`).
+pub struct JsonSafe<'a, T: ?Sized>(pub &'a T);
+
+impl<T: Serialize + ?Sized> Serialize for JsonSafe<'_, T> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        self.0.serialize(NonFinite(s))
+    }
+}
+
+/// `value` as pretty-printed JSON, non-finite numbers as strings.
+pub fn to_json_pretty<T: Serialize + ?Sized>(value: &T) -> serde_json::Result<String> {
+    serde_json::to_string_pretty(&JsonSafe(value))
+}
+
+/// Write `value` to `path` as pretty-printed JSON, non-finite numbers as strings.
+pub fn write_json<T: Serialize + ?Sized>(path: &Path, value: &T) -> std::io::Result<()> {
+    let mut text = to_json_pretty(value).map_err(std::io::Error::other)?;
+    text.push('\n');
+    std::fs::write(path, text)
+}
+
+fn non_finite(v: f64) -> &'static str {
+    if v.is_nan() {
+        "nan"
+    } else if v > 0.0 {
+        "inf"
+    } else {
+        "-inf"
+    }
+}
+
+/// A serializer adaptor: forwards everything, floats that are not finite as strings.
+struct NonFinite<S>(S);
+
+impl<S: Serializer> Serializer for NonFinite<S> {
+    type Ok = S::Ok;
+    type Error = S::Error;
+    type SerializeSeq = NonFinite<S::SerializeSeq>;
+    type SerializeTuple = NonFinite<S::SerializeTuple>;
+    type SerializeTupleStruct = NonFinite<S::SerializeTupleStruct>;
+    type SerializeTupleVariant = NonFinite<S::SerializeTupleVariant>;
+    type SerializeMap = NonFinite<S::SerializeMap>;
+    type SerializeStruct = NonFinite<S::SerializeStruct>;
+    type SerializeStructVariant = NonFinite<S::SerializeStructVariant>;
+
+    fn serialize_bool(self, v: bool) -> Result<S::Ok, S::Error> {
+        self.0.serialize_bool(v)
+    }
+    fn serialize_i8(self, v: i8) -> Result<S::Ok, S::Error> {
+        self.0.serialize_i8(v)
+    }
+    fn serialize_i16(self, v: i16) -> Result<S::Ok, S::Error> {
+        self.0.serialize_i16(v)
+    }
+    fn serialize_i32(self, v: i32) -> Result<S::Ok, S::Error> {
+        self.0.serialize_i32(v)
+    }
+    fn serialize_i64(self, v: i64) -> Result<S::Ok, S::Error> {
+        self.0.serialize_i64(v)
+    }
+    fn serialize_i128(self, v: i128) -> Result<S::Ok, S::Error> {
+        self.0.serialize_i128(v)
+    }
+    fn serialize_u8(self, v: u8) -> Result<S::Ok, S::Error> {
+        self.0.serialize_u8(v)
+    }
+    fn serialize_u16(self, v: u16) -> Result<S::Ok, S::Error> {
+        self.0.serialize_u16(v)
+    }
+    fn serialize_u32(self, v: u32) -> Result<S::Ok, S::Error> {
+        self.0.serialize_u32(v)
+    }
+    fn serialize_u64(self, v: u64) -> Result<S::Ok, S::Error> {
+        self.0.serialize_u64(v)
+    }
+    fn serialize_u128(self, v: u128) -> Result<S::Ok, S::Error> {
+        self.0.serialize_u128(v)
+    }
+    fn serialize_f32(self, v: f32) -> Result<S::Ok, S::Error> {
+        if v.is_finite() {
+            self.0.serialize_f32(v)
+        } else {
+            self.0.serialize_str(non_finite(v.into()))
+        }
+    }
+    fn serialize_f64(self, v: f64) -> Result<S::Ok, S::Error> {
+        if v.is_finite() {
+            self.0.serialize_f64(v)
+        } else {
+            self.0.serialize_str(non_finite(v))
+        }
+    }
+    fn serialize_char(self, v: char) -> Result<S::Ok, S::Error> {
+        self.0.serialize_char(v)
+    }
+    fn serialize_str(self, v: &str) -> Result<S::Ok, S::Error> {
+        self.0.serialize_str(v)
+    }
+    fn serialize_bytes(self, v: &[u8]) -> Result<S::Ok, S::Error> {
+        self.0.serialize_bytes(v)
+    }
+    fn serialize_none(self) -> Result<S::Ok, S::Error> {
+        self.0.serialize_none()
+    }
+    fn serialize_some<T: Serialize + ?Sized>(self, v: &T) -> Result<S::Ok, S::Error> {
+        self.0.serialize_some(&JsonSafe(v))
+    }
+    fn serialize_unit(self) -> Result<S::Ok, S::Error> {
+        self.0.serialize_unit()
+    }
+    fn serialize_unit_struct(self, name: &'static str) -> Result<S::Ok, S::Error> {
+        self.0.serialize_unit_struct(name)
+    }
+    fn serialize_unit_variant(self, name: &'static str, index: u32, variant: &'static str) -> Result<S::Ok, S::Error> {
+        self.0.serialize_unit_variant(name, index, variant)
+    }
+    fn serialize_newtype_struct<T: Serialize + ?Sized>(self, name: &'static str, v: &T) -> Result<S::Ok, S::Error> {
+        self.0.serialize_newtype_struct(name, &JsonSafe(v))
+    }
+    fn serialize_newtype_variant<T: Serialize + ?Sized>(
+        self,
+        name: &'static str,
+        index: u32,
+        variant: &'static str,
+        v: &T,
+    ) -> Result<S::Ok, S::Error> {
+        self.0.serialize_newtype_variant(name, index, variant, &JsonSafe(v))
+    }
+    fn serialize_seq(self, len: Option<usize>) -> Result<Self::SerializeSeq, S::Error> {
+        self.0.serialize_seq(len).map(NonFinite)
+    }
+    fn serialize_tuple(self, len: usize) -> Result<Self::SerializeTuple, S::Error> {
+        self.0.serialize_tuple(len).map(NonFinite)
+    }
+    fn serialize_tuple_struct(self, name: &'static str, len: usize) -> Result<Self::SerializeTupleStruct, S::Error> {
+        self.0.serialize_tuple_struct(name, len).map(NonFinite)
+    }
+    fn serialize_tuple_variant(
+        self,
+        name: &'static str,
+        index: u32,
+        variant: &'static str,
+        len: usize,
+    ) -> Result<Self::SerializeTupleVariant, S::Error> {
+        self.0.serialize_tuple_variant(name, index, variant, len).map(NonFinite)
+    }
+    fn serialize_map(self, len: Option<usize>) -> Result<Self::SerializeMap, S::Error> {
+        self.0.serialize_map(len).map(NonFinite)
+    }
+    fn serialize_struct(self, name: &'static str, len: usize) -> Result<Self::SerializeStruct, S::Error> {
+        self.0.serialize_struct(name, len).map(NonFinite)
+    }
+    fn serialize_struct_variant(
+        self,
+        name: &'static str,
+        index: u32,
+        variant: &'static str,
+        len: usize,
+    ) -> Result<Self::SerializeStructVariant, S::Error> {
+        self.0
+            .serialize_struct_variant(name, index, variant, len)
+            .map(NonFinite)
+    }
+    fn is_human_readable(&self) -> bool {
+        self.0.is_human_readable()
+    }
+}
+
+impl<S: ser::SerializeSeq> ser::SerializeSeq for NonFinite<S> {
+    type Ok = S::Ok;
+    type Error = S::Error;
+    fn serialize_element<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), S::Error> {
+        self.0.serialize_element(&JsonSafe(v))
+    }
+    fn end(self) -> Result<S::Ok, S::Error> {
+        self.0.end()
+    }
+}
+
+impl<S: ser::SerializeTuple> ser::SerializeTuple for NonFinite<S> {
+    type Ok = S::Ok;
+    type Error = S::Error;
+    fn serialize_element<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), S::Error> {
+        self.0.serialize_element(&JsonSafe(v))
+    }
+    fn end(self) -> Result<S::Ok, S::Error> {
+        self.0.end()
+    }
+}
+
+impl<S: ser::SerializeTupleStruct> ser::SerializeTupleStruct for NonFinite<S> {
+    type Ok = S::Ok;
+    type Error = S::Error;
+    fn serialize_field<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), S::Error> {
+        self.0.serialize_field(&JsonSafe(v))
+    }
+    fn end(self) -> Result<S::Ok, S::Error> {
+        self.0.end()
+    }
+}
+
+impl<S: ser::SerializeTupleVariant> ser::SerializeTupleVariant for NonFinite<S> {
+    type Ok = S::Ok;
+    type Error = S::Error;
+    fn serialize_field<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), S::Error> {
+        self.0.serialize_field(&JsonSafe(v))
+    }
+    fn end(self) -> Result<S::Ok, S::Error> {
+        self.0.end()
+    }
+}
+
+impl<S: ser::SerializeMap> ser::SerializeMap for NonFinite<S> {
+    type Ok = S::Ok;
+    type Error = S::Error;
+    fn serialize_key<T: Serialize + ?Sized>(&mut self, k: &T) -> Result<(), S::Error> {
+        self.0.serialize_key(&JsonSafe(k))
+    }
+    fn serialize_value<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), S::Error> {
+        self.0.serialize_value(&JsonSafe(v))
+    }
+    fn end(self) -> Result<S::Ok, S::Error> {
+        self.0.end()
+    }
+}
+
+impl<S: ser::SerializeStruct> ser::SerializeStruct for NonFinite<S> {
+    type Ok = S::Ok;
+    type Error = S::Error;
+    fn serialize_field<T: Serialize + ?Sized>(&mut self, key: &'static str, v: &T) -> Result<(), S::Error> {
+        self.0.serialize_field(key, &JsonSafe(v))
+    }
+    fn skip_field(&mut self, key: &'static str) -> Result<(), S::Error> {
+        self.0.skip_field(key)
+    }
+    fn end(self) -> Result<S::Ok, S::Error> {
+        self.0.end()
+    }
+}
+
+impl<S: ser::SerializeStructVariant> ser::SerializeStructVariant for NonFinite<S> {
+    type Ok = S::Ok;
+    type Error = S::Error;
+    fn serialize_field<T: Serialize + ?Sized>(&mut self, key: &'static str, v: &T) -> Result<(), S::Error> {
+        self.0.serialize_field(key, &JsonSafe(v))
+    }
+    fn skip_field(&mut self, key: &'static str) -> Result<(), S::Error> {
+        self.0.skip_field(key)
+    }
+    fn end(self) -> Result<S::Ok, S::Error> {
+        self.0.end()
+    }
+}
+
+// ---------------------------------------------------------------------------
+// Runs and their summaries.
+
+/// Which member of a sweep a run is.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MemberInfo {
+    /// Index in the sweep (from 0).
+    pub index: usize,
+    /// Label, e.g. `beta=0.8333_De=1.5`.
+    pub label: String,
+    /// The swept parameters (dotted paths) and their values for this member.
+    pub params: Vec<(String, toml::Value)>,
+}
+
+/// Where a run comes from, recorded in its summary.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RunContext<'a> {
+    /// The command line that started the program.
+    pub command_line: &'a [String],
+    /// The sweep member, if the run is one.
+    pub member: Option<&'a MemberInfo>,
+}
+
+/// Runs a case, streaming to the observer: [`model_runner`], or a fake in tests.
+pub type Runner<'a> = &'a (dyn Fn(&CaseFile, &mut dyn Observer) -> Result<RunOutcome, ModelError> + Sync);
+
+/// The real runner: [`Case::run`] with the case's numerics.
+pub fn model_runner(case: &CaseFile, observer: &mut dyn Observer) -> Result<RunOutcome, ModelError> {
+    case.case.run(&case.numerics, observer)
+}
+
+/// Why a run produced no outcome.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RunError {
+    /// The model returned an error.
+    #[error("{0}")]
+    Model(String),
+    /// The model panicked (a bug): the panic message.
+    #[error("panic: {0}")]
+    Panic(String),
+}
+
+/// The result of [`run_to_dir`].
+#[derive(Debug, Clone)]
+pub struct RunRecord {
+    /// The outcome, or why there is none.
+    pub outcome: Result<RunOutcome, RunError>,
+    /// Every sample delivered (also written to `timeseries.csv`).
+    pub series: Collect,
+    /// Wall-clock time of the run, seconds.
+    pub wall_time_s: f64,
+    /// The output directory.
+    pub dir: PathBuf,
+}
+
+impl RunRecord {
+    /// `completed`, `failed` (the model stopped early), `error` (no outcome) or `panic`.
+    pub fn status(&self) -> &'static str {
+        match &self.outcome {
+            Ok(o) => match o.status {
+                RunStatus::Completed => "completed",
+                RunStatus::Failed { .. } => "failed",
+            },
+            Err(RunError::Model(_)) => "error",
+            Err(RunError::Panic(_)) => "panic",
+        }
+    }
+
+    /// The diagnostic of a run that did not complete (empty otherwise).
+    pub fn message(&self) -> String {
+        match &self.outcome {
+            Ok(o) => match &o.status {
+                RunStatus::Completed => String::new(),
+                RunStatus::Failed { t, message } => format!("stopped at t = {t}: {message}"),
+            },
+            Err(e) => e.to_string(),
+        }
+    }
+
+    /// True when the run reached its final time.
+    pub fn completed(&self) -> bool {
+        self.status() == "completed"
+    }
+}
+
+/// Output that could not be written.
+#[derive(Debug, thiserror::Error)]
+#[error("writing `{}`: {source}", path.display())]
+pub struct OutputError {
+    /// The file or directory.
+    pub path: PathBuf,
+    /// The I/O error.
+    pub source: std::io::Error,
+}
+
+impl OutputError {
+    /// Attach `path` to an I/O error.
+    pub fn at(path: &Path) -> impl FnOnce(std::io::Error) -> OutputError + '_ {
+        move |source| OutputError {
+            path: path.to_path_buf(),
+            source,
+        }
+    }
+}
+
+/// Named numbers, serialized as a JSON object in order.
+#[derive(Debug, Clone)]
+pub struct Entries(pub Vec<(&'static str, f64)>);
+
+impl Serialize for Entries {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let mut m = s.serialize_map(Some(self.0.len()))?;
+        for (k, v) in &self.0 {
+            m.serialize_entry(k, v)?;
+        }
+        m.end()
+    }
+}
+
+/// Swept parameters, serialized as a JSON object in order.
+struct Params<'a>(&'a [(String, toml::Value)]);
+
+impl Serialize for Params<'_> {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let mut m = s.serialize_map(Some(self.0.len()))?;
+        for (k, v) in self.0 {
+            m.serialize_entry(k, v)?;
+        }
+        m.end()
+    }
+}
+
+/// The physical input of a summary.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct PhysicalSummary {
+    /// `[physical]` as understood, case-file names, SI units.
+    pub input: Entries,
+    /// The scales of the conversion.
+    pub scales: Scales,
+}
+
+impl From<&PhysicalInput> for PhysicalSummary {
+    fn from(p: &PhysicalInput) -> Self {
+        Self {
+            input: Entries(physical_entries(&p.input)),
+            scales: p.scales,
+        }
+    }
+}
+
+/// The inputs of a run as understood.
+#[derive(serde::Serialize)]
+pub struct InputSummary<'a> {
+    /// The model input.
+    pub case: &'a Case,
+    /// The numerics.
+    pub numerics: &'a Numerics,
+    /// The dimensionless groups, case-file names.
+    pub dimensionless: Entries,
+    /// The physical input and scales, when given.
+    pub physical: Option<PhysicalSummary>,
+    /// The hexagonal cell of a `circles` lattice case.
+    pub hex_cell: Option<&'a HexCell>,
+    /// The `[plot]` table.
+    pub plot: &'a PlotSpec,
+}
+
+/// A sweep member, as recorded in its summary.
+#[derive(serde::Serialize)]
+pub struct MemberSummary<'a> {
+    /// Index in the sweep.
+    pub index: usize,
+    /// Label.
+    pub label: &'a str,
+    /// Swept parameters and values.
+    #[serde(serialize_with = "ser_params")]
+    pub parameters: &'a [(String, toml::Value)],
+}
+
+fn ser_params<S: Serializer>(p: &&[(String, toml::Value)], s: S) -> Result<S::Ok, S::Error> {
+    Params(p).serialize(s)
+}
+
+/// The contents of `summary.json`.
+#[derive(serde::Serialize)]
+pub struct Summary<'a> {
+    /// Version of the crate that wrote the file.
+    pub foamgrowth_version: &'static str,
+    /// The command line.
+    pub command_line: &'a [String],
+    /// The case title.
+    pub title: Option<&'a str>,
+    /// Model name.
+    pub model: &'static str,
+    /// The sweep member, if the run is one.
+    pub sweep_member: Option<MemberSummary<'a>>,
+    /// The inputs as understood.
+    pub input: InputSummary<'a>,
+    /// See [`RunRecord::status`].
+    pub status: &'static str,
+    /// Diagnostic of a run that did not complete.
+    pub message: Option<String>,
+    /// The outcome, if the model returned one.
+    pub outcome: Option<&'a RunOutcome>,
+    /// Wall-clock time of the run, seconds.
+    pub wall_time_s: f64,
+}
+
+impl<'a> Summary<'a> {
+    /// The summary of `record`, a run of `case`.
+    pub fn new(case: &'a CaseFile, ctx: &RunContext<'a>, record: &'a RunRecord) -> Self {
+        let message = record.message();
+        Summary {
+            foamgrowth_version: env!("CARGO_PKG_VERSION"),
+            command_line: ctx.command_line,
+            title: case.title.as_deref(),
+            model: model_name(&case.case),
+            sweep_member: ctx.member.map(|m| MemberSummary {
+                index: m.index,
+                label: &m.label,
+                parameters: &m.params,
+            }),
+            input: InputSummary {
+                case: &case.case,
+                numerics: &case.numerics,
+                dimensionless: Entries(group_entries(&case.groups)),
+                physical: case.physical.as_ref().map(PhysicalSummary::from),
+                hex_cell: case.cell.as_ref(),
+                plot: &case.plot,
+            },
+            status: record.status(),
+            message: (!message.is_empty()).then_some(message),
+            outcome: record.outcome.as_ref().ok(),
+            wall_time_s: record.wall_time_s,
+        }
+    }
+}
+
+/// The message of a caught panic.
+pub fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
+    if let Some(s) = payload.downcast_ref::<&str>() {
+        (*s).to_string()
+    } else if let Some(s) = payload.downcast_ref::<String>() {
+        s.clone()
+    } else {
+        "(no message)".into()
+    }
+}
+
+/// Run `case` with `runner`, writing `dir/timeseries.csv` as samples arrive and
+/// `dir/summary.json` at the end; `extra` also receives the samples (e.g. a
+/// progress bar). A model error or panic is recorded in the summary and the
+/// returned record; only failures to write output are errors.
+pub fn run_to_dir(
+    case: &CaseFile,
+    dir: &Path,
+    ctx: &RunContext<'_>,
+    runner: Runner<'_>,
+    extra: Option<&mut dyn Observer>,
+) -> Result<RunRecord, OutputError> {
+    std::fs::create_dir_all(dir).map_err(OutputError::at(dir))?;
+    let csv_path = dir.join(TIMESERIES_FILE);
+    let mut csv = CsvObserver::create(&csv_path).map_err(OutputError::at(&csv_path))?;
+    let mut series = Collect::default();
+    let start = Instant::now();
+    let result = {
+        let mut observers: Vec<&mut dyn Observer> = vec![&mut csv, &mut series];
+        if let Some(e) = extra {
+            observers.push(e);
+        }
+        let mut tee = Tee(observers);
+        catch_unwind(AssertUnwindSafe(|| runner(case, &mut tee)))
+    };
+    let wall_time_s = start.elapsed().as_secs_f64();
+    let outcome = match result {
+        Ok(Ok(o)) => Ok(o),
+        Ok(Err(e)) => Err(RunError::Model(e.to_string())),
+        Err(p) => Err(RunError::Panic(panic_message(p.as_ref()))),
+    };
+    csv.into_inner().map_err(OutputError::at(&csv_path))?;
+    let record = RunRecord {
+        outcome,
+        series,
+        wall_time_s,
+        dir: dir.to_path_buf(),
+    };
+    let summary_path = dir.join(SUMMARY_FILE);
+    write_json(&summary_path, &Summary::new(case, ctx, &record)).map_err(OutputError::at(&summary_path))?;
+    Ok(record)
+}
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::model::{InvariantReport, ModelEvent, SolverStats};
+
+    /// A fresh empty directory under the system temp dir.
+    pub(crate) fn temp_dir(name: &str) -> PathBuf {
+        use std::sync::atomic::{AtomicUsize, Ordering};
+        static N: AtomicUsize = AtomicUsize::new(0);
+        let d = std::env::temp_dir().join(format!(
+            "foamgrowth-test-{}-{}-{name}",
+            std::process::id(),
+            N.fetch_add(1, Ordering::Relaxed)
+        ));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).expect("temp dir");
+        d
+    }
+
+    /// A fake model: two bubbles growing as 1 + t and 1 + t/2, pressure 1/(1+t).
+    pub(crate) fn fake_runner(case: &CaseFile, o: &mut dyn Observer) -> Result<RunOutcome, ModelError> {
+        let columns: Vec<String> = ["size_1", "size_2", "pg_1", "pg_2"]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        o.start(&columns)?;
+        let mut last = vec![];
+        let times = case.numerics.sampling.times(case.numerics.t_end);
+        for &t in &times {
+            last = vec![1.0 + t, 1.0 + t / 2.0, 1.0 / (1.0 + t), f64::INFINITY];
+            o.sample(t, &last)?;
+        }
+        Ok(RunOutcome {
+            size_label: "volume / (4π/3 R0³)".into(),
+            columns,
+            t_final: *times.last().unwrap_or(&0.0),
+            final_values: last,
+            invariants: vec![InvariantReport {
+                name: "gas_conservation".into(),
+                description: "relative change of total gas".into(),
+                max_abs: 1e-12,
+            }],
+            events: vec![ModelEvent {
+                t: 1.0,
+                what: "nothing".into(),
+            }],
+            solver: SolverStats {
+                steps: 10,
+                rejected: 1,
+                rhs_evaluations: 40,
+                jacobians: 10,
+            },
+            status: RunStatus::Completed,
+        })
+    }
+
+    #[test]
+    fn format_roundtrips() {
+        for x in [
+            0.0,
+            -0.0,
+            1.0,
+            0.1,
+            1.0 / 3.0,
+            1e-300,
+            2.5e-5,
+            1e15,
+            123456.789,
+            -7.25e22,
+            f64::MIN_POSITIVE,
+        ] {
+            let s = format_f64(x);
+            assert_eq!(s.parse::<f64>().unwrap(), x, "{s}");
+        }
+        assert_eq!(format_f64(0.5), "0.5");
+        assert_eq!(format_f64(1e-7), "1e-7");
+        assert_eq!(format_f64(f64::INFINITY), "inf");
+        assert_eq!(format_f64(f64::NEG_INFINITY), "-inf");
+        assert_eq!(format_f64(f64::NAN), "nan");
+    }
+
+    #[test]
+    fn csv_observer_writes_rows() {
+        let mut o = CsvObserver::new(Vec::new());
+        o.start(&["size_1".into(), "pg_1".into()]).unwrap();
+        o.sample(0.0, &[1.0, 0.25]).unwrap();
+        o.sample(1e-3, &[1.5, f64::INFINITY]).unwrap();
+        assert!(o.sample(2.0, &[1.0]).is_err());
+        let text = String::from_utf8(o.into_inner().unwrap()).unwrap();
+        assert_eq!(text, "t,size_1,pg_1\n0,1,0.25\n0.001,1.5,inf\n");
+    }
+
+    #[test]
+    fn csv_observer_flushes_each_row() {
+        let dir = temp_dir("csv");
+        let path = dir.join("t.csv");
+        let mut o = CsvObserver::create(&path).unwrap();
+        o.start(&["a".into()]).unwrap();
+        o.sample(0.5, &[2.0]).unwrap();
+        // Still open: everything so far is on disk.
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), "t,a\n0.5,2\n");
+    }
+
+    #[test]
+    fn json_with_non_finite_values() {
+        #[derive(serde::Serialize)]
+        struct S {
+            a: f64,
+            b: Vec<f64>,
+            c: Option<f64>,
+            d: (f32, f64),
+            e: std::collections::BTreeMap<String, f64>,
+        }
+        let mut e = std::collections::BTreeMap::new();
+        e.insert("x".to_string(), f64::NAN);
+        let s = S {
+            a: f64::INFINITY,
+            b: vec![1.5, f64::NEG_INFINITY],
+            c: Some(f64::NAN),
+            d: (f32::INFINITY, 2.0),
+            e,
+        };
+        let text = to_json_pretty(&s).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        assert_eq!(v["a"], "inf");
+        assert_eq!(v["b"][0], 1.5);
+        assert_eq!(v["b"][1], "-inf");
+        assert_eq!(v["c"], "nan");
+        assert_eq!(v["d"][0], "inf");
+        assert_eq!(v["e"]["x"], "nan");
+    }
+
+    #[test]
+    fn run_to_dir_writes_files() {
+        let dir = temp_dir("run");
+        let mut case = crate::io::parse_case(crate::io::DEFAULT_CASE).unwrap();
+        case.numerics.sampling = crate::radial::Sampling::Linear { n: 4 };
+        let cl = vec!["foamgrowth".to_string(), "run".to_string()];
+        let ctx = RunContext {
+            command_line: &cl,
+            member: None,
+        };
+        let mut extra = Collect::default();
+        let rec = run_to_dir(&case, &dir, &ctx, &fake_runner, Some(&mut extra)).unwrap();
+        assert_eq!(rec.status(), "completed");
+        assert_eq!(rec.series.t.len(), 5);
+        assert_eq!(extra.t.len(), 5);
+        let csv = std::fs::read_to_string(dir.join(TIMESERIES_FILE)).unwrap();
+        assert_eq!(csv.lines().count(), 6);
+        assert!(csv.starts_with("t,size_1,size_2,pg_1,pg_2\n0,1,1,1,inf\n"), "{csv}");
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join(SUMMARY_FILE)).unwrap()).unwrap();
+        assert_eq!(v["status"], "completed");
+        assert_eq!(v["model"], "spheres");
+        assert_eq!(v["command_line"][1], "run");
+        assert_eq!(v["foamgrowth_version"], env!("CARGO_PKG_VERSION"));
+        assert_eq!(v["input"]["dimensionless"]["De"], 1.5);
+        assert_eq!(v["input"]["dimensionless"]["N"], "inf");
+        assert_eq!(v["input"]["case"]["model"], "spheres");
+        assert_eq!(v["outcome"]["final_values"][3], "inf");
+        assert_eq!(v["outcome"]["invariants"][0]["name"], "gas_conservation");
+        assert!(v["wall_time_s"].as_f64().is_some());
+        assert!(v["input"]["physical"].is_null());
+    }
+
+    #[test]
+    fn run_to_dir_records_panics_and_errors() {
+        let dir = temp_dir("panic");
+        let case = crate::io::parse_case(crate::io::DEFAULT_CASE).unwrap();
+        let ctx = RunContext::default();
+        let panicking = |_: &CaseFile, o: &mut dyn Observer| -> Result<RunOutcome, ModelError> {
+            o.start(&["size_1".into()])?;
+            o.sample(0.0, &[1.0])?;
+            panic!("model bug")
+        };
+        let rec = run_to_dir(&case, &dir, &ctx, &panicking, None).unwrap();
+        assert_eq!(rec.status(), "panic");
+        assert_eq!(rec.message(), "panic: model bug");
+        assert_eq!(
+            std::fs::read_to_string(dir.join(TIMESERIES_FILE)).unwrap(),
+            "t,size_1\n0,1\n"
+        );
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join(SUMMARY_FILE)).unwrap()).unwrap();
+        assert_eq!(v["status"], "panic");
+        assert!(v["outcome"].is_null());
+
+        let failing = |_: &CaseFile, _: &mut dyn Observer| -> Result<RunOutcome, ModelError> {
+            Err(crate::physics::params::ParamError::new("bubbles.volumes", 3, "less").into())
+        };
+        let rec = run_to_dir(&case, &dir, &ctx, &failing, None).unwrap();
+        assert_eq!(rec.status(), "error");
+        assert!(rec.message().contains("bubbles.volumes"));
+    }
+
+    #[test]
+    fn summary_of_physical_input() {
+        let dir = temp_dir("phys");
+        let text = "model = \"spheres\"\n[physical]\nG = 1e5\n[bubbles]\nvolumes = [1]\nreservoir = 3\n";
+        let case = crate::io::parse_case(text).unwrap();
+        let rec = run_to_dir(&case, &dir, &RunContext::default(), &fake_runner, None).unwrap();
+        assert!(rec.completed());
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.join(SUMMARY_FILE)).unwrap()).unwrap();
+        assert_eq!(v["input"]["physical"]["input"]["G"], 1e5);
+        assert_eq!(v["input"]["physical"]["input"]["D"], "inf");
+        assert_eq!(v["input"]["physical"]["scales"]["time"], 1.0);
+        assert_eq!(v["input"]["dimensionless"]["beta"], 0.5);
+    }
+}

@@ -1,0 +1,287 @@
+//! Integration tests of the `foamgrowth` binary: `check` and `run` on case
+//! files in temporary directories.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const BIN: &str = env!("CARGO_BIN_EXE_foamgrowth");
+
+/// A fresh empty directory for one test.
+fn temp_dir(name: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join("cli-tests").join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).expect("create temp dir");
+    d
+}
+
+/// Run the binary in `dir` (without `CI`-dependent behaviour mattering: stderr is a pipe).
+fn foamgrowth(dir: &Path, args: &[&str]) -> Output {
+    Command::new(BIN)
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run foamgrowth")
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Write `text` to `dir/name` and return the file name.
+fn case(dir: &Path, name: &str, text: &str) -> String {
+    std::fs::write(dir.join(name), text).expect("write case");
+    name.to_string()
+}
+
+const SPHERES: &str = "model = \"spheres\"\n[fluid]\nDe = 1.5\n[bubbles]\nradii = [1.0, 0.6]\nreservoir = 20\n";
+
+#[test]
+fn check_default_case() {
+    let dir = temp_dir("check_default_case");
+    let o = foamgrowth(&dir, &["check"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(
+        out.contains("model: spheres") && out.contains("De") && out.contains("1.5"),
+        "{out}"
+    );
+    assert!(out.contains("0.8333333333333334"), "{out}");
+}
+
+#[test]
+fn check_default_case_file() {
+    let dir = temp_dir("check_default_case_file");
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/default.toml");
+    let o = foamgrowth(&dir, &["check", file.to_str().expect("utf-8 path")]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("valid case"));
+}
+
+#[test]
+fn check_bad_value_exits_2_naming_field_and_value() {
+    let dir = temp_dir("check_bad_value");
+    let f = case(&dir, "bad.toml", &SPHERES.replace("De = 1.5", "De = 1.5\nbeta = 1.5"));
+    let o = foamgrowth(&dir, &["check", &f]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = stderr(&o);
+    assert!(err.starts_with("error: "), "{err}");
+    assert!(
+        err.contains("fluid.beta") && err.contains("1.5") && err.contains("bad.toml"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn check_typo_key_is_rejected_with_position() {
+    let dir = temp_dir("check_typo");
+    let f = case(&dir, "typo.toml", &SPHERES.replace("De = 1.5", "Dee = 1.5"));
+    let o = foamgrowth(&dir, &["check", &f]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = stderr(&o);
+    assert!(err.contains("Dee") && err.contains("line 3"), "{err}");
+}
+
+#[test]
+fn check_syntax_error_keeps_line_and_column() {
+    let dir = temp_dir("check_syntax");
+    let f = case(&dir, "syntax.toml", "model = \"spheres\"\n[bubbles\n");
+    let o = foamgrowth(&dir, &["check", &f]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = stderr(&o);
+    assert!(err.contains("line 2") && err.contains("column"), "{err}");
+}
+
+#[test]
+fn check_fluid_and_physical_conflict() {
+    let dir = temp_dir("check_conflict");
+    let f = case(&dir, "both.toml", &format!("{SPHERES}[physical]\nG = 1e5\n"));
+    let o = foamgrowth(&dir, &["check", &f]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = stderr(&o);
+    assert!(err.contains("`fluid`") && err.contains("`physical`"), "{err}");
+}
+
+#[test]
+fn check_physical_prints_conversion() {
+    let dir = temp_dir("check_physical");
+    let f = case(
+        &dir,
+        "phys.toml",
+        &SPHERES.replace("[fluid]\nDe = 1.5\n", "[physical]\nG = 1e5\nD = 1e-11\n"),
+    );
+    let o = foamgrowth(&dir, &["check", &f]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(
+        out.contains("physical input") && out.contains("scales") && out.contains("converted"),
+        "{out}"
+    );
+    assert!(out.contains("4.5"), "De = 4.5 expected: {out}");
+}
+
+#[test]
+fn check_sweep_lists_members() {
+    let dir = temp_dir("check_sweep");
+    let f = case(
+        &dir,
+        "sweep.toml",
+        &format!(
+            "{SPHERES}[sweep]\n\"fluid.beta,fluid.De\" = [[0.0, 9.0], [0.5, 1.5]]\n\"bubbles.reservoir\" = [5, 10, 20]\n"
+        ),
+    );
+    let o = foamgrowth(&dir, &["check", &f]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(
+        out.contains("6 members") && out.contains("beta=0.5_De=1.5_reservoir=20"),
+        "{out}"
+    );
+}
+
+#[test]
+fn check_sweep_bad_member_names_member_and_field() {
+    let dir = temp_dir("check_sweep_bad");
+    let f = case(
+        &dir,
+        "sweep.toml",
+        &format!("{SPHERES}[sweep]\n\"fluid.beta\" = [0.5, 1.5]\n"),
+    );
+    let o = foamgrowth(&dir, &["check", &f]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = stderr(&o);
+    assert!(
+        err.contains("member 1") && err.contains("fluid.beta") && err.contains("1.5"),
+        "{err}"
+    );
+}
+
+#[test]
+fn missing_file_exits_1() {
+    let dir = temp_dir("missing_file");
+    let o = foamgrowth(&dir, &["check", "nope.toml"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("nope.toml"));
+}
+
+#[test]
+fn bad_command_line_exits_2() {
+    let dir = temp_dir("bad_command_line");
+    assert_eq!(foamgrowth(&dir, &["frobnicate"]).status.code(), Some(2));
+    assert_eq!(foamgrowth(&dir, &["run", "--bogus"]).status.code(), Some(2));
+    assert_eq!(foamgrowth(&dir, &["--version"]).status.code(), Some(0));
+}
+
+#[test]
+fn run_invalid_case_exits_2_without_output() {
+    let dir = temp_dir("run_invalid");
+    let f = case(&dir, "bad.toml", &SPHERES.replace("reservoir = 20", "reservoir = -1"));
+    let o = foamgrowth(&dir, &["run", &f, "--quiet"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("bubbles.reservoir"));
+    assert!(!dir.join("out").exists());
+}
+
+// The tests below run the models.
+
+#[test]
+fn run_default_case_writes_outputs() {
+    let dir = temp_dir("run_default");
+    let o = foamgrowth(&dir, &["run", "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out_dir = dir.join("out/default");
+    for f in ["timeseries.csv", "summary.json", "plot.png", "plot.svg"] {
+        assert!(out_dir.join(f).exists(), "{f} missing");
+    }
+    let csv = std::fs::read_to_string(out_dir.join("timeseries.csv")).expect("csv");
+    assert!(csv.starts_with("t,size_1,size_2,"), "{}", &csv[..csv.len().min(200)]);
+    assert_eq!(csv.lines().count(), 202, "header + 201 samples");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out_dir.join("summary.json")).expect("json"))
+            .expect("valid JSON");
+    assert_eq!(summary["status"], "completed");
+    assert_eq!(summary["command_line"][1], "run");
+    assert_eq!(summary["input"]["dimensionless"]["N"], "inf");
+    assert_eq!(&std::fs::read(out_dir.join("plot.png")).expect("png")[..4], b"\x89PNG");
+    let line = stdout(&o);
+    assert!(
+        line.contains("completed") && line.contains("size_1") && line.contains("out/default"),
+        "{line}"
+    );
+}
+
+#[test]
+fn run_case_file_to_chosen_dir() {
+    let dir = temp_dir("run_chosen_dir");
+    let f = case(
+        &dir,
+        "two.toml",
+        &format!("{SPHERES}[numerics]\nt_end = 5\nsampling = {{ kind = \"linear\", n = 10 }}\n"),
+    );
+    let o = foamgrowth(&dir, &["run", &f, "--out", "results", "-q"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(dir.join("results/timeseries.csv")).expect("csv");
+    assert_eq!(csv.lines().count(), 12);
+    // Default directory from the file stem.
+    let o = foamgrowth(&dir, &["run", &f, "-q"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(dir.join("out/two/summary.json").exists());
+}
+
+#[test]
+fn run_sweep_writes_table_and_members() {
+    let dir = temp_dir("run_sweep");
+    let f = case(
+        &dir,
+        "sweep.toml",
+        &format!(
+            "{SPHERES}[numerics]\nt_end = 10\n[sweep]\n\"fluid.beta\" = [0.0, 0.5]\n\"bubbles.volumes[1]\" = {{ from = 0.1, to = 0.5, n = 3 }}\n"
+        )
+        .replace("radii = [1.0, 0.6]", "volumes = [1.0, 0.216]"),
+    );
+    let o = foamgrowth(&dir, &["run", &f, "--quiet"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out_dir = dir.join("out/sweep");
+    let table = std::fs::read_to_string(out_dir.join("sweep.csv")).expect("sweep.csv");
+    let lines: Vec<&str> = table.lines().collect();
+    assert_eq!(lines.len(), 7, "{table}");
+    assert!(
+        lines[0].starts_with("index,label,fluid.beta,bubbles.volumes[1],status,message,t_final,size_1"),
+        "{}",
+        lines[0]
+    );
+    assert!(lines[1..].iter().all(|l| l.contains(",completed,")), "{table}");
+    let members: Vec<_> = std::fs::read_dir(out_dir.join("members")).expect("members").collect();
+    assert_eq!(members.len(), 6);
+    assert!(out_dir.join("members/0_beta=0_volumes[1]=0.1/summary.json").exists());
+    assert!(
+        out_dir
+            .join("members/5_beta=0.5_volumes[1]=0.5/timeseries.csv")
+            .exists()
+    );
+    assert!(out_dir.join("sweep.png").exists() && out_dir.join("sweep.svg").exists());
+    assert!(stdout(&o).contains("6 completed"));
+}
+
+#[test]
+fn run_sweep_records_a_failing_member() {
+    let dir = temp_dir("run_sweep_failing");
+    // One step is not enough to reach t_end: that member stops early, the other completes.
+    let f = case(
+        &dir,
+        "fail.toml",
+        &format!("{SPHERES}[numerics]\nt_end = 10\n[sweep]\n\"numerics.max_steps\" = [1, 200000]\n"),
+    );
+    let o = foamgrowth(&dir, &["run", &f, "--quiet"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("member 0"), "{}", stderr(&o));
+    let table = std::fs::read_to_string(dir.join("out/fail/sweep.csv")).expect("sweep.csv");
+    let lines: Vec<&str> = table.lines().collect();
+    assert_eq!(lines.len(), 3, "{table}");
+    assert!(!lines[1].contains(",completed,"), "{table}");
+    assert!(lines[2].contains(",completed,"), "{table}");
+}
