@@ -336,7 +336,7 @@ fn converge(args: &ConvergeArgs) -> Result<ExitCode, Failure> {
         let n = args.cells.len();
         text += &format!(
             "Grid study at rtol = {:e} ({} cells); tolerance study with the case's cells, reference rtol = {:e}.\n\n\
-             | member | quantity | value ({} cells) | change {}→{} cells | observed order | Richardson limit | difference at rtol = {:e} |\n\
+             | member | quantity | value ({} cells) | change {}→{} cells | observed order | Richardson limit | difference from reference at rtol = {} |\n\
              |---|---|---:|---:|---:|---:|---:|\n",
             args.grid_rtol,
             args.cells.iter().map(|c| c.to_string()).collect::<Vec<_>>().join(", "),
@@ -344,7 +344,11 @@ fn converge(args: &ConvergeArgs) -> Result<ExitCode, Failure> {
             args.cells[n - 1],
             args.cells[n - 2],
             args.cells[n - 1],
-            args.rtols[0],
+            args.rtols[..args.rtols.len() - 1]
+                .iter()
+                .map(|r| format!("{r:e}"))
+                .collect::<Vec<_>>()
+                .join(" / "),
         );
         for ((label, _), r) in members.iter().zip(&reports) {
             match r {
@@ -356,14 +360,18 @@ fn converge(args: &ConvergeArgs) -> Result<ExitCode, Failure> {
                         .last()
                         .copied()
                         .flatten()
-                        .map_or("–".into(), |p| format!("{p:.2}"));
+                        .map_or("round-off".into(), |p| format!("{p:.2}"));
                     let limit = r.grid_limit().map_or("–".into(), |v| format!("{v:.10}"));
                     text += &format!(
-                        "| {label} | `{}` | {:.10} | {:.2e} | {order} | {limit} | {:.2e} |\n",
+                        "| {label} | `{}` | {:.10} | {:.2e} | {order} | {limit} | {} |\n",
                         r.quantity,
                         g[n - 1],
                         (g[n - 1] - g[n - 2]).abs(),
-                        (t[0] - t[t.len() - 1]).abs()
+                        t[..t.len() - 1]
+                            .iter()
+                            .map(|v| format!("{:.1e}", (v - t[t.len() - 1]).abs()))
+                            .collect::<Vec<_>>()
+                            .join(" / ")
                     );
                 }
                 Err(e) => text += &format!("| {label} | | failed: {e} | | | | |\n"),

@@ -74,12 +74,15 @@ pub fn run_levels(
         .collect()
 }
 
+/// Changes smaller than this, relative to the value, are round-off: no order is measured.
+pub const ROUND_OFF: f64 = 1e-12;
+
 /// Observed order from three successive values with refinement ratio `ratio`;
-/// `None` when the differences vanish to round-off or do not shrink.
+/// `None` when the differences are at round-off level ([`ROUND_OFF`]).
 pub fn observed_order(q1: f64, q2: f64, q3: f64, ratio: f64) -> Option<f64> {
     let (d1, d2) = ((q1 - q2).abs(), (q2 - q3).abs());
     let scale = q3.abs().max(1e-300);
-    if d1 <= 1e-14 * scale || d2 <= 1e-14 * scale {
+    if d1 <= ROUND_OFF * scale || d2 <= ROUND_OFF * scale {
         return None;
     }
     Some((d1 / d2).ln() / ratio.ln())

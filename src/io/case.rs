@@ -112,6 +112,10 @@ pub struct PlotSpec {
     pub logy: Option<bool>,
     /// Plot title (defaults to the case title).
     pub title: Option<String>,
+    /// Lower end of the vertical axis (default: from the data).
+    pub ymin: Option<f64>,
+    /// Upper end of the vertical axis (default: from the data).
+    pub ymax: Option<f64>,
 }
 
 /// Why a case file could not be read.

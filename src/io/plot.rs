@@ -88,6 +88,8 @@ pub struct Panel {
     pub logy: bool,
     /// The lines.
     pub series: Vec<Series>,
+    /// Fixed vertical range (`[plot] ymin`, `ymax`); `None` ends are taken from the data.
+    pub y_range: (Option<f64>, Option<f64>),
 }
 
 /// Colours of successive series (Tableau 10).
@@ -257,7 +259,16 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel, 
         return Ok(());
     }
     let (x0, x1) = axis_range(all().map(|p| p.0), panel.logx);
-    let (y0, y1) = axis_range(all().map(|p| p.1), panel.logy);
+    let (mut y0, mut y1) = axis_range(all().map(|p| p.1), panel.logy);
+    if let Some(v) = panel.y_range.0.filter(|v| v.is_finite() && (!panel.logy || *v > 0.0)) {
+        y0 = v;
+    }
+    if let Some(v) = panel.y_range.1.filter(|v| v.is_finite() && *v > y0) {
+        y1 = v;
+    }
+    if y1 <= y0 {
+        y1 = y0 + if panel.logy { y0 * 9.0 } else { 1.0 };
+    }
     let ticks = (
         TickFormat::new((x0, x1), panel.logx),
         TickFormat::new((y0, y1), panel.logy),
@@ -411,6 +422,7 @@ pub fn run_panels(plot: &RunPlot, t: &[f64], columns: &[String], rows: &[Vec<f64
         logx: plot.logx,
         logy: plot.logy,
         series,
+        y_range: (None, None),
     };
     if let Some(y) = &plot.y {
         if !columns.contains(y) {
@@ -531,6 +543,7 @@ pub fn sweep_panel(sweep: &Sweep, table: &SweepTable) -> Result<Panel, PlotError
         title: sweep_title(sweep),
         x_label: x,
         y_label: y,
+        y_range: (spec.ymin, spec.ymax),
         logx: spec.logx.unwrap_or(log_spaced),
         logy: spec.logy.unwrap_or(false),
         series,
@@ -543,6 +556,8 @@ fn short(path: &str) -> &str {
 
 /// The sweep plot for `plot.x = "t"`: column `y` (default: the first `size_i`,
 /// else the first column) of each member against time, one line per member.
+/// `y` may list several columns separated by commas (`"size_1,size_2"`): then
+/// each member contributes one line per column.
 pub fn sweep_time_panel(sweep: &Sweep, members: &[(&str, &Collect)]) -> Result<Panel, PlotError> {
     let spec = &sweep.plot;
     let y = match &spec.y {
@@ -558,16 +573,23 @@ pub fn sweep_time_panel(sweep: &Sweep, members: &[(&str, &Collect)]) -> Result<P
             })
             .ok_or_else(|| PlotError::Spec("no member has results to plot".into()))?,
     };
-    let series = members
-        .iter()
-        .filter_map(|(label, c)| {
-            let v = c.column(&y)?;
-            Some(Series {
-                label: label.to_string(),
-                points: c.t.iter().copied().zip(v).collect(),
-            })
-        })
-        .collect::<Vec<_>>();
+    let names: Vec<&str> = y.split(',').map(str::trim).filter(|s| !s.is_empty()).collect();
+    let mut series = vec![];
+    for (label, c) in members {
+        for name in &names {
+            if let Some(v) = c.column(name) {
+                let label = if names.len() > 1 {
+                    format!("{label} {name}")
+                } else {
+                    label.to_string()
+                };
+                series.push(Series {
+                    label,
+                    points: c.t.iter().copied().zip(v).collect(),
+                });
+            }
+        }
+    }
     if series.is_empty() {
         return Err(PlotError::Spec(format!(
             "plot.y = \"{y}\" is not a column of any member's time series"
@@ -581,6 +603,7 @@ pub fn sweep_time_panel(sweep: &Sweep, members: &[(&str, &Collect)]) -> Result<P
         title: sweep_title(sweep),
         x_label: "t (units of tau)".into(),
         y_label: y,
+        y_range: (spec.ymin, spec.ymax),
         logx: spec.logx.unwrap_or(log_sampling),
         logy: spec.logy.unwrap_or(false),
         series,
