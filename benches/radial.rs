@@ -66,6 +66,19 @@ fn fig13_sweep() {
     divan::black_box(done);
 }
 
+/// `foamgrowth run cases/paper/fig13.toml`: the case file as shipped (120
+/// members, rtol 1e-6, t = 400), with every member's CSV and JSON written.
+#[divan::bench(sample_count = 5)]
+fn fig13_case_file() {
+    use foamgrowth::io::{Input, load_input, output, sweep};
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/cases/paper/fig13.toml");
+    let Ok(Input::Sweep(s)) = load_input(path) else { panic!("fig13.toml is a sweep") };
+    let dir = std::env::temp_dir().join("foamgrowth-bench-fig13");
+    let run = sweep::run_sweep(&s, &dir, &[], &output::model_runner, &|_| {}).unwrap();
+    assert!(run.members.iter().all(|m| m.status() == "completed"));
+    divan::black_box(run);
+}
+
 /// A shell run with diffusion (N = 1, β = 1/2), 64 cells, to t = 200.
 #[divan::bench]
 fn shell_sphere() {

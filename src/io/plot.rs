@@ -289,6 +289,40 @@ fn draw_panel<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, panel: &Panel, 
     }
 }
 
+/// The corner of the plot with the fewest data points (in axis fractions,
+/// log-aware), where the legend hides the least.
+fn legend_corner(panel: &Panel, segs: &[Vec<Vec<(f64, f64)>>]) -> SeriesLabelPosition {
+    let pts: Vec<(f64, f64)> = segs.iter().flatten().flatten().copied().collect();
+    let tf = |v: f64, log: bool| if log { v.log10() } else { v };
+    let range = |f: &dyn Fn(&(f64, f64)) -> f64| {
+        pts.iter().map(f).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)))
+    };
+    let (x0, x1) = range(&|p| tf(p.0, panel.logx));
+    let (y0, y1) = match panel.y_range {
+        (Some(a), Some(b)) => (tf(a, panel.logy), tf(b, panel.logy)),
+        _ => range(&|p| tf(p.1, panel.logy)),
+    };
+    let frac = |v: f64, a: f64, b: f64| if b > a { (v - a) / (b - a) } else { 0.5 };
+    // (position, right half?, vertical band of the legend in axis fractions)
+    let places = [
+        (SeriesLabelPosition::UpperLeft, false, (0.6, 1.01)),
+        (SeriesLabelPosition::UpperRight, true, (0.6, 1.01)),
+        (SeriesLabelPosition::LowerRight, true, (-0.01, 0.4)),
+        (SeriesLabelPosition::LowerLeft, false, (-0.01, 0.4)),
+        (SeriesLabelPosition::MiddleRight, true, (0.3, 0.7)),
+        (SeriesLabelPosition::MiddleLeft, false, (0.3, 0.7)),
+    ];
+    let count = |right: bool, (lo, hi): (f64, f64)| {
+        pts.iter()
+            .filter(|p| {
+                let (fx, fy) = (frac(tf(p.0, panel.logx), x0, x1), frac(tf(p.1, panel.logy), y0, y1));
+                (if right { fx > 0.55 } else { fx < 0.45 }) && fy > lo && fy < hi
+            })
+            .count()
+    };
+    places.into_iter().min_by_key(|&(_, r, band)| count(r, band)).map_or(SeriesLabelPosition::UpperLeft, |c| c.0)
+}
+
 fn draw_chart<DB, X, Y>(
     area: &DrawingArea<DB, Shift>,
     panel: &Panel,
@@ -351,7 +385,7 @@ where
             .label_font(("sans-serif", 15))
             .background_style(WHITE.mix(0.85))
             .border_style(RGBColor(160, 160, 160))
-            .position(SeriesLabelPosition::UpperLeft)
+            .position(legend_corner(panel, segs))
             .draw()
             .map_err(|e| err(&e))?;
     }

@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Regenerate everything under docs/results/ (the outputs behind docs/*.md).
+# Takes about a minute on the 2-core machine.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo build --release --quiet
+fg=target/release/foamgrowth
+for c in fig13 fig13_truncated fig14_circles fig14_circles_sqrt15; do
+  $fg run cases/paper/$c.toml --out docs/results/$c --quiet
+done
+for c in fig13_extent fig13_capillary; do
+  $fg run cases/studies/$c.toml --out docs/results/$c --quiet
+done
+$fg run --out docs/results/default --quiet
+cp docs/results/default/plot.png docs/images/default.png
+$fg converge cases/studies/fig13_refine.toml --out docs/results/fig13_refine.md > /dev/null
+$fg converge cases/studies/fig13_truncated_refine.toml --out docs/results/fig13_truncated_refine.md > /dev/null
+$fg verify --out docs/results/verification.md > /dev/null
