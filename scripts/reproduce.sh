@@ -15,4 +15,5 @@ $fg run --out docs/results/default --quiet
 cp docs/results/default/plot.png docs/images/default.png
 $fg converge cases/studies/fig13_refine.toml --out docs/results/fig13_refine.md > /dev/null
 $fg converge cases/studies/fig13_truncated_refine.toml --out docs/results/fig13_truncated_refine.md > /dev/null
+$fg converge cases/studies/shell_boundary_layer.toml --quantity size_1 --cells 8,16,32,64,128,256 --out docs/results/shell_boundary_layer.md > /dev/null
 $fg verify --out docs/results/verification.md > /dev/null
