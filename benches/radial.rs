@@ -72,7 +72,9 @@ fn fig13_sweep() {
 fn fig13_case_file() {
     use foamgrowth::io::{Input, load_input, output, sweep};
     let path = concat!(env!("CARGO_MANIFEST_DIR"), "/cases/paper/fig13.toml");
-    let Ok(Input::Sweep(s)) = load_input(path) else { panic!("fig13.toml is a sweep") };
+    let Ok(Input::Sweep(s)) = load_input(path) else {
+        panic!("fig13.toml is a sweep")
+    };
     let dir = std::env::temp_dir().join("foamgrowth-bench-fig13");
     let run = sweep::run_sweep(&s, &dir, &[], &output::model_runner, &|_| {}).unwrap();
     assert!(run.members.iter().all(|m| m.status() == "completed"));

@@ -57,7 +57,6 @@ use crate::physics::params::{Dimensionless, ParamError, Physical, Scales, requir
 use crate::radial::{Case, CirclesCase, Dimension, Numerics, Sampling, ShellCase, SpheresCase};
 use serde::de::{self, Deserializer, Unexpected, Visitor};
 use serde::{Deserialize, Serialize};
-use std::f64::consts::PI;
 use std::fmt;
 use std::path::{Path, PathBuf};
 
@@ -642,7 +641,7 @@ fn spheres(b: &RawBubbles, fluid: Dimensionless) -> Result<SpheresCase, CaseErro
     } else {
         positive_list("bubbles.radii", list, "radii")?
             .iter()
-            .map(|r| r * r * r)
+            .map(|&r| Dimension::Sphere.size(r))
             .collect()
     };
     let reservoir = b.reservoir.ok_or_else(|| CaseError::Missing {
@@ -722,7 +721,7 @@ fn circles(b: &RawBubbles, fluid: Dimensionless) -> Result<(CirclesCase, Option<
     } else {
         positive_list("bubbles.radii", list, "radii")?
             .iter()
-            .map(|r| PI * r * r)
+            .map(|&r| Dimension::Circle.size(r))
             .collect()
     };
     let fluid_areas = b.fluid_areas.as_ref().ok_or_else(|| CaseError::Missing {
@@ -944,6 +943,7 @@ impl fmt::Display for CaseFile {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::PI;
 
     fn err(text: &str) -> String {
         match parse_case(text) {

@@ -295,7 +295,9 @@ fn legend_corner(panel: &Panel, segs: &[Vec<Vec<(f64, f64)>>]) -> SeriesLabelPos
     let pts: Vec<(f64, f64)> = segs.iter().flatten().flatten().copied().collect();
     let tf = |v: f64, log: bool| if log { v.log10() } else { v };
     let range = |f: &dyn Fn(&(f64, f64)) -> f64| {
-        pts.iter().map(f).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)))
+        pts.iter()
+            .map(f)
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)))
     };
     let (x0, x1) = range(&|p| tf(p.0, panel.logx));
     let (y0, y1) = match panel.y_range {
@@ -320,7 +322,10 @@ fn legend_corner(panel: &Panel, segs: &[Vec<Vec<(f64, f64)>>]) -> SeriesLabelPos
             })
             .count()
     };
-    places.into_iter().min_by_key(|&(_, r, band)| count(r, band)).map_or(SeriesLabelPosition::UpperLeft, |c| c.0)
+    places
+        .into_iter()
+        .min_by_key(|&(_, r, band)| count(r, band))
+        .map_or(SeriesLabelPosition::UpperLeft, |c| c.0)
 }
 
 fn draw_chart<DB, X, Y>(

@@ -118,6 +118,38 @@ pub struct Integrator {
     last_rejected: bool,
     stats: SolverStats,
     g: Vec<f64>,
+    work: Workspace,
+}
+
+/// Buffers of a step, kept between steps so that stepping does not allocate.
+#[derive(Debug, Clone, Default)]
+struct Workspace {
+    k: [Vec<f64>; 4],
+    ys: Vec<f64>,
+    fs: Vec<f64>,
+    acc: Vec<f64>,
+    jacc: Vec<f64>,
+    y_new: Vec<f64>,
+    err: Vec<f64>,
+    f_new: Vec<f64>,
+}
+
+impl Workspace {
+    fn resize(&mut self, n: usize) {
+        let Workspace {
+            k,
+            ys,
+            fs,
+            acc,
+            jacc,
+            y_new,
+            err,
+            f_new,
+        } = self;
+        for v in k.iter_mut().chain([ys, fs, acc, jacc, y_new, err, f_new]) {
+            v.resize(n, 0.0);
+        }
+    }
 }
 
 fn finite(v: &[f64]) -> bool {
@@ -156,6 +188,7 @@ impl Integrator {
                 ..SolverStats::default()
             },
             g,
+            work: Workspace::default(),
         })
     }
 
@@ -216,12 +249,33 @@ impl Integrator {
     /// Take one accepted step, not past `t_limit`.
     pub fn step<S: StructuredSystem + ?Sized>(&mut self, sys: &S, t_limit: f64) -> Result<(), SolverError> {
         let n = sys.len();
-        let mut jac = self.jacobian(sys);
-        let mut k = [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]];
-        let mut ys = vec![0.0; n];
-        let mut fs = vec![0.0; n];
-        let mut acc = vec![0.0; n];
-        let mut jacc = vec![0.0; n];
+        let jac = self.jacobian(sys);
+        let mut ws = std::mem::take(&mut self.work);
+        ws.resize(n);
+        let result = self.attempt(sys, t_limit, &jac, &mut ws);
+        self.work = ws;
+        result
+    }
+
+    /// Attempt steps from the current state with Jacobian `jac` until one is accepted.
+    fn attempt<S: StructuredSystem + ?Sized>(
+        &mut self,
+        sys: &S,
+        t_limit: f64,
+        jac: &StructuredJacobian,
+        ws: &mut Workspace,
+    ) -> Result<(), SolverError> {
+        let n = sys.len();
+        let Workspace {
+            k,
+            ys,
+            fs,
+            acc,
+            jacc,
+            y_new,
+            err,
+            f_new,
+        } = ws;
         loop {
             if self.stats.steps + self.stats.rejected >= self.opts.max_steps {
                 return Err(SolverError::MaxSteps(self.opts.max_steps, self.t));
@@ -260,10 +314,10 @@ impl Integrator {
                 if i == 0 {
                     fs.copy_from_slice(&self.f);
                 } else {
-                    sys.rhs(&ys, &mut self.g, &mut fs);
+                    sys.rhs(ys, &mut self.g, fs);
                     self.stats.rhs_evaluations += 1;
                 }
-                jac.mul(&acc, &mut jacc);
+                jac.mul(acc, jacc);
                 for m in 0..n {
                     k[i][m] = h * (fs[m] + jacc[m]);
                 }
@@ -277,15 +331,15 @@ impl Integrator {
                 self.reject(4.0);
                 continue;
             }
-            let mut y_new = self.y.clone();
-            let mut err = vec![0.0; n];
+            y_new.copy_from_slice(&self.y);
+            err.iter_mut().for_each(|v| *v = 0.0);
             for i in 0..4 {
                 for m in 0..n {
                     y_new[m] += B[i] * k[i][m];
                     err[m] += (B[i] - BHAT[i]) * k[i][m];
                 }
             }
-            let e = rms_pair(&err, &self.y, &y_new, &self.opts);
+            let e = rms_pair(err, &self.y, y_new, &self.opts);
             if !e.is_finite() || e > 1.0 {
                 let fac = if e.is_finite() {
                     (0.9 * e.powf(-1.0 / 3.0)).max(0.2)
@@ -297,19 +351,17 @@ impl Integrator {
                 continue;
             }
             // Accept.
-            let mut f_new = vec![0.0; n];
-            sys.rhs(&y_new, &mut self.g, &mut f_new);
+            sys.rhs(y_new, &mut self.g, f_new);
             self.stats.rhs_evaluations += 1;
-            if !finite(&f_new) {
+            if !finite(f_new) {
                 self.reject(4.0);
-                jac = self.jacobian(sys);
                 continue;
             }
             self.t_prev = self.t;
             std::mem::swap(&mut self.y_prev, &mut self.y);
             std::mem::swap(&mut self.f_prev, &mut self.f);
-            self.y = y_new;
-            self.f = f_new;
+            std::mem::swap(&mut self.y, y_new);
+            std::mem::swap(&mut self.f, f_new);
             self.t = if h == remaining { t_limit } else { self.t + h };
             self.stats.steps += 1;
             let mut fac = if e > 0.0 { 0.9 * e.powf(-1.0 / 3.0) } else { 5.0 };
