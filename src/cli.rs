@@ -1,7 +1,7 @@
 //! The `foamgrowth` command line.
 //!
 //! ```text
-//! foamgrowth run [CASE.toml] [--out DIR] [--quiet]
+//! foamgrowth run [CASE.toml] [--out DIR] [--resume] [--quiet]
 //! foamgrowth check [CASE.toml]
 //! foamgrowth converge CASE.toml [--quantity COL] [--cells 16,32,..] [--rtols 1e-4,..] [--out FILE]
 //! foamgrowth verify [--out FILE]
@@ -10,7 +10,12 @@
 //! * `run` runs a case (the embedded [`DEFAULT_CASE`] without `CASE`) into `DIR`
 //!   (default `out/<case file stem>`, or `out/default`): `timeseries.csv`,
 //!   `summary.json`, `plot.png`, `plot.svg`; a sweep writes `sweep.csv`,
-//!   `sweep.png`, `sweep.svg` and `members/<index>_<label>/`.
+//!   `sweep.png`, `sweep.svg` and `members/<index>_<label>/`. With `--resume`,
+//!   a sweep reuses every member whose directory already holds a completed run
+//!   of the same member input (its `summary.json`) and runs only the others, so
+//!   an interrupted sweep loses nothing already computed
+//!   ([`sweep::load_finished`]); it prints how many members were reused. A
+//!   single case is always run.
 //! * `check` parses and validates the case (every sweep member too) and prints
 //!   it as understood, without running.
 //! * `converge` runs a grid study (cells doubling) and a tolerance study of one
@@ -104,6 +109,9 @@ pub struct RunArgs {
     /// No progress bar.
     #[arg(short, long)]
     pub quiet: bool,
+    /// Sweeps: do not run again the members already completed in DIR with the same input (their summary.json).
+    #[arg(long)]
+    pub resume: bool,
 }
 
 /// Arguments of `foamgrowth check`.
@@ -442,8 +450,13 @@ fn run(args: &RunArgs, command_line: &[String]) -> Result<ExitCode, Failure> {
     std::fs::create_dir_all(&out).map_err(|e| Failure::new(format!("creating `{}`: {e}", out.display())))?;
     let visible = show_progress(args.quiet);
     match input {
-        Input::Single(case) => run_single(&case, &out, command_line, visible),
-        Input::Sweep(s) => run_many(&s, &out, command_line, visible),
+        Input::Single(case) => {
+            if args.resume {
+                err!("warning: --resume applies to sweeps only; running the case");
+            }
+            run_single(&case, &out, command_line, visible)
+        }
+        Input::Sweep(s) => run_many(&s, &out, command_line, visible, args.resume),
     }
 }
 
@@ -462,6 +475,12 @@ fn run_single(case: &CaseFile, out: &Path, command_line: &[String], visible: boo
     pb.finish_and_clear();
     let record = record.map_err(Failure::new)?;
     let mut files = vec![output::TIMESERIES_FILE.to_string(), output::SUMMARY_FILE.to_string()];
+    if out.join(crate::io::profiles::PROFILES_PVD).exists() {
+        files.extend([
+            crate::io::profiles::PROFILES_CSV.into(),
+            crate::io::profiles::PROFILES_PVD.into(),
+        ]);
+    }
     if !record.series.t.is_empty() {
         let size_label = record.outcome.as_ref().map_or("size", |o| o.size_label.as_str());
         let plot = RunPlot::for_case(case, size_label);
@@ -503,18 +522,26 @@ fn result_line(record: &RunRecord) -> String {
     }
 }
 
-fn run_many(s: &Sweep, out: &Path, command_line: &[String], visible: bool) -> Result<ExitCode, Failure> {
+fn run_many(s: &Sweep, out: &Path, command_line: &[String], visible: bool, resume: bool) -> Result<ExitCode, Failure> {
     let pb = progress_bar(
         s.members.len() as u64,
         visible,
         "[{elapsed_precise}] {bar:40} {pos}/{len} members, eta {eta}",
     );
     let on_done = |_: &MemberRun| pb.inc(1);
-    let result = sweep::run_sweep(s, out, command_line, &output::model_runner, &on_done);
+    let time_plot = s.plot.x.as_deref() == Some("t");
+    let options = sweep::SweepOptions {
+        resume,
+        reused_series: time_plot,
+    };
+    let result = sweep::run_sweep_with(s, out, command_line, &output::model_runner, &on_done, options);
     pb.finish_and_clear();
     let run = result.map_err(Failure::new)?;
+    if resume {
+        report_resume(&run);
+    }
     let mut files = vec![sweep::TABLE_FILE.to_string(), format!("{}/", sweep::MEMBERS_DIR)];
-    let panel = if s.plot.x.as_deref() == Some("t") {
+    let panel = if time_plot {
         let members: Vec<(&str, &Collect)> = run
             .members
             .iter()
@@ -561,5 +588,51 @@ fn run_many(s: &Sweep, out: &Path, command_line: &[String], visible: bool) -> Re
             bad.len(),
             run.members.len()
         )))
+    }
+}
+
+/// With `--resume`: how many members were reused, and why the others were run.
+fn report_resume(run: &sweep::SweepRun) {
+    let total = run.members.len();
+    let reused = run.reused();
+    let mut kinds: Vec<(&str, usize)> = vec![];
+    for (_, why) in &run.not_reused {
+        match kinds.iter_mut().find(|(k, _)| *k == why.kind()) {
+            Some((_, n)) => *n += 1,
+            None => kinds.push((why.kind(), 1)),
+        }
+    }
+    let reasons: Vec<String> = kinds.iter().map(|(k, n)| format!("{n} {k}")).collect();
+    let ran = total - reused;
+    if ran == 0 {
+        out!("resume: reused {reused} of {total} members, ran none");
+    } else {
+        out!(
+            "resume: reused {reused} of {total} members, ran {ran} ({})",
+            reasons.join(", ")
+        );
+    }
+    // Reasons that point at damaged files are worth a look; the others are expected.
+    const SHOWN: usize = 10;
+    let odd: Vec<_> = run
+        .not_reused
+        .iter()
+        .filter(|(_, why)| {
+            matches!(
+                why,
+                sweep::NotReusable::Unreadable { .. }
+                    | sweep::NotReusable::Corrupt { .. }
+                    | sweep::NotReusable::Series { .. }
+            )
+        })
+        .collect();
+    for (index, why) in odd.iter().take(SHOWN) {
+        err!("warning: member {index} not reused: {why}");
+    }
+    if odd.len() > SHOWN {
+        err!(
+            "warning: ... and {} more members not reused because of damaged files",
+            odd.len() - SHOWN
+        );
     }
 }

@@ -2,7 +2,8 @@
 //! samples (the time series), and an outcome (final state, invariant errors,
 //! events, solver statistics).
 
-use serde::Serialize;
+use crate::io::output::{de_f64, de_f64_vec};
+use serde::{Deserialize, Serialize};
 
 /// Receives the time series as it is computed, so that nothing is lost when a
 /// run stops early: the CSV writer and in-memory collectors implement it.
@@ -11,6 +12,26 @@ pub trait Observer {
     fn start(&mut self, columns: &[String]) -> std::io::Result<()>;
     /// One row: time and the values of the columns.
     fn sample(&mut self, t: f64, values: &[f64]) -> std::io::Result<()>;
+
+    /// Spatial fields at time `t` (at `[numerics] profile_times` and at the end
+    /// of a run), one [`Profile`] per bubble. Ignored unless overridden.
+    fn profiles(&mut self, _t: f64, _profiles: &[Profile]) -> std::io::Result<()> {
+        Ok(())
+    }
+}
+
+/// The fields around one bubble of a radially symmetric model at one time:
+/// values at the Lagrangian cell centres, in order of distance from the bubble.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Profile {
+    /// Bubble number (1-based, as in the column names).
+    pub bubble: usize,
+    /// Lagrangian coordinate x (fluid volume or area between surface and point).
+    pub x: Vec<f64>,
+    /// Radius r of each point.
+    pub r: Vec<f64>,
+    /// Named fields at the points (e.g. `A_rr`, `A_tt`, `c`).
+    pub fields: Vec<(String, Vec<f64>)>,
 }
 
 /// An observer that keeps every sample in memory.
@@ -54,30 +75,35 @@ impl Observer for Tee<'_> {
     fn sample(&mut self, t: f64, values: &[f64]) -> std::io::Result<()> {
         self.0.iter_mut().try_for_each(|o| o.sample(t, values))
     }
+    fn profiles(&mut self, t: f64, profiles: &[Profile]) -> std::io::Result<()> {
+        self.0.iter_mut().try_for_each(|o| o.profiles(t, profiles))
+    }
 }
 
 /// The largest violation seen of one invariant over a run.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct InvariantReport {
     /// Name, e.g. `gas_conservation`.
     pub name: String,
     /// What is measured, in words.
     pub description: String,
     /// Largest absolute residual over all samples and steps.
+    #[serde(deserialize_with = "de_f64")]
     pub max_abs: f64,
 }
 
 /// Something that happened during a run, such as a bubble dissolving away.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ModelEvent {
     /// Time of the event.
+    #[serde(deserialize_with = "de_f64")]
     pub t: f64,
     /// Description.
     pub what: String,
 }
 
 /// Integrator statistics.
-#[derive(Debug, Clone, Default, Serialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 pub struct SolverStats {
     /// Accepted steps.
     pub steps: usize,
@@ -90,7 +116,7 @@ pub struct SolverStats {
 }
 
 /// How a run ended.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(tag = "status", rename_all = "snake_case")]
 pub enum RunStatus {
     /// Reached the final time.
@@ -98,6 +124,7 @@ pub enum RunStatus {
     /// Stopped early, with a diagnostic; all samples up to `t` were delivered.
     Failed {
         /// Time reached.
+        #[serde(deserialize_with = "de_f64")]
         t: f64,
         /// What went wrong.
         message: String,
@@ -105,15 +132,21 @@ pub enum RunStatus {
 }
 
 /// The outcome of one run.
-#[derive(Debug, Clone, Serialize)]
+///
+/// Serialized into `summary.json`; deserializing accepts the strings `"inf"`,
+/// `"-inf"` and `"nan"` that [`crate::io::output::JsonSafe`] writes for
+/// non-finite numbers.
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct RunOutcome {
     /// What the `size_i` columns measure, e.g. `volume / (4π/3 R0³)`.
     pub size_label: String,
     /// Column names of the time series (after `t`).
     pub columns: Vec<String>,
     /// Time of the last sample.
+    #[serde(deserialize_with = "de_f64")]
     pub t_final: f64,
     /// Last sample.
+    #[serde(deserialize_with = "de_f64_vec")]
     pub final_values: Vec<f64>,
     /// Invariant residuals over the run.
     pub invariants: Vec<InvariantReport>,

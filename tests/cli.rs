@@ -194,9 +194,27 @@ fn run_default_case_writes_outputs() {
     let o = foamgrowth(&dir, &["run", "--quiet"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let out_dir = dir.join("out/default");
-    for f in ["timeseries.csv", "summary.json", "plot.png", "plot.svg"] {
+    for f in [
+        "timeseries.csv",
+        "summary.json",
+        "plot.png",
+        "plot.svg",
+        "profiles.csv",
+        "profiles.pvd",
+    ] {
         assert!(out_dir.join(f).exists(), "{f} missing");
     }
+    // Radial fields at the default case's profile_times (0.1, 1, 10) and at the end, 64 cells × 2 bubbles each.
+    let prof = std::fs::read_to_string(out_dir.join("profiles.csv")).expect("profiles");
+    assert!(
+        prof.starts_with("t,bubble,cell,x,r,A_rr,A_tt,N1\n"),
+        "{}",
+        &prof[..prof.len().min(100)]
+    );
+    assert_eq!(prof.lines().count(), 1 + 4 * 2 * 64);
+    let pvd = std::fs::read_to_string(out_dir.join("profiles.pvd")).expect("pvd");
+    assert_eq!(pvd.matches("<DataSet").count(), 4);
+    assert!(out_dir.join("profiles/profile_0003.vtu").exists());
     let csv = std::fs::read_to_string(out_dir.join("timeseries.csv")).expect("csv");
     assert!(csv.starts_with("t,size_1,size_2,"), "{}", &csv[..csv.len().min(200)]);
     assert_eq!(csv.lines().count(), 202, "header + 201 samples");
@@ -284,4 +302,122 @@ fn run_sweep_records_a_failing_member() {
     assert_eq!(lines.len(), 3, "{table}");
     assert!(!lines[1].contains(",completed,"), "{table}");
     assert!(lines[2].contains(",completed,"), "{table}");
+}
+
+/// The cells of `sweep.csv` without the `wall_time_s` column, row by row (header first).
+fn table_without_wall_time(path: &Path) -> Vec<Vec<String>> {
+    let mut r = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .from_path(path)
+        .expect("sweep.csv");
+    let rows: Vec<Vec<String>> = r
+        .records()
+        .map(|rec| rec.expect("csv row").iter().map(String::from).collect())
+        .collect();
+    let wall = rows[0]
+        .iter()
+        .position(|h| h == "wall_time_s")
+        .expect("wall_time_s column");
+    rows.into_iter()
+        .map(|mut row| {
+            row.remove(wall);
+            row
+        })
+        .collect()
+}
+
+#[test]
+fn run_sweep_resume_reuses_completed_members() {
+    let dir = temp_dir("run_sweep_resume");
+    let text = format!(
+        "{SPHERES}[numerics]\nt_end = 0.5\ncells = 8\nsampling = {{ kind = \"linear\", n = 4 }}\n\
+         [sweep]\n\"fluid.beta\" = [0.0, 0.5, 0.8]\n[plot]\nx = \"t\"\ny = \"size_1\"\n"
+    );
+    let f = case(&dir, "resume.toml", &text);
+    let args = ["run", f.as_str(), "--out", "o", "--quiet"];
+    let resume = ["run", f.as_str(), "--out", "o", "--quiet", "--resume"];
+    let out = dir.join("o");
+    let members: Vec<PathBuf> = ["0_beta=0", "1_beta=0.5", "2_beta=0.8"]
+        .iter()
+        .map(|m| out.join("members").join(m))
+        .collect();
+    let summaries = || -> Vec<String> {
+        members
+            .iter()
+            .map(|m| std::fs::read_to_string(m.join("summary.json")).expect("summary.json"))
+            .collect()
+    };
+
+    let o = foamgrowth(&dir, &args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!stdout(&o).contains("resume"), "{}", stdout(&o));
+    let table = table_without_wall_time(&out.join("sweep.csv"));
+    assert_eq!(table.len(), 4);
+    let first = summaries();
+
+    // (a) Everything is reused; (b) the table is the same.
+    let o = foamgrowth(&dir, &resume);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("resume: reused 3 of 3 members, ran none"),
+        "{}",
+        stdout(&o)
+    );
+    assert_eq!(table_without_wall_time(&out.join("sweep.csv")), table);
+    assert_eq!(summaries(), first, "reused members are not rewritten");
+    assert!(out.join("sweep.png").exists());
+
+    // (c) A member without summary.json, and only that one, runs again.
+    std::fs::remove_file(members[1].join("summary.json")).expect("remove summary");
+    let o = foamgrowth(&dir, &resume);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("resume: reused 2 of 3 members, ran 1 (1 no summary.json)"),
+        "{}",
+        stdout(&o)
+    );
+    let now = summaries();
+    assert_eq!((&now[0], &now[2]), (&first[0], &first[2]));
+    assert_ne!(now[1], first[1]);
+    assert!(
+        now[1].contains("--resume"),
+        "re-run member records the new command line"
+    );
+    assert_eq!(table_without_wall_time(&out.join("sweep.csv")), table);
+
+    // (d) A changed case file: every member's input differs, all run again.
+    std::fs::write(dir.join(&f), text.replace("t_end = 0.5", "t_end = 0.25")).expect("edit case");
+    let o = foamgrowth(&dir, &resume);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("resume: reused 0 of 3 members, ran 3 (3 input changed)"),
+        "{}",
+        stdout(&o)
+    );
+    let edited = summaries();
+    for (new, old) in edited.iter().zip(&now) {
+        assert_ne!(new, old);
+        assert!(new.contains("\"t_end\": 0.25"), "{new}");
+    }
+    let t_final = table[0].iter().position(|h| h == "t_final").expect("t_final column");
+    let new_table = table_without_wall_time(&out.join("sweep.csv"));
+    assert!(new_table[1..].iter().all(|r| r[t_final] == "0.25"), "{new_table:?}");
+    // And a second resume reuses the new runs.
+    let o = foamgrowth(&dir, &resume);
+    assert!(stdout(&o).contains("reused 3 of 3"), "{}", stdout(&o));
+    assert_eq!(table_without_wall_time(&out.join("sweep.csv")), new_table);
+}
+
+#[test]
+fn run_single_case_with_resume_runs_it() {
+    let dir = temp_dir("run_single_resume");
+    let f = case(
+        &dir,
+        "one.toml",
+        &format!("{SPHERES}[numerics]\nt_end = 0.5\ncells = 8\nsampling = {{ kind = \"linear\", n = 4 }}\n"),
+    );
+    let o = foamgrowth(&dir, &["run", &f, "--out", "o", "-q", "--resume"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--resume applies to sweeps only"), "{}", stderr(&o));
+    assert!(dir.join("o/summary.json").exists());
 }

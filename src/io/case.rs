@@ -391,6 +391,7 @@ struct RawNumerics {
     far_field: Option<Num>,
     cluster: Option<Num>,
     sampling: Option<RawSampling>,
+    profile_times: Option<Vec<Num>>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -524,6 +525,10 @@ fn numerics(n: &RawNumerics) -> Result<Numerics, CaseError> {
         max_steps: n.max_steps.unwrap_or(d.max_steps),
         far_field: or(n.far_field, d.far_field),
         cluster: or(n.cluster, d.cluster),
+        profile_times: n
+            .profile_times
+            .as_ref()
+            .map_or(d.profile_times, |v| v.iter().map(|t| t.0).collect()),
     };
     out.validate("numerics")?;
     match &out.sampling {

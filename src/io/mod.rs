@@ -6,13 +6,16 @@
 //! * [`output`] — the files of one run: `timeseries.csv` (streamed by
 //!   [`output::CsvObserver`]) and `summary.json`.
 //! * [`plot`] — PNG and SVG plots of runs and sweeps.
+//! * [`vtu`] — VTK XML files (`.vtu`, `.pvd`) of fields for ParaView.
 //!
 //! [`parse_input`] and [`load_input`] read either kind of case file.
 
 pub mod case;
 pub mod output;
 pub mod plot;
+pub mod profiles;
 pub mod sweep;
+pub mod vtu;
 
 pub use case::{CaseError, CaseFile, DEFAULT_CASE, load_case, parse_case};
 pub use sweep::Sweep;

@@ -10,7 +10,11 @@
 //!   (final state, invariants, events, solver statistics, status), the wall time,
 //!   the foamgrowth version and the command line ([`Summary`]). Non-finite
 //!   numbers are written as the strings `"inf"`, `"-inf"` and `"nan"`, so the
-//!   file is always valid JSON ([`JsonSafe`]).
+//!   file is always valid JSON ([`JsonSafe`]); [`de_f64`] reads them back.
+//!   It is written last, through a temporary file and a rename, and an old one
+//!   is removed before a run starts, so a `summary.json` is always the record
+//!   of a run that ended and of the `timeseries.csv` beside it (which
+//!   `run --resume` relies on).
 //!
 //! [`run_to_dir`] runs a case and writes both files.
 
@@ -19,6 +23,7 @@ use crate::model::{Collect, Observer, RunOutcome, RunStatus, Tee};
 use crate::physics::geometry::HexCell;
 use crate::physics::params::Scales;
 use crate::radial::{Case, ModelError, Numerics};
+use serde::de::{self, Deserialize, Deserializer};
 use serde::ser::{self, Serialize, SerializeMap, Serializer};
 use std::fs::File;
 use std::io::Write;
@@ -122,10 +127,61 @@ pub fn to_json_pretty<T: Serialize + ?Sized>(value: &T) -> serde_json::Result<St
 }
 
 /// Write `value` to `path` as pretty-printed JSON, non-finite numbers as strings.
+///
+/// The text goes to `<path>.tmp` first and is then renamed to `path`, so that a
+/// run killed while writing never leaves a truncated file at `path`.
 pub fn write_json<T: Serialize + ?Sized>(path: &Path, value: &T) -> std::io::Result<()> {
     let mut text = to_json_pretty(value).map_err(std::io::Error::other)?;
     text.push('\n');
-    std::fs::write(path, text)
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    let tmp = PathBuf::from(tmp);
+    std::fs::write(&tmp, text)?;
+    std::fs::rename(&tmp, path)
+}
+
+/// Deserializes an `f64` written by [`JsonSafe`]: a JSON number, or one of the
+/// strings `"inf"`, `"-inf"` and `"nan"` (for `#[serde(deserialize_with)]`).
+pub fn de_f64<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    JsonF64::deserialize(d).map(|x| x.0)
+}
+
+/// Deserializes a `Vec<f64>` written by [`JsonSafe`] (see [`de_f64`]).
+pub fn de_f64_vec<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+    Vec::<JsonF64>::deserialize(d).map(|v| v.into_iter().map(|x| x.0).collect())
+}
+
+/// An `f64` that also reads from `"inf"`, `"-inf"` and `"nan"`.
+struct JsonF64(f64);
+
+impl<'de> Deserialize<'de> for JsonF64 {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl de::Visitor<'_> for V {
+            type Value = JsonF64;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a number or one of the strings \"inf\", \"-inf\", \"nan\"")
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<JsonF64, E> {
+                Ok(JsonF64(v))
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<JsonF64, E> {
+                Ok(JsonF64(v as f64))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<JsonF64, E> {
+                Ok(JsonF64(v as f64))
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<JsonF64, E> {
+                match v {
+                    "inf" => Ok(JsonF64(f64::INFINITY)),
+                    "-inf" => Ok(JsonF64(f64::NEG_INFINITY)),
+                    "nan" => Ok(JsonF64(f64::NAN)),
+                    _ => Err(E::invalid_value(de::Unexpected::Str(v), &self)),
+                }
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 fn non_finite(v: f64) -> &'static str {
@@ -622,12 +678,20 @@ pub fn run_to_dir(
     extra: Option<&mut dyn Observer>,
 ) -> Result<RunRecord, OutputError> {
     std::fs::create_dir_all(dir).map_err(OutputError::at(dir))?;
+    // A summary left by an earlier run must not outlive the time series it
+    // describes: remove it before that is overwritten (see `sweep --resume`).
+    let summary_path = dir.join(SUMMARY_FILE);
+    match std::fs::remove_file(&summary_path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(OutputError::at(&summary_path)(e)),
+        _ => {}
+    }
     let csv_path = dir.join(TIMESERIES_FILE);
     let mut csv = CsvObserver::create(&csv_path).map_err(OutputError::at(&csv_path))?;
     let mut series = Collect::default();
+    let mut profiles = crate::io::profiles::ProfileWriter::new(dir);
     let start = Instant::now();
     let result = {
-        let mut observers: Vec<&mut dyn Observer> = vec![&mut csv, &mut series];
+        let mut observers: Vec<&mut dyn Observer> = vec![&mut csv, &mut series, &mut profiles];
         if let Some(e) = extra {
             observers.push(e);
         }
@@ -647,7 +711,6 @@ pub fn run_to_dir(
         wall_time_s,
         dir: dir.to_path_buf(),
     };
-    let summary_path = dir.join(SUMMARY_FILE);
     write_json(&summary_path, &Summary::new(case, ctx, &record)).map_err(OutputError::at(&summary_path))?;
     Ok(record)
 }
@@ -782,6 +845,58 @@ pub(crate) mod tests {
         assert_eq!(v["c"], "nan");
         assert_eq!(v["d"][0], "inf");
         assert_eq!(v["e"]["x"], "nan");
+    }
+
+    #[test]
+    fn json_reads_back_non_finite_values() {
+        #[derive(serde::Deserialize)]
+        struct S {
+            #[serde(deserialize_with = "de_f64")]
+            a: f64,
+            #[serde(deserialize_with = "de_f64_vec")]
+            b: Vec<f64>,
+        }
+        let s: S = serde_json::from_str(r#"{"a": "-inf", "b": [1, -2, 0.5, "inf", "nan", 1e300]}"#).unwrap();
+        assert_eq!(s.a, f64::NEG_INFINITY);
+        assert_eq!(s.b[..4], [1.0, -2.0, 0.5, f64::INFINITY]);
+        assert!(s.b[4].is_nan());
+        for bad in [
+            r#"{"a": "infinity", "b": []}"#,
+            r#"{"a": null, "b": []}"#,
+            r#"{"a": 1, "b": [true]}"#,
+        ] {
+            assert!(serde_json::from_str::<S>(bad).is_err(), "{bad}");
+        }
+        // A whole outcome survives the round trip through summary.json's JSON.
+        let case = crate::io::parse_case(crate::io::DEFAULT_CASE).unwrap();
+        let mut outcome = fake_runner(&case, &mut Collect::default()).unwrap();
+        outcome.invariants[0].max_abs = f64::NAN;
+        outcome.status = RunStatus::Failed {
+            t: 0.1 + 0.2,
+            message: "x".into(),
+        };
+        let back: RunOutcome = serde_json::from_str(&to_json_pretty(&outcome).unwrap()).unwrap();
+        assert_eq!(back.final_values, outcome.final_values);
+        assert!(back.invariants[0].max_abs.is_nan());
+        assert!(matches!(back.status, RunStatus::Failed { t, .. } if t == 0.1 + 0.2));
+        assert_eq!(back.events[0].what, "nothing");
+    }
+
+    #[test]
+    fn run_to_dir_removes_an_old_summary_first() {
+        let dir = temp_dir("stale");
+        let case = crate::io::parse_case(crate::io::DEFAULT_CASE).unwrap();
+        std::fs::write(dir.join(SUMMARY_FILE), "{\"status\": \"completed\"}").unwrap();
+        let summary = dir.join(SUMMARY_FILE);
+        // While the model runs (and could be killed), no summary describes the new time series.
+        let runner = |c: &CaseFile, o: &mut dyn Observer| -> Result<RunOutcome, ModelError> {
+            assert!(!summary.exists(), "stale summary during the run");
+            fake_runner(c, o)
+        };
+        let rec = run_to_dir(&case, &dir, &RunContext::default(), &runner, None).unwrap();
+        assert!(rec.completed());
+        assert!(std::fs::read_to_string(&summary).unwrap().contains("\"outcome\""));
+        assert!(!dir.join("summary.json.tmp").exists());
     }
 
     #[test]

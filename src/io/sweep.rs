@@ -32,11 +32,28 @@
 //! index, label, swept parameters, status, message, final time, every final
 //! column value, each invariant's largest residual (`<name>_max_abs`) and the
 //! wall time. A member that fails, errs or panics is recorded in its row and
-//! does not stop the others.
+//! does not stop the others; `sweep.csv` is written once all members are done,
+//! whether they completed or not.
+//!
+//! Resuming ([`run_sweep_with`] with [`SweepOptions::resume`], `foamgrowth run
+//! --resume`): a member whose directory already holds a `summary.json` of a
+//! completed run of the same input — its `input.case` and `input.numerics`
+//! equal, as JSON with exact numbers, to the member's — is not run again
+//! ([`load_finished`]). Its row is rebuilt from that summary (final values,
+//! invariant maxima, status, wall time) and, when asked for (plots against
+//! `t`), its time series from `timeseries.csv`, read back with the csv crate.
+//! Any other member (no summary, a run that did not complete, a changed input,
+//! files that cannot be read or make no sense: [`NotReusable`]) runs as usual.
+//! As [`output::run_to_dir`] removes a member's old summary before it starts and
+//! writes the new one last, a member interrupted mid-run never looks finished.
 
 use crate::io::case::{self, CaseError, CaseFile, MemberError, PlotSpec, RawCase};
-use crate::io::output::{self, MemberInfo, OutputError, RunContext, RunRecord, Runner, format_f64};
+use crate::io::output::{
+    self, MemberInfo, OutputError, RunContext, RunRecord, Runner, SUMMARY_FILE, TIMESERIES_FILE, de_f64, format_f64,
+};
+use crate::model::{Collect, RunOutcome, RunStatus};
 use rayon::prelude::*;
+use serde::Deserialize;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -604,6 +621,9 @@ pub struct MemberRun {
     pub dir: PathBuf,
     /// The run, or why it could not be made (output not writable, or a panic outside the model).
     pub record: Result<RunRecord, String>,
+    /// True when the run was not made now but read back from its directory
+    /// ([`load_finished`], with [`SweepOptions::resume`]).
+    pub reused: bool,
 }
 
 impl MemberRun {
@@ -633,6 +653,27 @@ pub struct SweepRun {
     pub table: SweepTable,
     /// Wall-clock time of the whole sweep, seconds.
     pub wall_time_s: f64,
+    /// With [`SweepOptions::resume`], each member that was run because its
+    /// directory held nothing reusable, with the reason (index order).
+    pub not_reused: Vec<(usize, NotReusable)>,
+}
+
+impl SweepRun {
+    /// Number of members read back from their directories instead of run.
+    pub fn reused(&self) -> usize {
+        self.members.iter().filter(|m| m.reused).count()
+    }
+}
+
+/// How [`run_sweep_with`] treats what is already in the output directory.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct SweepOptions {
+    /// Reuse each member whose directory holds a completed run of the same
+    /// input ([`load_finished`]) instead of running it again.
+    pub resume: bool,
+    /// With `resume`, also read the time series of reused members back from
+    /// their `timeseries.csv` (otherwise their `series` is left empty).
+    pub reused_series: bool,
 }
 
 /// Run every member of `sweep` in parallel under `dir` and write `dir/sweep.csv`.
@@ -644,14 +685,37 @@ pub fn run_sweep(
     runner: Runner<'_>,
     on_done: &(dyn Fn(&MemberRun) + Sync),
 ) -> Result<SweepRun, OutputError> {
+    run_sweep_with(sweep, dir, command_line, runner, on_done, SweepOptions::default())
+}
+
+/// [`run_sweep`] with options: with `options.resume`, members already completed
+/// in `dir` with the same input are read back instead of run.
+pub fn run_sweep_with(
+    sweep: &Sweep,
+    dir: &Path,
+    command_line: &[String],
+    runner: Runner<'_>,
+    on_done: &(dyn Fn(&MemberRun) + Sync),
+    options: SweepOptions,
+) -> Result<SweepRun, OutputError> {
     let members_dir = dir.join(MEMBERS_DIR);
     std::fs::create_dir_all(&members_dir).map_err(OutputError::at(&members_dir))?;
     let start = Instant::now();
-    let members: Vec<MemberRun> = sweep
+    let done: Vec<(MemberRun, Option<NotReusable>)> = sweep
         .members
         .par_iter()
         .map(|m| {
             let mdir = sweep.member_dir(dir, m.info.index);
+            let mut why = None;
+            if options.resume {
+                match load_finished(m, &mdir, options.reused_series) {
+                    Ok(run) => {
+                        on_done(&run);
+                        return (run, None);
+                    }
+                    Err(e) => why = Some(e),
+                }
+            }
             let ctx = RunContext {
                 command_line,
                 member: Some(&m.info),
@@ -667,11 +731,20 @@ pub fn run_sweep(
                 info: m.info.clone(),
                 dir: mdir,
                 record,
+                reused: false,
             };
             on_done(&run);
-            run
+            (run, why)
         })
         .collect();
+    let mut members = Vec::with_capacity(done.len());
+    let mut not_reused = vec![];
+    for (run, why) in done {
+        if let Some(why) = why {
+            not_reused.push((run.info.index, why));
+        }
+        members.push(run);
+    }
     let table = SweepTable::new(sweep, &members);
     let path = dir.join(TABLE_FILE);
     table.write_csv(&path).map_err(OutputError::at(&path))?;
@@ -679,7 +752,228 @@ pub fn run_sweep(
         members,
         table,
         wall_time_s: start.elapsed().as_secs_f64(),
+        not_reused,
     })
+}
+
+// ---------------------------------------------------------------------------
+// Resuming.
+
+/// Why a member's directory holds no run that [`load_finished`] may reuse.
+/// Every variant names the file concerned.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum NotReusable {
+    /// No `summary.json`: the member never ran, or was stopped before the end.
+    #[error("`{}` does not exist", path.display())]
+    Missing {
+        /// The summary file.
+        path: PathBuf,
+    },
+    /// The file exists but could not be read.
+    #[error("reading `{}`: {why}", path.display())]
+    Unreadable {
+        /// The file.
+        path: PathBuf,
+        /// The I/O error.
+        why: String,
+    },
+    /// `summary.json` is not JSON, or not a summary as written by `foamgrowth run`.
+    #[error("`{}` is not a valid run summary: {why}", path.display())]
+    Corrupt {
+        /// The summary file.
+        path: PathBuf,
+        /// What is wrong.
+        why: String,
+    },
+    /// The recorded run did not complete (`failed`, `error` or `panic`): it is run again.
+    #[error("`{}` records a run that did not complete (status `{status}`)", path.display())]
+    NotCompleted {
+        /// The summary file.
+        path: PathBuf,
+        /// The recorded status.
+        status: String,
+    },
+    /// The recorded run is of a different input (the case file changed).
+    #[error("`{}` records a different input: `input.{field}` is not the member's", path.display())]
+    InputDiffers {
+        /// The summary file.
+        path: PathBuf,
+        /// `case` or `numerics`.
+        field: &'static str,
+    },
+    /// The time series was needed but `timeseries.csv` is missing, unreadable
+    /// or does not end at the recorded final state.
+    #[error("`{}`: {why}", path.display())]
+    Series {
+        /// The time-series file.
+        path: PathBuf,
+        /// What is wrong.
+        why: String,
+    },
+}
+
+impl NotReusable {
+    /// A short description of the kind of reason, for counts (`no summary.json`, `input changed`, ...).
+    pub fn kind(&self) -> &'static str {
+        match self {
+            NotReusable::Missing { .. } => "no summary.json",
+            NotReusable::Unreadable { .. } => "unreadable files",
+            NotReusable::Corrupt { .. } => "invalid summary.json",
+            NotReusable::NotCompleted { .. } => "not completed",
+            NotReusable::InputDiffers { .. } => "input changed",
+            NotReusable::Series { .. } => "unusable timeseries.csv",
+        }
+    }
+}
+
+/// The run of `member` already in its directory `dir`, if it may be reused:
+/// `dir/summary.json` records a completed run whose `input.case` and
+/// `input.numerics` are exactly those of `member` (compared as JSON, numbers
+/// exactly). The row of `sweep.csv` comes from the summary (outcome, status,
+/// wall time); with `with_series` the time series is also read back from
+/// `dir/timeseries.csv`, which must then end at the recorded final state,
+/// and otherwise is left empty. Never panics, whatever the files hold.
+pub fn load_finished(member: &Member, dir: &Path, with_series: bool) -> Result<MemberRun, NotReusable> {
+    let path = dir.join(SUMMARY_FILE);
+    let text = match std::fs::read_to_string(&path) {
+        Ok(t) => t,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Err(NotReusable::Missing { path }),
+        Err(e) => {
+            return Err(NotReusable::Unreadable {
+                path,
+                why: e.to_string(),
+            });
+        }
+    };
+    let corrupt = |why: String| NotReusable::Corrupt {
+        path: path.clone(),
+        why,
+    };
+    let summary: serde_json::Value = serde_json::from_str(&text).map_err(|e| corrupt(e.to_string()))?;
+    let status = summary
+        .get("status")
+        .and_then(serde_json::Value::as_str)
+        .ok_or_else(|| corrupt("no `status` string".into()))?;
+    if status != "completed" {
+        return Err(NotReusable::NotCompleted {
+            path,
+            status: status.to_string(),
+        });
+    }
+    let input = summary
+        .get("input")
+        .filter(|i| i.is_object())
+        .ok_or_else(|| corrupt("no `input` object".into()))?;
+    let case = &member.case;
+    if !same_json(input.get("case"), &case.case) {
+        return Err(NotReusable::InputDiffers { path, field: "case" });
+    }
+    if !same_json(input.get("numerics"), &case.numerics) {
+        return Err(NotReusable::InputDiffers {
+            path,
+            field: "numerics",
+        });
+    }
+    let outcome = summary
+        .get("outcome")
+        .ok_or_else(|| corrupt("no `outcome`".into()))
+        .and_then(|o| RunOutcome::deserialize(o).map_err(|e| corrupt(format!("`outcome`: {e}"))))?;
+    if !matches!(outcome.status, RunStatus::Completed) {
+        return Err(corrupt("`status` is completed but `outcome.status` is not".into()));
+    }
+    if outcome.final_values.len() != outcome.columns.len() {
+        return Err(corrupt(format!(
+            "`outcome` has {} final values for {} columns",
+            outcome.final_values.len(),
+            outcome.columns.len()
+        )));
+    }
+    let wall_time_s = summary
+        .get("wall_time_s")
+        .ok_or_else(|| corrupt("no `wall_time_s`".into()))
+        .and_then(|w| de_f64(w).map_err(|e| corrupt(format!("`wall_time_s`: {e}"))))?;
+    let series = if with_series {
+        let csv_path = dir.join(TIMESERIES_FILE);
+        read_series(&csv_path, &outcome).map_err(|why| NotReusable::Series { path: csv_path, why })?
+    } else {
+        Collect::default()
+    };
+    Ok(MemberRun {
+        info: member.info.clone(),
+        dir: dir.to_path_buf(),
+        record: Ok(RunRecord {
+            outcome: Ok(outcome),
+            series,
+            wall_time_s,
+            dir: dir.to_path_buf(),
+        }),
+        reused: true,
+    })
+}
+
+/// True when `stored` is `value` serialized as `summary.json` serializes it
+/// (the text is parsed back, so both sides go through the same JSON reading).
+fn same_json<T: serde::Serialize>(stored: Option<&serde_json::Value>, value: &T) -> bool {
+    let current = output::to_json_pretty(value)
+        .ok()
+        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
+    matches!((stored, current), (Some(s), Some(c)) if *s == c)
+}
+
+/// Read a `timeseries.csv` written by [`output::CsvObserver`] for a run whose
+/// outcome is `outcome`: the header must be `t` and its columns, every cell a
+/// number, and the last row the final time and values.
+fn read_series(path: &Path, outcome: &RunOutcome) -> Result<Collect, String> {
+    let mut reader = csv::Reader::from_path(path).map_err(|e| e.to_string())?;
+    let header = reader.headers().map_err(|e| e.to_string())?.clone();
+    let expected: Vec<&str> = std::iter::once("t")
+        .chain(outcome.columns.iter().map(String::as_str))
+        .collect();
+    if !header.iter().eq(expected.iter().copied()) {
+        return Err(format!(
+            "the header `{}` is not `{}`",
+            header.iter().collect::<Vec<_>>().join(","),
+            expected.join(",")
+        ));
+    }
+    let mut series = Collect {
+        columns: outcome.columns.clone(),
+        ..Collect::default()
+    };
+    for (i, record) in reader.records().enumerate() {
+        let record = record.map_err(|e| e.to_string())?;
+        let mut row = Vec::with_capacity(record.len());
+        for cell in &record {
+            let x = cell
+                .trim()
+                .parse::<f64>()
+                .map_err(|_| format!("line {}: `{cell}` is not a number", i + 2))?;
+            row.push(x);
+        }
+        if row.len() != expected.len() {
+            return Err(format!(
+                "line {}: {} cells for {} columns",
+                i + 2,
+                row.len(),
+                expected.len()
+            ));
+        }
+        series.t.push(row[0]);
+        row.remove(0);
+        series.rows.push(row);
+    }
+    let same = |a: f64, b: f64| a == b || (a.is_nan() && b.is_nan());
+    let ends_at_final = series.t.last().is_some_and(|&t| same(t, outcome.t_final))
+        && series.rows.last().is_some_and(|r| {
+            r.len() == outcome.final_values.len() && r.iter().zip(&outcome.final_values).all(|(&a, &b)| same(a, b))
+        });
+    if !ends_at_final {
+        return Err(format!(
+            "it does not end at the final state of the summary (t = {}); the run was probably interrupted",
+            format_f64(outcome.t_final)
+        ));
+    }
+    Ok(series)
 }
 
 /// One row of [`SweepTable`].
@@ -1088,5 +1382,283 @@ mod tests {
         assert!(t.column("size_1").unwrap()[1].is_nan());
         assert!(t.column("gas_conservation_max_abs").is_some());
         assert!(t.column("nope").is_none());
+    }
+
+    // -----------------------------------------------------------------------
+    // Resuming.
+
+    const RESUMABLE: &str = "\"fluid.beta\" = [0.0, 0.5, 0.75]\n[numerics]\nsampling = { kind = \"linear\", n = 4 }\n";
+
+    /// A fake runner that counts its calls and fails (a model error) at beta = 0.75.
+    fn counting(
+        calls: &std::sync::atomic::AtomicUsize,
+    ) -> impl Fn(&CaseFile, &mut dyn Observer) -> Result<RunOutcome, ModelError> + Sync + '_ {
+        move |c, o| {
+            calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            if c.groups.beta == 0.75 {
+                return Err(crate::physics::params::ParamError::new("fluid.beta", 0.75, "not 0.75").into());
+            }
+            fake_runner(c, o)
+        }
+    }
+
+    fn resume(series: bool) -> SweepOptions {
+        SweepOptions {
+            resume: true,
+            reused_series: series,
+        }
+    }
+
+    /// A sweep run once with the fake runner, and its directory.
+    fn ran(name: &str) -> (Sweep, PathBuf, SweepRun) {
+        let s = sweep(RESUMABLE);
+        let dir = temp_dir(name);
+        let run = run_sweep(&s, &dir, &[], &fake_runner, &|_| {}).unwrap();
+        (s, dir, run)
+    }
+
+    #[test]
+    fn load_finished_reads_back_a_completed_run() {
+        let (s, dir, run) = ran("load-ok");
+        let mdir = s.member_dir(&dir, 0);
+        let loaded = load_finished(&s.members[0], &mdir, true).unwrap();
+        assert!(loaded.reused && !run.members[0].reused);
+        assert_eq!(loaded.info, s.members[0].info);
+        assert_eq!(loaded.dir, mdir);
+        let (Ok(a), Ok(b)) = (&loaded.record, &run.members[0].record) else {
+            panic!("no records");
+        };
+        let (Ok(oa), Ok(ob)) = (&a.outcome, &b.outcome) else {
+            panic!("no outcomes");
+        };
+        // Non-finite values (pg_2 = inf) come back from the strings of summary.json.
+        assert_eq!(oa.final_values, ob.final_values);
+        assert_eq!(oa.final_values[3], f64::INFINITY);
+        assert_eq!(
+            (oa.t_final, &oa.columns, &oa.size_label),
+            (ob.t_final, &ob.columns, &ob.size_label)
+        );
+        assert_eq!(oa.invariant("gas_conservation"), Some(1e-12));
+        assert_eq!(oa.solver.rhs_evaluations, 40);
+        assert_eq!(a.wall_time_s, b.wall_time_s);
+        assert_eq!(
+            (&a.series.columns, &a.series.t, &a.series.rows),
+            (&b.series.columns, &b.series.t, &b.series.rows)
+        );
+        assert_eq!(a.series.t.len(), 5);
+        // Without the series, only the summary is read.
+        let loaded = load_finished(&s.members[0], &mdir, false).unwrap();
+        assert!(loaded.record.unwrap().series.t.is_empty());
+    }
+
+    #[test]
+    fn load_finished_missing_summary() {
+        let s = sweep(RESUMABLE);
+        let dir = temp_dir("load-missing");
+        let e = load_finished(&s.members[0], &dir.join("nowhere"), false).unwrap_err();
+        assert_eq!(
+            e,
+            NotReusable::Missing {
+                path: dir.join("nowhere").join(SUMMARY_FILE)
+            }
+        );
+        assert!(e.to_string().contains("summary.json"), "{e}");
+        // A directory where the summary should be is unreadable, not a panic.
+        std::fs::create_dir_all(dir.join("d").join(SUMMARY_FILE)).unwrap();
+        let e = load_finished(&s.members[0], &dir.join("d"), false).unwrap_err();
+        assert!(matches!(e, NotReusable::Unreadable { .. }), "{e:?}");
+        assert!(e.to_string().contains("summary.json"), "{e}");
+    }
+
+    #[test]
+    fn load_finished_refuses_runs_that_did_not_complete() {
+        let s = sweep(RESUMABLE);
+        let dir = temp_dir("load-failed");
+        let stopping = |c: &CaseFile, o: &mut dyn Observer| -> Result<RunOutcome, ModelError> {
+            let mut out = fake_runner(c, o)?;
+            if c.groups.beta == 0.5 {
+                out.status = RunStatus::Failed {
+                    t: f64::NAN,
+                    message: "step size too small".into(),
+                };
+            }
+            Ok(out)
+        };
+        let calls = std::sync::atomic::AtomicUsize::new(0);
+        run_sweep(&s, &dir, &[], &stopping, &|_| {}).unwrap();
+        let e = load_finished(&s.members[1], &s.member_dir(&dir, 1), false).unwrap_err();
+        assert!(
+            matches!(&e, NotReusable::NotCompleted { status, .. } if status == "failed"),
+            "{e:?}"
+        );
+        run_sweep(&s, &dir, &[], &counting(&calls), &|_| {}).unwrap();
+        let e = load_finished(&s.members[2], &s.member_dir(&dir, 2), false).unwrap_err();
+        assert!(
+            matches!(&e, NotReusable::NotCompleted { status, .. } if status == "error"),
+            "{e:?}"
+        );
+        assert!(
+            e.to_string().contains("2_beta=0.75") && e.to_string().contains("error"),
+            "{e}"
+        );
+        assert!(load_finished(&s.members[0], &s.member_dir(&dir, 0), true).is_ok());
+    }
+
+    #[test]
+    fn load_finished_refuses_a_different_input() {
+        let (s, dir, _) = ran("load-input");
+        // Another member's directory: a different case.
+        let e = load_finished(&s.members[1], &s.member_dir(&dir, 0), false).unwrap_err();
+        assert!(matches!(e, NotReusable::InputDiffers { field: "case", .. }), "{e:?}");
+        // The same case with different numerics.
+        let mut m = s.members[0].clone();
+        m.case.numerics.t_end *= 1.0 + f64::EPSILON;
+        let e = load_finished(&m, &s.member_dir(&dir, 0), false).unwrap_err();
+        assert!(
+            matches!(e, NotReusable::InputDiffers { field: "numerics", .. }),
+            "{e:?}"
+        );
+        assert!(e.to_string().contains("input.numerics"), "{e}");
+        // A change of the case by one ulp is a change.
+        let mut m = s.members[1].clone();
+        match &mut m.case.case {
+            Case::Spheres(c) => c.reservoir = f64::from_bits(c.reservoir.to_bits() + 1),
+            _ => unreachable!(),
+        }
+        let e = load_finished(&m, &s.member_dir(&dir, 1), false).unwrap_err();
+        assert!(matches!(e, NotReusable::InputDiffers { field: "case", .. }), "{e:?}");
+        // The input as run is found again.
+        assert!(load_finished(&s.members[1], &s.member_dir(&dir, 1), false).is_ok());
+    }
+
+    #[test]
+    fn load_finished_never_panics_on_bad_files() {
+        let (s, dir, _) = ran("load-corrupt");
+        let m = &s.members[0];
+        let mdir = s.member_dir(&dir, 0);
+        let path = mdir.join(SUMMARY_FILE);
+        let good = std::fs::read_to_string(&path).unwrap();
+        let check = |text: &[u8], what: &str| {
+            std::fs::write(&path, text).unwrap();
+            match load_finished(m, &mdir, true) {
+                Ok(_) => panic!("{what}: reused"),
+                Err(e) => {
+                    assert!(e.to_string().contains("summary.json"), "{what}: {e}");
+                    e
+                }
+            }
+        };
+        let corrupt = |e: NotReusable, what: &str| assert!(matches!(e, NotReusable::Corrupt { .. }), "{what}: {e:?}");
+        corrupt(check(b"", "empty"), "empty");
+        corrupt(check(b"garbage", "garbage"), "garbage");
+        corrupt(check(b"[]", "array"), "array");
+        corrupt(check(b"{}", "empty object"), "empty object");
+        corrupt(check(b"{\"status\": 3}", "numeric status"), "numeric status");
+        corrupt(check(b"{\"status\": \"completed\"}", "no input"), "no input");
+        let e = check(b"\xff\xfe{", "not UTF-8");
+        assert!(
+            matches!(e, NotReusable::Unreadable { .. } | NotReusable::Corrupt { .. }),
+            "{e:?}"
+        );
+        // Every truncation (a write interrupted without the atomic rename).
+        for cut in (0..good.len() - 2).step_by(13) {
+            if good.is_char_boundary(cut) {
+                check(&good.as_bytes()[..cut], &format!("cut at {cut}"));
+            }
+        }
+        // Valid JSON of the wrong shape.
+        let edits = [
+            ("\"outcome\": {", "\"outcome\": 5, \"x\": {"),
+            ("\"final_values\": [", "\"final_values\": [\"many\", "),
+            ("\"final_values\": [", "\"final_values\": [1, "),
+            ("\"t_final\": ", "\"t_final\": \"soon\", \"u\": "),
+            ("\"wall_time_s\": ", "\"wall_time_s\": [], \"w\": "),
+            (
+                "\"status\": \"completed\"\n",
+                "\"status\": \"failed\", \"t\": 1, \"message\": \"x\"\n",
+            ),
+            ("\"steps\": ", "\"steps\": -1, \"s\": "),
+        ];
+        for (from, to) in edits {
+            assert!(good.contains(from), "{from}");
+            let text = good.replacen(from, to, 1);
+            corrupt(check(text.as_bytes(), from), from);
+        }
+        let e = check(
+            good.replace("\"status\": \"completed\",", "\"status\": \"panic\",")
+                .as_bytes(),
+            "status",
+        );
+        assert!(matches!(e, NotReusable::NotCompleted { .. }), "{e:?}");
+        // The summary itself is fine again; now the time series is bad.
+        std::fs::write(&path, &good).unwrap();
+        let csv_path = mdir.join(TIMESERIES_FILE);
+        let csv = std::fs::read_to_string(&csv_path).unwrap();
+        let bad_csv = [
+            String::new(),
+            "t,size_1\n0,1\n".to_string(),
+            csv.replacen("\n0,", "\n0x,", 1),
+            csv[..csv.len() - 3].to_string(),
+            csv.lines().take(3).collect::<Vec<_>>().join("\n"),
+            format!("{csv}1,2\n"),
+        ];
+        for text in &bad_csv {
+            std::fs::write(&csv_path, text).unwrap();
+            let e = load_finished(m, &mdir, true).unwrap_err();
+            assert!(matches!(e, NotReusable::Series { .. }), "{text}: {e:?}");
+            assert!(e.to_string().contains("timeseries.csv"), "{e}");
+            // Not needed: not read.
+            assert!(load_finished(m, &mdir, false).is_ok());
+        }
+        std::fs::remove_file(&csv_path).unwrap();
+        assert!(matches!(load_finished(m, &mdir, true), Err(NotReusable::Series { .. })));
+    }
+
+    #[test]
+    fn run_sweep_resume_reuses_completed_members_only() {
+        use std::sync::atomic::{AtomicUsize, Ordering};
+        let s = sweep(RESUMABLE);
+        let dir = temp_dir("resume");
+        let calls = AtomicUsize::new(0);
+        let runner = counting(&calls);
+        let first = run_sweep(&s, &dir, &[], &runner, &|_| {}).unwrap();
+        assert_eq!(calls.swap(0, Ordering::Relaxed), 3);
+        assert_eq!(first.reused(), 0);
+        assert!(first.not_reused.is_empty());
+        let table = std::fs::read_to_string(dir.join(TABLE_FILE)).unwrap();
+        // Resume: the two completed members are read back, the one in error runs again.
+        let done = AtomicUsize::new(0);
+        let on_done = |_: &MemberRun| {
+            done.fetch_add(1, Ordering::Relaxed);
+        };
+        let again = run_sweep_with(&s, &dir, &[], &runner, &on_done, resume(true)).unwrap();
+        assert_eq!(calls.swap(0, Ordering::Relaxed), 1);
+        assert_eq!(done.load(Ordering::Relaxed), 3);
+        assert_eq!(again.reused(), 2);
+        let reused: Vec<bool> = again.members.iter().map(|m| m.reused).collect();
+        assert_eq!(reused, vec![true, true, false]);
+        assert_eq!(again.not_reused.len(), 1);
+        assert_eq!(again.not_reused[0].0, 2);
+        assert_eq!(again.not_reused[0].1.kind(), "not completed");
+        // The rows of the reused members are those of the first run, wall time included.
+        assert_eq!(again.table.rows[..2], first.table.rows[..2]);
+        assert_eq!(again.table.columns, first.table.columns);
+        assert_eq!(again.table.invariants, first.table.invariants);
+        let new_table = std::fs::read_to_string(dir.join(TABLE_FILE)).unwrap();
+        assert_eq!(
+            new_table.lines().take(3).collect::<Vec<_>>(),
+            table.lines().take(3).collect::<Vec<_>>()
+        );
+        // A deleted summary: that member alone runs again.
+        std::fs::remove_file(s.member_dir(&dir, 1).join(SUMMARY_FILE)).unwrap();
+        let third = run_sweep_with(&s, &dir, &[], &runner, &|_| {}, resume(false)).unwrap();
+        assert_eq!(calls.swap(0, Ordering::Relaxed), 2);
+        let why: Vec<(usize, &str)> = third.not_reused.iter().map(|(i, w)| (*i, w.kind())).collect();
+        assert_eq!(why, vec![(1, "no summary.json"), (2, "not completed")]);
+        assert!(third.members[0].reused && !third.members[1].reused);
+        // Without resume, everything runs.
+        let all = run_sweep(&s, &dir, &[], &runner, &|_| {}).unwrap();
+        assert_eq!(calls.swap(0, Ordering::Relaxed), 3);
+        assert_eq!(all.reused(), 0);
     }
 }

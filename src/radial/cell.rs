@@ -53,6 +53,11 @@ impl Dimension {
         }
     }
 
+    /// Radius of the material point at volume coordinate `x` around a bubble of size `s`.
+    pub fn radius_of_point(self, s: f64, x: f64) -> f64 {
+        self.radius(s + x)
+    }
+
     /// Size of a bubble of radius `r`.
     pub fn size(self, r: f64) -> f64 {
         match self {

@@ -95,6 +95,9 @@ pub struct Numerics {
     /// surface, the first being about `cluster` × (uniform cell) wide. 1 = uniform
     /// in the logarithmic coordinate; smaller resolves thinner boundary layers.
     pub cluster: f64,
+    /// Times at which the radial fields (A, c) are written, besides the end of
+    /// the run (`profiles.csv`, and `profiles/*.vtu` for ParaView).
+    pub profile_times: Vec<f64>,
 }
 
 impl Default for Numerics {
@@ -108,6 +111,7 @@ impl Default for Numerics {
             max_steps: 200_000,
             far_field: 1e4,
             cluster: 1.0,
+            profile_times: vec![],
         }
     }
 }
@@ -149,6 +153,14 @@ impl Numerics {
             self.cluster > 0.0 && self.cluster <= 1.0,
             "a number in (0, 1]",
         )?;
+        for (i, &t) in self.profile_times.iter().enumerate() {
+            require(
+                &format!("{prefix}.profile_times[{i}]"),
+                t,
+                t >= 0.0 && t <= self.t_end,
+                "times in [0, t_end]",
+            )?;
+        }
         if self.max_steps == 0 {
             return Err(ParamError::new(f("max_steps"), 0, "an integer >= 1"));
         }

@@ -20,7 +20,7 @@
 
 use super::cell::RadialCell;
 use super::{ModelError, Numerics};
-use crate::model::{InvariantReport, ModelEvent, Observer, RunOutcome, RunStatus};
+use crate::model::{InvariantReport, ModelEvent, Observer, Profile, RunOutcome, RunStatus};
 use crate::ode::{Integrator, Options, StructuredSystem, Tridiagonal};
 use crate::physics::gas::GasLaw;
 use crate::physics::oldroyd_b::{principal_log_rate, principal_log_rate_derivative};
@@ -401,6 +401,40 @@ fn columns(n: usize, diffusive: bool) -> Vec<String> {
 }
 
 impl RadialSystem {
+    /// The radial fields of every bubble for state `y`: `A_rr`, `A_tt`, their
+    /// difference `N1 = A_rr − A_tt` (the first normal stretch difference of eq 35), and `c` with diffusion.
+    pub fn profiles(&self, y: &[f64]) -> Vec<Profile> {
+        (0..self.bubbles())
+            .map(|k| {
+                let cell = &self.cells[k];
+                let s = self.size(y, k);
+                let x = cell.grid.centres.clone();
+                let r = x.iter().map(|&x| cell.dimension.radius_of_point(s, x)).collect();
+                let (a_rr, a_tt): (Vec<f64>, Vec<f64>) = (0..self.m)
+                    .map(|j| {
+                        let i = self.stretch_index(k, j);
+                        (y[i].exp(), y[i + 1].exp())
+                    })
+                    .unzip();
+                let n1 = a_rr.iter().zip(&a_tt).map(|(a, b)| a - b).collect();
+                let mut fields = vec![
+                    ("A_rr".to_string(), a_rr),
+                    ("A_tt".to_string(), a_tt),
+                    ("N1".to_string(), n1),
+                ];
+                if self.supply == GasSupply::Diffusive {
+                    fields.push(("c".to_string(), y[self.gas_index() + 1..].to_vec()));
+                }
+                Profile {
+                    bubble: k + 1,
+                    x,
+                    r,
+                    fields,
+                }
+            })
+            .collect()
+    }
+
     /// One sample row for state `y`.
     fn row(&self, y: &[f64], total0: f64) -> Vec<f64> {
         let n = self.bubbles();
@@ -465,6 +499,18 @@ pub(crate) fn integrate(
     };
     let mut next = 1;
     let mut buf = vec![0.0; y0.len()];
+    let mut profile_times: Vec<f64> = numerics
+        .profile_times
+        .iter()
+        .copied()
+        .filter(|&t| t < numerics.t_end)
+        .collect();
+    profile_times.sort_by(f64::total_cmp);
+    let mut next_profile = 0;
+    while next_profile < profile_times.len() && profile_times[next_profile] <= 0.0 {
+        observer.profiles(0.0, &sys.profiles(&y0))?;
+        next_profile += 1;
+    }
     let gas_tolerance = 1e-9;
     while let Some(integ) = it.as_mut() {
         if integ.t() >= numerics.t_end {
@@ -484,6 +530,11 @@ pub(crate) fn integrate(
             observer.sample(times[next], &last_row)?;
             t_last = times[next];
             next += 1;
+        }
+        while next_profile < profile_times.len() && profile_times[next_profile] <= t {
+            integ.interpolate(profile_times[next_profile], &mut buf);
+            observer.profiles(profile_times[next_profile], &sys.profiles(&buf))?;
+            next_profile += 1;
         }
         // Run-time invariants on the step state.
         let y = integ.y().to_vec();
@@ -526,6 +577,8 @@ pub(crate) fn integrate(
             }
         }
     }
+    let y_final = it.as_ref().map_or(y0.clone(), |i| i.y().to_vec());
+    observer.profiles(it.as_ref().map_or(0.0, |i| i.t()), &sys.profiles(&y_final))?;
     let solver = it.map(|i| i.stats().clone()).unwrap_or_default();
     let invariants = vec![
         InvariantReport {
