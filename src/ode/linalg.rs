@@ -14,7 +14,7 @@
 //! matrices and its sparse LU would see an arrowhead; both cost more than this
 //! O(n r) solve, and the crate stays light for the 1-D models.
 
-/// A tridiagonal matrix: `lower[i]` = A[i][i−1], `diag[i]`, `upper[i]` = A[i][i+1].
+/// A tridiagonal matrix: `lower[i]` = `A[i][i−1]`, `diag[i]`, `upper[i]` = `A[i][i+1]`.
 #[derive(Debug, Clone, Default)]
 pub struct Tridiagonal {
     /// Sub-diagonal (`lower[0]` unused).

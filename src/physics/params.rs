@@ -149,30 +149,30 @@ impl Dimensionless {
 /// The physical parameters of Table 2, SI units.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Physical {
-    /// Elastic modulus G [Pa].
+    /// Elastic modulus G (Pa).
     #[serde(rename = "G")]
     pub g: f64,
-    /// Polymer relaxation time τ [s].
+    /// Polymer relaxation time τ (s).
     pub tau: f64,
-    /// Solvent viscosity μ [Pa s].
+    /// Solvent viscosity μ (Pa s).
     pub mu: f64,
     /// Gas diffusivity 𝒟 [m²/s] (∞ allowed).
     #[serde(rename = "D")]
     pub diffusivity: f64,
-    /// Initial radius of the largest bubble R0 [m].
+    /// Initial radius of the largest bubble R0 (m).
     #[serde(rename = "R0")]
     pub r0: f64,
-    /// Surface tension S [N/m].
+    /// Surface tension S (N/m).
     #[serde(rename = "S")]
     pub surface_tension: f64,
-    /// Ambient pressure p_a [Pa].
+    /// Ambient pressure p_a (Pa).
     pub pa: f64,
-    /// Initial gas pressure p_g0 [Pa].
+    /// Initial gas pressure p_g0 (Pa).
     pub pg0: f64,
-    /// Henry's law constant H [mol N⁻¹ m⁻¹].
+    /// Henry's law constant H (mol N⁻¹ m⁻¹).
     #[serde(rename = "H")]
     pub henry: f64,
-    /// Temperature T [K].
+    /// Temperature T (K).
     #[serde(rename = "T")]
     pub temperature: f64,
     /// Gas constant R [J mol⁻¹ K⁻¹] (the paper uses 8.3).
@@ -296,13 +296,13 @@ impl Physical {
 /// `p_phys = ambient + P · pressure`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Scales {
-    /// τ [s].
+    /// τ (s).
     pub time: f64,
-    /// R0 [m].
+    /// R0 (m).
     pub length: f64,
-    /// p_g0 − p_a [Pa].
+    /// p_g0 − p_a (Pa).
     pub pressure: f64,
-    /// p_a [Pa].
+    /// p_a (Pa).
     pub ambient: f64,
 }
 

@@ -225,7 +225,7 @@ pub struct CirclesCase {
 }
 
 /// `shell`: one bubble in a finite fluid shell with gas diffusion, Oldroyd-B
-/// stress and surface tension (the cell model of refs [5], [6]).
+/// stress and surface tension (the cell model of refs \[5\], \[6\]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ShellCase {
     /// Fluid groups, with finite N.

@@ -1,4 +1,4 @@
-//! `shell`: the classical cell model (refs [5], [6]): one bubble, spherical or
+//! `shell`: the classical cell model (refs \[5\], \[6\]): one bubble, spherical or
 //! circular, in a finite shell of Oldroyd-B fluid, with the gas diffusing
 //! through the shell (eq 14 with finite N). Henry's law (17) holds at the
 //! bubble surface, no gas crosses the outer radius, and the bubble's gas obeys
