@@ -475,11 +475,21 @@ fn run_single(case: &CaseFile, out: &Path, command_line: &[String], visible: boo
     pb.finish_and_clear();
     let record = record.map_err(Failure::new)?;
     let mut files = vec![output::TIMESERIES_FILE.to_string(), output::SUMMARY_FILE.to_string()];
-    if out.join(crate::io::profiles::PROFILES_PVD).exists() {
+    let profiles_csv = out.join(crate::io::profiles::PROFILES_CSV);
+    if profiles_csv.exists() {
         files.extend([
             crate::io::profiles::PROFILES_CSV.into(),
             crate::io::profiles::PROFILES_PVD.into(),
         ]);
+        let title = format!("{}: radial fields", case.title.as_deref().unwrap_or("run"));
+        match crate::io::profiles::read_profiles_csv(&profiles_csv)
+            .map_err(plot::PlotError::Spec)
+            .map(|snaps| plot::profile_panels(&title, &snaps))
+            .and_then(|p| plot::write_plots(out, "profiles", &p))
+        {
+            Ok(_) => files.extend(["profiles.png".to_string(), "profiles.svg".to_string()]),
+            Err(e) => err!("warning: {e}"),
+        }
     }
     if !record.series.t.is_empty() {
         let size_label = record.outcome.as_ref().map_or("size", |o| o.size_label.as_str());

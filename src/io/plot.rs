@@ -649,6 +649,41 @@ pub fn sweep_time_panel(sweep: &Sweep, members: &[(&str, &Collect)]) -> Result<P
     })
 }
 
+/// Panels of the radial fields: `N1 = A_rr − A_θθ` against r (one line per
+/// snapshot and bubble), and the concentration c when present.
+pub fn profile_panels(title: &str, snapshots: &[(f64, Vec<crate::model::Profile>)]) -> Vec<Panel> {
+    let mut panels = vec![];
+    for (field, label) in [("N1", "N1 = A_rr - A_tt"), ("c", "dissolved gas c")] {
+        let mut series = vec![];
+        for (t, profiles) in snapshots {
+            for p in profiles {
+                if let Some((_, v)) = p.fields.iter().find(|f| f.0 == field) {
+                    series.push(Series {
+                        label: format!("t = {} bubble {}", crate::io::output::format_f64(*t), p.bubble),
+                        points: p.r.iter().copied().zip(v.iter().copied()).collect(),
+                    });
+                }
+            }
+        }
+        if !series.is_empty() {
+            panels.push(Panel {
+                title: if panels.is_empty() {
+                    title.to_string()
+                } else {
+                    label.to_string()
+                },
+                x_label: "r (units of R0)".into(),
+                y_label: label.into(),
+                logx: true,
+                logy: false,
+                series,
+                y_range: (None, None),
+            });
+        }
+    }
+    panels
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -89,6 +89,53 @@ impl Observer for ProfileWriter {
     }
 }
 
+/// Read `profiles.csv` back: the snapshots in time order, each with its bubbles' profiles.
+pub fn read_profiles_csv(path: &Path) -> Result<Vec<(f64, Vec<Profile>)>, String> {
+    let mut r = csv::Reader::from_path(path).map_err(|e| format!("reading `{}`: {e}", path.display()))?;
+    let header: Vec<String> = r
+        .headers()
+        .map_err(|e| e.to_string())?
+        .iter()
+        .map(String::from)
+        .collect();
+    if header.len() < 5 || header[..5] != ["t", "bubble", "cell", "x", "r"] {
+        return Err(format!(
+            "`{}` is not a profiles table (header {header:?})",
+            path.display()
+        ));
+    }
+    let names = &header[5..];
+    let mut out: Vec<(f64, Vec<Profile>)> = vec![];
+    for (line, rec) in r.records().enumerate() {
+        let rec = rec.map_err(|e| format!("`{}` line {}: {e}", path.display(), line + 2))?;
+        let num = |i: usize| -> Result<f64, String> {
+            let v = rec.get(i).unwrap_or("");
+            v.parse::<f64>()
+                .map_err(|_| format!("`{}` line {}: `{v}` is not a number", path.display(), line + 2))
+        };
+        let (t, bubble) = (num(0)?, num(1)? as usize);
+        if out.last().is_none_or(|s| s.0 != t) {
+            out.push((t, vec![]));
+        }
+        let snap = &mut out.last_mut().expect("pushed above").1;
+        if snap.last().is_none_or(|p| p.bubble != bubble) {
+            snap.push(Profile {
+                bubble,
+                x: vec![],
+                r: vec![],
+                fields: names.iter().map(|n| (n.clone(), vec![])).collect(),
+            });
+        }
+        let p = snap.last_mut().expect("pushed above");
+        p.x.push(num(3)?);
+        p.r.push(num(4)?);
+        for (k, f) in p.fields.iter_mut().enumerate() {
+            f.1.push(num(5 + k)?);
+        }
+    }
+    Ok(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -112,6 +159,11 @@ mod tests {
         let pvd = std::fs::read_to_string(dir.join(PROFILES_PVD)).unwrap();
         assert!(pvd.contains("profiles/profile_0001.vtu") && pvd.contains("timestep=\"2.5e0\""));
         assert!(dir.join("profiles/profile_0000.vtu").exists());
+        let back = read_profiles_csv(&dir.join(PROFILES_CSV)).unwrap();
+        assert_eq!(back.len(), 2);
+        assert_eq!(back[1].0, 2.5);
+        assert_eq!(back[1].1[0].fields[0].1, vec![0.5, 0.9]);
+        assert_eq!(back[0].1[0].r, vec![1.0, 1.2]);
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
