@@ -13,6 +13,7 @@ for c in fig13_extent fig13_capillary; do
 done
 $fg run --out docs/results/default --quiet
 cp docs/results/default/plot.png docs/images/default.png
+cp docs/results/default/profiles.png docs/images/default_profiles.png
 $fg converge cases/studies/fig13_refine.toml --out docs/results/fig13_refine.md > /dev/null
 $fg converge cases/studies/fig13_truncated_refine.toml --out docs/results/fig13_truncated_refine.md > /dev/null
 $fg converge cases/studies/shell_boundary_layer.toml --quantity size_1 --cells 8,16,32,64,128,256 --out docs/results/shell_boundary_layer.md > /dev/null
