@@ -290,6 +290,101 @@ pub fn early_growth_rates() -> Check {
     )
 }
 
+/// The second-order early-time expansion `ln(s/s₀) = σ₀t + ½σ̇₀t² + O(t³)`,
+/// which tests the coupling of the polymer stress into the growth law (its
+/// sign and its factor) and of the gas balance, independently of the grid
+/// tests. At t = 0, A = I, so `d(A_rr − A_θθ)/dt = 2(L_rr − L_θθ) = −2ṡ/(x + s)`
+/// and `İ = −2σ₀ ∫ s dx/(x+s)² = −2σ₀ X/(X+s)` (X = ∞ for spheres);
+/// `π̇ = −Σ w σ₀ s₀ / (Σ w s₀ + Φ Σ w X)`.
+pub fn early_growth_acceleration() -> Check {
+    let mut err: f64 = 0.0;
+    let (t1, t2) = (5e-3, 1e-2);
+    let gas = |fluid: &Dimensionless| GasLaw::new(fluid.pa_over_pg0, fluid.phi);
+    // Spheres in unbounded fluid, finite Γ.
+    let fluid = Dimensionless {
+        de: 3.0,
+        beta: 0.5,
+        gamma: 20.0,
+        ..Dimensionless::default()
+    };
+    let (v0, x) = ([1.0, 0.3], 10.0);
+    let sphere_sigma0: Vec<f64> = v0
+        .iter()
+        .map(|&v: &f64| closed_form::initial_relative_rate(Dimension::Sphere, &fluid, v.cbrt(), None))
+        .collect();
+    let pi_dot = -(sphere_sigma0[0] * v0[0] + sphere_sigma0[1] * v0[1]) / (v0[0] + v0[1] + fluid.phi * x);
+    let pg_dot = pi_dot / (1.0 - gas(&fluid).pa_over_pg0);
+    let num = Numerics {
+        cells: 256,
+        sampling: Sampling::Times { times: vec![t1, t2] },
+        ..numerics(256, 1e-12, t2)
+    };
+    let (c, _) = run(&spheres(fluid, v0.to_vec(), x), &num);
+    for k in 0..2 {
+        let (s0, r0) = (v0[k], v0[k].cbrt());
+        let resistance = 4.0 / 3.0 * (1.0 - fluid.beta);
+        let sigma_dot = (fluid.de * pg_dot
+            + 2.0 / 3.0 * fluid.beta * (-2.0 * sphere_sigma0[k])
+            + 2.0 / (3.0 * fluid.gamma * r0) * sphere_sigma0[k])
+            / resistance;
+        let g = |t: f64| {
+            let i = c.t.iter().position(|&x| x == t).expect("sample");
+            ((c.rows[i][k] / s0).ln() / t - sphere_sigma0[k]) / t
+        };
+        let a = 2.0 * g(t1) - g(t2); // Richardson: removes the O(t³) term
+        err = err.max((a - 0.5 * sigma_dot).abs() / (0.5 * sigma_dot).abs());
+    }
+    // Circles in annuli, Γ = ∞: the resistance X/(X+a) changes with a too.
+    let fluid = Dimensionless {
+        de: 3.0,
+        beta: 0.6,
+        ..Dimensionless::default()
+    };
+    let (a0, xs, w) = ([3.0, 1.0], [5.0, 4.0], [1.0, 2.0]);
+    let sigma0: Vec<f64> = (0..2)
+        .map(|k| {
+            closed_form::initial_relative_rate(
+                Dimension::Circle,
+                &fluid,
+                (a0[k] / std::f64::consts::PI).sqrt(),
+                Some(xs[k]),
+            )
+        })
+        .collect();
+    let reservoir = w[0] * xs[0] + w[1] * xs[1];
+    let pi_dot =
+        -(w[0] * sigma0[0] * a0[0] + w[1] * sigma0[1] * a0[1]) / (w[0] * a0[0] + w[1] * a0[1] + fluid.phi * reservoir);
+    let pg_dot = pi_dot / (1.0 - fluid.pa_over_pg0);
+    let case = Case::Circles(CirclesCase {
+        fluid,
+        areas: a0.to_vec(),
+        fluid_areas: xs.to_vec(),
+        weights: w.to_vec(),
+    });
+    let (c, _) = run(&case, &num);
+    for k in 0..2 {
+        let (a, x) = (a0[k], xs[k]);
+        let rf = (1.0 - fluid.beta) * x / (x + a);
+        let drive = fluid.de; // De P_g at t = 0, Γ = ∞
+        let drive_dot = fluid.de * pg_dot + fluid.beta / 2.0 * (-2.0 * sigma0[k] * x / (x + a));
+        let rf_dot = -(1.0 - fluid.beta) * x * sigma0[k] * a / ((x + a) * (x + a));
+        let sigma_dot = drive_dot / rf - drive * rf_dot / (rf * rf);
+        let g = |t: f64| {
+            let i = c.t.iter().position(|&x| x == t).expect("sample");
+            ((c.rows[i][k] / a).ln() / t - sigma0[k]) / t
+        };
+        let a2 = 2.0 * g(t1) - g(t2);
+        err = err.max((a2 - 0.5 * sigma_dot).abs() / (0.5 * sigma_dot).abs());
+    }
+    Check::below(
+        "early_growth_acceleration",
+        "eqs (26), (33)–(35); SPEC §6",
+        "relative error of ½ d(ṡ/s)/dt at t = 0 (from ln(s/s0) at t = 5e-3, 1e-2) against the expansion of the growth law: spheres β = 1/2, Γ = 20; circles β = 0.6",
+        err,
+        2e-3,
+    )
+}
+
 /// The models' rate law (shared `principal_log_rate` with `RadialCell`
 /// kinematics) integrated for a prescribed bubble history `s = s₀(1 + κt)`.
 struct Prescribed {
@@ -566,25 +661,55 @@ pub fn tolerance_convergence() -> Check {
     c
 }
 
+/// Run `f`; a check whose run panics (a model that stopped with a diagnostic,
+/// for instance) becomes a failed check carrying the message.
+fn guarded(id: &'static str, f: impl FnOnce() -> Vec<Check> + std::panic::UnwindSafe) -> Vec<Check> {
+    std::panic::catch_unwind(f).unwrap_or_else(|p| {
+        let msg = crate::io::output::panic_message(p.as_ref());
+        vec![Check {
+            id,
+            source: "",
+            what: format!("the check could not run: {msg}"),
+            measured: f64::NAN,
+            criterion: "runs".into(),
+            passed: false,
+        }]
+    })
+}
+
 /// Every check, in the order of `docs/verification.md`.
 pub fn all() -> Vec<Check> {
-    let mut v = vec![
-        table1_from_table2(),
-        unit_cell_table(),
-        newtonian_spheres_closed_form(),
-        newtonian_circles_closed_form(),
-        circles_split_by_area_self_similar(),
-        early_growth_rates(),
-        prescribed_kinematics_stretch(),
-    ];
-    v.extend(shell_gas_conservation_and_limit());
-    v.extend([
-        spheres_scale_invariance(),
-        ostwald_ripening(),
-        monodisperse_limit(),
-        grid_convergence_order(),
-        tolerance_convergence(),
-    ]);
+    let one = |f: fn() -> Check| move || vec![f()];
+    let mut v = vec![];
+    v.extend(guarded("table1_from_table2", one(table1_from_table2)));
+    v.extend(guarded("unit_cell_table", one(unit_cell_table)));
+    v.extend(guarded(
+        "newtonian_spheres_closed_form",
+        one(newtonian_spheres_closed_form),
+    ));
+    v.extend(guarded(
+        "newtonian_circles_closed_form",
+        one(newtonian_circles_closed_form),
+    ));
+    v.extend(guarded(
+        "circles_split_by_area_self_similar",
+        one(circles_split_by_area_self_similar),
+    ));
+    v.extend(guarded("early_growth_rates", one(early_growth_rates)));
+    v.extend(guarded("early_growth_acceleration", one(early_growth_acceleration)));
+    v.extend(guarded(
+        "prescribed_kinematics_stretch",
+        one(prescribed_kinematics_stretch),
+    ));
+    v.extend(guarded(
+        "shell_gas_conservation_and_limit",
+        shell_gas_conservation_and_limit,
+    ));
+    v.extend(guarded("spheres_scale_invariance", one(spheres_scale_invariance)));
+    v.extend(guarded("ostwald_ripening", one(ostwald_ripening)));
+    v.extend(guarded("monodisperse_limit", one(monodisperse_limit)));
+    v.extend(guarded("grid_convergence_order", one(grid_convergence_order)));
+    v.extend(guarded("tolerance_convergence", one(tolerance_convergence)));
     v
 }
 

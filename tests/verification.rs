@@ -35,6 +35,10 @@ fn early_growth_rates() {
     assert_holds(verify::early_growth_rates());
 }
 #[test]
+fn early_growth_acceleration() {
+    assert_holds(verify::early_growth_acceleration());
+}
+#[test]
 fn prescribed_kinematics_stretch() {
     assert_holds(verify::prescribed_kinematics_stretch());
 }
