@@ -307,13 +307,7 @@ fn converge(args: &ConvergeArgs) -> Result<ExitCode, Failure> {
             "a tolerance in (1e-14, 1)",
         ));
     }
-    let quantity = |c: &CaseFile| {
-        args.quantity.clone().unwrap_or_else(|| match &c.case {
-            crate::radial::Case::Spheres(s) if s.volumes.len() > 1 => "rel_ratio_2".into(),
-            crate::radial::Case::Circles(s) if s.areas.len() > 1 => "rel_ratio_2".into(),
-            _ => "size_1".into(),
-        })
-    };
+    let quantity = |c: &CaseFile| args.quantity.clone().unwrap_or_else(|| c.case.headline_column().into());
     let pb = progress_bar(
         members.len() as u64,
         show_progress(false),
@@ -341,50 +335,8 @@ fn converge(args: &ConvergeArgs) -> Result<ExitCode, Failure> {
     if members.len() == 1 {
         text += &reports[0].as_ref().map_err(Failure::new)?.to_markdown();
     } else {
-        let n = args.cells.len();
-        text += &format!(
-            "Grid study at rtol = {:e} ({} cells); tolerance study with the case's cells, reference rtol = {:e}.\n\n\
-             | member | quantity | value ({} cells) | change {}→{} cells | observed order | Richardson limit | difference from reference at rtol = {} |\n\
-             |---|---|---:|---:|---:|---:|---:|\n",
-            args.grid_rtol,
-            args.cells.iter().map(|c| c.to_string()).collect::<Vec<_>>().join(", "),
-            args.rtols[args.rtols.len() - 1],
-            args.cells[n - 1],
-            args.cells[n - 2],
-            args.cells[n - 1],
-            args.rtols[..args.rtols.len() - 1]
-                .iter()
-                .map(|r| format!("{r:e}"))
-                .collect::<Vec<_>>()
-                .join(" / "),
-        );
-        for ((label, _), r) in members.iter().zip(&reports) {
-            match r {
-                Ok(r) => {
-                    let g: Vec<f64> = r.grid.iter().map(|l| l.values[0]).collect();
-                    let t: Vec<f64> = r.tolerance.iter().map(|l| l.values[0]).collect();
-                    let order = r
-                        .grid_orders()
-                        .last()
-                        .copied()
-                        .flatten()
-                        .map_or("round-off".into(), |p| format!("{p:.2}"));
-                    let limit = r.grid_limit().map_or("–".into(), |v| format!("{v:.10}"));
-                    text += &format!(
-                        "| {label} | `{}` | {:.10} | {:.2e} | {order} | {limit} | {} |\n",
-                        r.quantity,
-                        g[n - 1],
-                        (g[n - 1] - g[n - 2]).abs(),
-                        t[..t.len() - 1]
-                            .iter()
-                            .map(|v| format!("{:.1e}", (v - t[t.len() - 1]).abs()))
-                            .collect::<Vec<_>>()
-                            .join(" / ")
-                    );
-                }
-                Err(e) => text += &format!("| {label} | | failed: {e} | | | | |\n"),
-            }
-        }
+        let labels: Vec<&str> = members.iter().map(|(l, _)| l.as_str()).collect();
+        text += &crate::study::sweep_markdown(&labels, &reports);
     }
     write_report(args.out.as_deref(), &text)?;
     if reports.iter().all(|r| r.is_ok()) {

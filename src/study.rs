@@ -93,6 +93,61 @@ pub fn richardson(q2: f64, q3: f64, p: f64, ratio: f64) -> f64 {
     q3 + (q3 - q2) / (ratio.powf(p) - 1.0)
 }
 
+/// One Markdown table for the studies of many sweep members: per member the
+/// finest grid value, the last change and observed order, the Richardson
+/// limit, and the tolerance errors against the tightest tolerance. All
+/// reports must come from the same levels.
+pub fn sweep_markdown(labels: &[&str], reports: &[Result<ConvergenceReport, String>]) -> String {
+    let Some(first) = reports.iter().find_map(|r| r.as_ref().ok()) else {
+        return "every member failed\n".into();
+    };
+    let cells: Vec<String> = first.grid.iter().map(|l| l.level.cells.to_string()).collect();
+    let rtols: Vec<f64> = first.tolerance.iter().map(|l| l.level.rtol).collect();
+    let n = cells.len();
+    let loose: Vec<String> = rtols[..rtols.len() - 1].iter().map(|r| format!("{r:e}")).collect();
+    let mut text = format!(
+        "Grid study at rtol = {:e} ({} cells); tolerance study with the case's cells, reference rtol = {:e}.\n\n\
+         | member | quantity | value ({} cells) | change {}→{} cells | observed order | Richardson limit | difference from reference at rtol = {} |\n\
+         |---|---|---:|---:|---:|---:|---:|\n",
+        first.grid[0].level.rtol,
+        cells.join(", "),
+        rtols[rtols.len() - 1],
+        cells[n - 1],
+        cells[n - 2],
+        cells[n - 1],
+        loose.join(" / "),
+    );
+    for (label, r) in labels.iter().zip(reports) {
+        match r {
+            Ok(r) => {
+                let g = ConvergenceReport::values(&r.grid);
+                let t = ConvergenceReport::values(&r.tolerance);
+                let reference = t[t.len() - 1];
+                let order = r
+                    .grid_orders()
+                    .last()
+                    .copied()
+                    .flatten()
+                    .map_or("round-off".into(), |p| format!("{p:.2}"));
+                let limit = r.grid_limit().map_or("–".into(), |v| format!("{v:.10}"));
+                let tol: Vec<String> = t[..t.len() - 1]
+                    .iter()
+                    .map(|v| format!("{:.1e}", (v - reference).abs()))
+                    .collect();
+                text += &format!(
+                    "| {label} | `{}` | {:.10} | {:.2e} | {order} | {limit} | {} |\n",
+                    r.quantity,
+                    g[n - 1],
+                    (g[n - 1] - g[n - 2]).abs(),
+                    tol.join(" / ")
+                );
+            }
+            Err(e) => text += &format!("| {label} | | failed: {e} | | | | |\n"),
+        }
+    }
+    text
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

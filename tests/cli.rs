@@ -421,3 +421,52 @@ fn run_single_case_with_resume_runs_it() {
     assert!(stderr(&o).contains("--resume applies to sweeps only"), "{}", stderr(&o));
     assert!(dir.join("o/summary.json").exists());
 }
+
+#[test]
+fn converge_reports_second_order_for_a_viscoelastic_sphere() {
+    let dir = temp_dir("converge");
+    let path = case(
+        &dir,
+        "c.toml",
+        "model = \"spheres\"\n[fluid]\nDe = 1.5\nbeta = 0.8333333333333334\n[bubbles]\nvolumes = [1.0]\nreservoir = 10.0\n\
+         [numerics]\nt_end = 1.0\nsampling = { kind = \"times\", times = [] }\n",
+    );
+    let o = foamgrowth(
+        &dir,
+        &[
+            "converge",
+            &path,
+            "--cells",
+            "16,32,64",
+            "--rtols",
+            "1e-6,1e-9",
+            "--out",
+            "r.md",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report = std::fs::read_to_string(dir.join("r.md")).expect("report");
+    assert!(
+        report.contains("Grid study of `size_1`") && report.contains("Tolerance study"),
+        "{report}"
+    );
+    // The third grid row carries the observed order, which must be close to 2.
+    let row = report.lines().find(|l| l.starts_with("| 64 |")).expect("64-cell row");
+    let order: f64 = row
+        .split('|')
+        .nth(4)
+        .and_then(|c| c.trim().parse().ok())
+        .expect("an order");
+    assert!((order - 2.0).abs() < 0.2, "{row}");
+    let bad = foamgrowth(&dir, &["converge", &path, "--cells", "16,30,64"]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(stderr(&bad).contains("--cells"), "{}", stderr(&bad));
+}
+
+#[test]
+fn verify_holds_every_check() {
+    let dir = temp_dir("verify");
+    let o = foamgrowth(&dir, &["verify"]);
+    assert!(o.status.success(), "{}", stdout(&o));
+    assert!(stdout(&o).contains(" 0 fail."), "{}", stdout(&o));
+}

@@ -271,6 +271,18 @@ impl Case {
         }
     }
 
+    /// The column a study of this case looks at by default: the relative size
+    /// ratio `rel_ratio_2` with two or more bubbles (the quantity of Fig. 13),
+    /// else the bubble size.
+    pub fn headline_column(&self) -> &'static str {
+        let n = match self {
+            Case::Spheres(c) => c.volumes.len(),
+            Case::Circles(c) => c.areas.len(),
+            Case::Shell(_) => 1,
+        };
+        if n > 1 { "rel_ratio_2" } else { "size_1" }
+    }
+
     /// Run the case, streaming samples to `observer`. A run that goes wrong
     /// mid-way returns `Ok` with [`crate::model::RunStatus::Failed`]: everything
     /// sampled before has been delivered.
