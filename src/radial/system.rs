@@ -551,12 +551,23 @@ pub(crate) fn integrate(
         // Dissolving bubbles (Ostwald ripening with finite Γ).
         let mut changed = false;
         for k in 0..n {
-            if sys.alive[k] && y[k] < (VANISHED * sys.cells[k].initial_size).ln() {
+            let threshold = (VANISHED * sys.cells[k].initial_size).ln();
+            if sys.alive[k] && y[k] < threshold {
                 sys.alive[k] = false;
                 changed = true;
+                // When, within the step: bisect the dense output for ln s_k = threshold.
+                let (mut lo, mut hi) = (integ.t_prev(), t);
+                for _ in 0..60 {
+                    let mid = 0.5 * (lo + hi);
+                    integ.interpolate(mid, &mut buf);
+                    if buf[k] < threshold { hi = mid } else { lo = mid }
+                }
                 events.push(ModelEvent {
-                    t,
-                    what: format!("bubble {} dissolved (size below {VANISHED:e} of its initial size); its gas stays in the system", k + 1),
+                    t: hi,
+                    what: format!(
+                        "bubble {} dissolved (size below {VANISHED:e} of its initial size); its gas stays in the system",
+                        k + 1
+                    ),
                 });
             }
         }
@@ -576,6 +587,15 @@ pub(crate) fn integrate(
                 break;
             }
         }
+    }
+    // A run that failed keeps its last accepted state as the final sample, so the
+    // time series shows where it went wrong.
+    if let (RunStatus::Failed { .. }, Some(integ)) = (&status, it.as_ref())
+        && integ.t() > t_last
+    {
+        last_row = sys.row(integ.y(), total0);
+        observer.sample(integ.t(), &last_row)?;
+        t_last = integ.t();
     }
     let y_final = it.as_ref().map_or(y0.clone(), |i| i.y().to_vec());
     observer.profiles(it.as_ref().map_or(0.0, |i| i.t()), &sys.profiles(&y_final))?;
