@@ -458,6 +458,25 @@ fn positive(field: &str, v: f64) -> Result<f64, CaseError> {
 }
 
 /// Exactly one of two alternative keys.
+/// Initial bubble sizes, given as sizes under `key` (`bubbles.volumes` or
+/// `bubbles.areas`) or as `bubbles.radii` converted with `dimension`.
+fn initial_sizes(
+    key: &str,
+    sizes: &Option<Vec<Num>>,
+    radii: &Option<Vec<Num>>,
+    dimension: Dimension,
+) -> Result<Vec<f64>, CaseError> {
+    let (by_size, list) = one_of((key, sizes), ("bubbles.radii", radii), "the initial bubble sizes")?;
+    if by_size {
+        positive_list(key, list, key.trim_start_matches("bubbles."))
+    } else {
+        Ok(positive_list("bubbles.radii", list, "radii")?
+            .iter()
+            .map(|&r| dimension.size(r))
+            .collect())
+    }
+}
+
 fn one_of<'a, T>(a: (&str, &'a Option<T>), b: (&str, &'a Option<T>), what: &str) -> Result<(bool, &'a T), CaseError> {
     match (a.1, b.1) {
         (Some(_), Some(_)) => Err(CaseError::Conflict {
@@ -636,19 +655,7 @@ fn spheres(b: &RawBubbles, fluid: Dimensionless) -> Result<SpheresCase, CaseErro
     not_for("bubbles.geometry", b.geometry.is_some(), m, KEYS)?;
     not_for("bubbles.radius", b.radius.is_some(), m, KEYS)?;
     not_for("bubbles.fluid_size", b.fluid_size.is_some(), m, KEYS)?;
-    let (by_volume, list) = one_of(
-        ("bubbles.volumes", &b.volumes),
-        ("bubbles.radii", &b.radii),
-        "the initial bubble sizes",
-    )?;
-    let volumes = if by_volume {
-        positive_list("bubbles.volumes", list, "volumes")?
-    } else {
-        positive_list("bubbles.radii", list, "radii")?
-            .iter()
-            .map(|&r| Dimension::Sphere.size(r))
-            .collect()
-    };
+    let volumes = initial_sizes("bubbles.volumes", &b.volumes, &b.radii, Dimension::Sphere)?;
     let reservoir = b.reservoir.ok_or_else(|| CaseError::Missing {
         field: "bubbles.reservoir".into(),
         allowed: "the fluid volume X of the gas reservoir, a finite number > 0".into(),
@@ -716,19 +723,8 @@ fn circles(b: &RawBubbles, fluid: Dimensionless) -> Result<(CirclesCase, Option<
             });
         }
     }
-    let (by_area, list) = one_of(
-        ("bubbles.areas", &b.areas),
-        ("bubbles.radii", &b.radii),
-        "the initial bubble sizes",
-    )?;
-    let areas = if by_area {
-        positive_list("bubbles.areas", list, "areas")?
-    } else {
-        positive_list("bubbles.radii", list, "radii")?
-            .iter()
-            .map(|&r| Dimension::Circle.size(r))
-            .collect()
-    };
+    let areas = initial_sizes("bubbles.areas", &b.areas, &b.radii, Dimension::Circle)?;
+    let by_area = b.areas.is_some();
     let fluid_areas = b.fluid_areas.as_ref().ok_or_else(|| CaseError::Missing {
         field: "bubbles.fluid_areas".into(),
         allowed: "one fluid area per bubble (or use bubbles.lattice)".into(),
