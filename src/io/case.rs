@@ -419,17 +419,39 @@ fn or(v: Option<Num>, default: f64) -> f64 {
     v.map_or(default, |n| n.0)
 }
 
-fn not_for(field: &str, present: bool, model: ModelKind, allowed: &str) -> Result<(), CaseError> {
-    if present {
-        Err(CaseError::NotApplicable {
-            field: field.to_string(),
-            why: format!(
-                "not a key of model = \"{}\" (its [bubbles] keys are {allowed})",
-                model.name()
-            ),
-        })
-    } else {
-        Ok(())
+impl RawBubbles {
+    /// Every `[bubbles]` key, with whether the file gives it.
+    fn given(&self) -> [(&'static str, bool); 13] {
+        [
+            ("volumes", self.volumes.is_some()),
+            ("radii", self.radii.is_some()),
+            ("reservoir", self.reservoir.is_some()),
+            ("elastic_extent", self.elastic_extent.is_some()),
+            ("areas", self.areas.is_some()),
+            ("fluid_areas", self.fluid_areas.is_some()),
+            ("weights", self.weights.is_some()),
+            ("lattice", self.lattice.is_some()),
+            ("spacing", self.spacing.is_some()),
+            ("partition", self.partition.is_some()),
+            ("geometry", self.geometry.is_some()),
+            ("radius", self.radius.is_some()),
+            ("fluid_size", self.fluid_size.is_some()),
+        ]
+    }
+
+    /// Refuse any given key outside `keys`, the `[bubbles]` keys of `model`.
+    fn only(&self, keys: &[&str], model: ModelKind) -> Result<(), CaseError> {
+        match self.given().into_iter().find(|(k, given)| *given && !keys.contains(k)) {
+            None => Ok(()),
+            Some((k, _)) => Err(CaseError::NotApplicable {
+                field: format!("bubbles.{k}"),
+                why: format!(
+                    "not a key of model = \"{}\" (its [bubbles] keys are {})",
+                    model.name(),
+                    keys.join(", ")
+                ),
+            }),
+        }
     }
 }
 
@@ -644,17 +666,7 @@ pub(crate) fn build(raw: RawCase) -> Result<CaseFile, CaseError> {
 }
 
 fn spheres(b: &RawBubbles, fluid: Dimensionless) -> Result<SpheresCase, CaseError> {
-    const KEYS: &str = "volumes or radii, reservoir, and elastic_extent";
-    let m = ModelKind::Spheres;
-    not_for("bubbles.areas", b.areas.is_some(), m, KEYS)?;
-    not_for("bubbles.fluid_areas", b.fluid_areas.is_some(), m, KEYS)?;
-    not_for("bubbles.weights", b.weights.is_some(), m, KEYS)?;
-    not_for("bubbles.lattice", b.lattice.is_some(), m, KEYS)?;
-    not_for("bubbles.spacing", b.spacing.is_some(), m, KEYS)?;
-    not_for("bubbles.partition", b.partition.is_some(), m, KEYS)?;
-    not_for("bubbles.geometry", b.geometry.is_some(), m, KEYS)?;
-    not_for("bubbles.radius", b.radius.is_some(), m, KEYS)?;
-    not_for("bubbles.fluid_size", b.fluid_size.is_some(), m, KEYS)?;
+    b.only(&["volumes", "radii", "reservoir", "elastic_extent"], ModelKind::Spheres)?;
     let volumes = initial_sizes("bubbles.volumes", &b.volumes, &b.radii, Dimension::Sphere)?;
     let reservoir = b.reservoir.ok_or_else(|| CaseError::Missing {
         field: "bubbles.reservoir".into(),
@@ -674,14 +686,18 @@ fn spheres(b: &RawBubbles, fluid: Dimensionless) -> Result<SpheresCase, CaseErro
 }
 
 fn circles(b: &RawBubbles, fluid: Dimensionless) -> Result<(CirclesCase, Option<HexCell>), CaseError> {
-    const KEYS: &str = "areas or radii with fluid_areas and weights, or lattice, spacing and partition";
-    let m = ModelKind::Circles;
-    not_for("bubbles.volumes", b.volumes.is_some(), m, KEYS)?;
-    not_for("bubbles.reservoir", b.reservoir.is_some(), m, KEYS)?;
-    not_for("bubbles.elastic_extent", b.elastic_extent.is_some(), m, KEYS)?;
-    not_for("bubbles.geometry", b.geometry.is_some(), m, KEYS)?;
-    not_for("bubbles.radius", b.radius.is_some(), m, KEYS)?;
-    not_for("bubbles.fluid_size", b.fluid_size.is_some(), m, KEYS)?;
+    b.only(
+        &[
+            "areas",
+            "radii",
+            "fluid_areas",
+            "weights",
+            "lattice",
+            "spacing",
+            "partition",
+        ],
+        ModelKind::Circles,
+    )?;
     if let Some(config) = b.lattice {
         for (key, present) in [
             ("bubbles.areas", b.areas.is_some()),
@@ -764,18 +780,7 @@ fn same_len(field: &str, len: usize, bubbles: usize, by_area: bool) -> Result<()
 }
 
 fn shell(b: &RawBubbles, fluid: Dimensionless) -> Result<ShellCase, CaseError> {
-    const KEYS: &str = "geometry, radius and fluid_size";
-    let m = ModelKind::Shell;
-    not_for("bubbles.volumes", b.volumes.is_some(), m, KEYS)?;
-    not_for("bubbles.radii", b.radii.is_some(), m, KEYS)?;
-    not_for("bubbles.reservoir", b.reservoir.is_some(), m, KEYS)?;
-    not_for("bubbles.elastic_extent", b.elastic_extent.is_some(), m, KEYS)?;
-    not_for("bubbles.areas", b.areas.is_some(), m, KEYS)?;
-    not_for("bubbles.fluid_areas", b.fluid_areas.is_some(), m, KEYS)?;
-    not_for("bubbles.weights", b.weights.is_some(), m, KEYS)?;
-    not_for("bubbles.lattice", b.lattice.is_some(), m, KEYS)?;
-    not_for("bubbles.spacing", b.spacing.is_some(), m, KEYS)?;
-    not_for("bubbles.partition", b.partition.is_some(), m, KEYS)?;
+    b.only(&["geometry", "radius", "fluid_size"], ModelKind::Shell)?;
     let radius = positive("bubbles.radius", or(b.radius, 1.0))?;
     let fluid_size = b.fluid_size.ok_or_else(|| CaseError::Missing {
         field: "bubbles.fluid_size".into(),
