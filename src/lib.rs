@@ -21,6 +21,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod cli;
+pub mod fem;
 pub mod io;
 pub mod model;
 pub mod ode;

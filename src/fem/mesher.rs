@@ -1,0 +1,1 @@
+//! Meshing (in progress).

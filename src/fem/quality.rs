@@ -1,0 +1,1 @@
+//! Element quality (in progress).
