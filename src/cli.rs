@@ -63,6 +63,32 @@ pub enum Command {
     Converge(ConvergeArgs),
     /// Run every known-answer check (SPEC §5–6) and print the table of docs/verification.md.
     Verify(VerifyArgs),
+    /// Refinement study of the 2-D finite-element core (manufactured solutions, radial bubble).
+    FemConvergence(FemConvergenceArgs),
+    /// Export meshes, data and solutions of the hex cell for the scikit-fem cross-check.
+    FemExport(FemExportArgs),
+}
+
+/// Arguments of `foamgrowth fem-convergence`.
+#[derive(Debug, Args)]
+pub struct FemConvergenceArgs {
+    /// Element sizes, comma separated.
+    #[arg(long, value_delimiter = ',', default_value = "0.2,0.1,0.05,0.025")]
+    pub h: Vec<f64>,
+    /// Also write the tables to this file.
+    #[arg(short, long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+}
+
+/// Arguments of `foamgrowth fem-export`.
+#[derive(Debug, Args)]
+pub struct FemExportArgs {
+    /// Element sizes, comma separated (one JSON file each).
+    #[arg(long, value_delimiter = ',', default_value = "0.1")]
+    pub h: Vec<f64>,
+    /// Output directory.
+    #[arg(short, long, value_name = "DIR", default_value = "out/fem-export")]
+    pub out: PathBuf,
 }
 
 /// Arguments of `foamgrowth converge`.
@@ -173,6 +199,8 @@ where
         Command::Check(a) => check(&a),
         Command::Converge(a) => converge(&a),
         Command::Verify(a) => verify(&a),
+        Command::FemConvergence(a) => fem_convergence(&a),
+        Command::FemExport(a) => fem_export(&a),
     };
     match result {
         Ok(code) => code,
@@ -362,6 +390,60 @@ fn verify(args: &VerifyArgs) -> Result<ExitCode, Failure> {
     } else {
         Err(Failure::new(format!("{failed} checks fail")))
     }
+}
+
+fn valid_sizes(h: &[f64]) -> Result<(), Failure> {
+    match h.iter().find(|v| !(v.is_finite() && **v > 0.0)) {
+        Some(v) => Err(Failure {
+            message: format!("--h: {v} is not allowed: element sizes must be finite and > 0"),
+            code: INVALID,
+        }),
+        None if h.is_empty() => Err(Failure {
+            message: "--h: no element size given".into(),
+            code: INVALID,
+        }),
+        None => Ok(()),
+    }
+}
+
+fn fem_convergence(args: &FemConvergenceArgs) -> Result<ExitCode, Failure> {
+    valid_sizes(&args.h)?;
+    let text = crate::fem::verification::convergence_report(&args.h);
+    write_report(args.out.as_deref(), &text)?;
+    Ok(ExitCode::SUCCESS)
+}
+
+fn fem_export(args: &FemExportArgs) -> Result<ExitCode, Failure> {
+    valid_sizes(&args.h)?;
+    std::fs::create_dir_all(&args.out).map_err(|e| Failure::new(format!("{}: {e}", args.out.display())))?;
+    for &h in &args.h {
+        let export = crate::fem::crosscheck::export(h).map_err(Failure::new)?;
+        let path = args.out.join(format!("hex_h{h}.json"));
+        let json = serde_json::to_string(&export).map_err(Failure::new)?;
+        std::fs::write(&path, json).map_err(|e| Failure::new(format!("{}: {e}", path.display())))?;
+        let t = &export.timings;
+        out!(
+            "h = {h}: {} Stokes unknowns (+ε), {} diffusion unknowns; mesh {:.3} s; Stokes {:.3} s first, {:.3} s again \
+             (assembly {:.3}, factor {:.3}, solve {:.3}); diffusion {:.3} s first, {:.3} s again (assembly {:.3}, \
+             factor {:.3}, solve {:.3}); identity defect {:.1e} -> {}",
+            export.stokes_unknowns,
+            export.diffusion_unknowns,
+            t.mesh,
+            t.stokes_first,
+            t.stokes_again,
+            t.stokes_phases.assembly,
+            t.stokes_phases.factor,
+            t.stokes_phases.solve,
+            t.diffusion_first,
+            t.diffusion_again,
+            t.diffusion_phases.assembly,
+            t.diffusion_phases.factor,
+            t.diffusion_phases.solve,
+            export.identity_defect,
+            path.display()
+        );
+    }
+    Ok(ExitCode::SUCCESS)
 }
 
 /// True when progress should be drawn.

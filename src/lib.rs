@@ -22,6 +22,7 @@
 
 pub mod cli;
 pub mod fem;
+pub mod hex;
 pub mod io;
 pub mod model;
 pub mod ode;

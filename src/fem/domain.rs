@@ -9,7 +9,7 @@
 //!   bubble 2 (centre O2). O1 is the origin, O2 = (d, 0), A = (3d/4, d√3/4). The loop
 //!   runs D → C (mirror, on O1O2) → arc C → B (bubble 2) → B → A (mirror, on O2A) →
 //!   A → E (mirror, on O1A) → arc E → D (bubble 1).
-//! * [`Domain::monodisperse_cell`] — the cell of ref. [5], one third of the triangle:
+//! * [`Domain::monodisperse_cell`] — the cell of ref. \[5\], one third of the triangle:
 //!   O (bubble, 30°), M = (d/2, 0) (90°), T = (d/2, d/(2√3)) (60°).
 //! * [`Domain::annular_sector`] — a bubble in a wedge of an annulus with a free
 //!   (ambient-traction) outer arc: the radially symmetric problem of the 1-D `circles`
@@ -218,7 +218,7 @@ impl Domain {
         }
     }
 
-    /// The monodisperse cell of ref. [5]: one third of the bidisperse triangle, with 1/12
+    /// The monodisperse cell of ref. \[5\]: one third of the bidisperse triangle, with 1/12
     /// of one bubble of `radius` at the 30° corner, lattice spacing `spacing`.
     pub fn monodisperse_cell(spacing: f64, radius: f64) -> Self {
         let d = spacing;
@@ -303,7 +303,10 @@ impl Domain {
             let e = self.sides[k].curve.end();
             let s = self.sides[(k + 1) % n].curve.start();
             if (e[0] - s[0]).hypot(e[1] - s[1]) > 1e-12 {
-                return Err(format!("side {k} ends at {e:?} but side {} starts at {s:?}", (k + 1) % n));
+                return Err(format!(
+                    "side {k} ends at {e:?} but side {} starts at {s:?}",
+                    (k + 1) % n
+                ));
             }
         }
         if self.fluid_area() <= 0.0 {

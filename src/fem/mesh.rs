@@ -114,7 +114,10 @@ impl Mesh {
             let tri = &self.triangles[e.triangle];
             let [p, q] = EDGE_VERTICES[e.local_edge];
             if [tri[p], tri[q], tri[3 + e.local_edge]] != e.nodes {
-                return Err(format!("boundary edge {i} does not match edge {} of triangle {}", e.local_edge, e.triangle));
+                return Err(format!(
+                    "boundary edge {i} does not match edge {} of triangle {}",
+                    e.local_edge, e.triangle
+                ));
             }
         }
         Ok(())

@@ -4,9 +4,29 @@
 //! * [`mesh`] — six-node (quadratic) triangle meshes with tagged boundary edges.
 //! * [`mesher`] — meshing a domain with spade's constrained Delaunay refinement and a size field.
 //! * [`quality`] — element quality: angles, aspect ratios, Jacobians of curved elements.
+//! * [`quadrature`] — rules on the reference triangle and interval.
+//! * [`basis`] — P1 and P2 Lagrange bases and the isoparametric map.
+//! * [`measures`] — areas, arc lengths, their rates, integrals of fields on the curved geometry.
+//! * [`jet`] — second-order automatic differentiation for manufactured solutions.
 //! * [`linsolve`] — sparse direct solves with faer, symbolic factorisations reused.
+//! * [`sparse`] — sparsity patterns built once per mesh, assembly that refills values.
+//! * [`dofs`] — velocity unknowns with mirror constraints and the expansion mode.
+//! * [`stokes`] — Taylor–Hood Stokes flow with slip, traction and the expansion unknown (eqs 12, 16, 22).
+//! * [`diffusion`] — implicit, conservative gas diffusion coupled to the bubbles (eqs 14, 17–19).
+//! * [`crosscheck`] — problems exported for an independent solution with scikit-fem.
+//! * [`verification`] — manufactured solutions and the radial bubble, for convergence studies.
+pub mod basis;
+pub mod crosscheck;
+pub mod diffusion;
+pub mod dofs;
 pub mod domain;
+pub mod jet;
 pub mod linsolve;
+pub mod measures;
 pub mod mesh;
 pub mod mesher;
+pub mod quadrature;
 pub mod quality;
+pub mod sparse;
+pub mod stokes;
+pub mod verification;

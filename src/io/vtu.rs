@@ -21,6 +21,8 @@ pub enum CellType {
     PolyLine = 4,
     /// Linear triangle.
     Triangle = 5,
+    /// Six-node triangle: corners, then the midpoints of edges (0,1), (1,2), (2,0).
+    QuadraticTriangle = 22,
 }
 
 /// An unstructured grid with point and cell data.
@@ -34,6 +36,8 @@ pub struct UnstructuredGrid {
     pub point_data: Vec<(String, Vec<f64>)>,
     /// Fields with one value per cell.
     pub cell_data: Vec<(String, Vec<f64>)>,
+    /// Vector fields with one (x, y, z) value per point.
+    pub point_vectors: Vec<(String, Vec<[f64; 3]>)>,
 }
 
 fn data_array(out: &mut String, name: &str, values: &[f64]) {
@@ -72,6 +76,11 @@ impl UnstructuredGrid {
         for (name, v) in &self.point_data {
             if v.len() != n {
                 return Err(format!("point field `{name}` has {} values for {n} points", v.len()));
+            }
+        }
+        for (name, v) in &self.point_vectors {
+            if v.len() != n {
+                return Err(format!("point vector `{name}` has {} values for {n} points", v.len()));
             }
         }
         for (name, v) in &self.cell_data {
@@ -122,6 +131,17 @@ impl UnstructuredGrid {
         for (name, v) in &self.point_data {
             data_array(&mut s, name, v);
         }
+        for (name, v) in &self.point_vectors {
+            let _ = write!(
+                s,
+                "        <DataArray type=\"Float64\" Name=\"{}\" NumberOfComponents=\"3\" format=\"ascii\">",
+                xml_escape(name)
+            );
+            for c in v.iter().flatten() {
+                let _ = write!(s, " {}", if c.is_finite() { format!("{c:e}") } else { "NaN".into() });
+            }
+            s.push_str(" </DataArray>\n");
+        }
         s.push_str("      </PointData>\n      <CellData>\n");
         for (name, v) in &self.cell_data {
             data_array(&mut s, name, v);
@@ -134,6 +154,20 @@ impl UnstructuredGrid {
     pub fn write(&self, path: &Path) -> std::io::Result<()> {
         self.validate().map_err(std::io::Error::other)?;
         std::fs::write(path, self.to_xml())
+    }
+}
+
+/// A six-node triangle mesh as a grid of VTK quadratic triangles (ParaView draws the
+/// curved edges). Fields are added by the caller.
+pub fn mesh_grid(mesh: &crate::fem::mesh::Mesh) -> UnstructuredGrid {
+    UnstructuredGrid {
+        points: mesh.nodes.iter().map(|p| [p[0], p[1], 0.0]).collect(),
+        cells: mesh
+            .triangles
+            .iter()
+            .map(|t| (CellType::QuadraticTriangle, t.to_vec()))
+            .collect(),
+        ..Default::default()
     }
 }
 
@@ -197,6 +231,7 @@ mod tests {
             cells: vec![(CellType::Triangle, vec![0, 1, 2])],
             point_data: vec![("u".into(), vec![1.0, 2.0, f64::NAN])],
             cell_data: vec![("area".into(), vec![0.5])],
+            point_vectors: vec![("velocity".into(), vec![[1.0, 0.0, 0.0]; 3])],
         };
         assert!(g.validate().is_ok());
         let x = g.to_xml();
@@ -204,6 +239,12 @@ mod tests {
         assert!(x.contains("Name=\"offsets\" format=\"ascii\"> 3 </DataArray>"));
         assert!(x.contains("Name=\"types\" format=\"ascii\"> 5 </DataArray>"));
         assert!(x.contains(" NaN"));
+        assert!(x.contains("Name=\"velocity\" NumberOfComponents=\"3\""));
+        let short = UnstructuredGrid {
+            point_vectors: vec![("velocity".into(), vec![[1.0, 0.0, 0.0]; 2])],
+            ..g.clone()
+        };
+        assert!(short.validate().unwrap_err().contains("velocity"));
         let bad = UnstructuredGrid {
             cells: vec![(CellType::Line, vec![0, 7])],
             ..g.clone()

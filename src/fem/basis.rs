@@ -1,0 +1,245 @@
+//! Lagrange bases on the reference triangle and the isoparametric map.
+//!
+//! With barycentric coordinates `L0 = 1 − ξ − η`, `L1 = ξ`, `L2 = η`:
+//!
+//! * P1: `φ_k = L_k`, one function per vertex;
+//! * P2: `φ_k = L_k(2L_k − 1)` at the vertices and `4 L_i L_j` at the midpoints of
+//!   edges (0,1), (1,2), (2,0) (nodes 3, 4, 5).
+//!
+//! The element map is the P2 interpolant of the node positions, `x(ξ) = Σ x_k φ_k(ξ)`
+//! (isoparametric): straight where the midpoints are at the middle of the edges, curved
+//! where they lie on a bubble. Gradients in physical space are `∇φ = J⁻ᵀ ∇_ξ φ` with
+//! `J = ∂x/∂ξ`. [`ElementValues`] evaluates all of this at the points of a rule, as
+//! scikit-fem's `CellBasis` does: the assembly loops then only multiply and add.
+
+use super::domain::Point;
+use super::quadrature::Rule;
+
+/// Values of the six P2 functions at (ξ, η).
+pub fn p2_values(x: [f64; 2]) -> [f64; 6] {
+    let l = [1.0 - x[0] - x[1], x[0], x[1]];
+    [
+        l[0] * (2.0 * l[0] - 1.0),
+        l[1] * (2.0 * l[1] - 1.0),
+        l[2] * (2.0 * l[2] - 1.0),
+        4.0 * l[0] * l[1],
+        4.0 * l[1] * l[2],
+        4.0 * l[2] * l[0],
+    ]
+}
+
+/// Reference gradients (∂/∂ξ, ∂/∂η) of the six P2 functions at (ξ, η).
+pub fn p2_gradients(x: [f64; 2]) -> [[f64; 2]; 6] {
+    let l = [1.0 - x[0] - x[1], x[0], x[1]];
+    let dl = [[-1.0, -1.0], [1.0, 0.0], [0.0, 1.0]];
+    let mut g = [[0.0; 2]; 6];
+    for k in 0..3 {
+        let s = 4.0 * l[k] - 1.0;
+        g[k] = [s * dl[k][0], s * dl[k][1]];
+    }
+    for (m, [i, j]) in super::mesh::EDGE_VERTICES.iter().enumerate() {
+        g[3 + m] = [
+            4.0 * (dl[*i][0] * l[*j] + l[*i] * dl[*j][0]),
+            4.0 * (dl[*i][1] * l[*j] + l[*i] * dl[*j][1]),
+        ];
+    }
+    g
+}
+
+/// Values of the three P1 functions at (ξ, η).
+pub fn p1_values(x: [f64; 2]) -> [f64; 3] {
+    [1.0 - x[0] - x[1], x[0], x[1]]
+}
+
+/// Quadratic Lagrange functions on [0, 1] with nodes 0, 1 and 1/2 (end, end, middle):
+/// the trace of the P2 basis on an edge.
+pub fn edge_values(s: f64) -> [f64; 3] {
+    [(1.0 - s) * (1.0 - 2.0 * s), s * (2.0 * s - 1.0), 4.0 * s * (1.0 - s)]
+}
+
+/// Derivatives of [`edge_values`].
+pub fn edge_derivatives(s: f64) -> [f64; 3] {
+    [4.0 * s - 3.0, 4.0 * s - 1.0, 4.0 - 8.0 * s]
+}
+
+/// The isoparametric map of one element evaluated at one point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MapPoint {
+    /// Physical position x(ξ).
+    pub x: Point,
+    /// det J.
+    pub det: f64,
+    /// Physical gradients of the six P2 functions.
+    pub grad: [[f64; 2]; 6],
+}
+
+/// Evaluate the map of the element with nodes `nodes` at reference point `xi`.
+pub fn map_point(nodes: &[Point; 6], xi: [f64; 2]) -> MapPoint {
+    let phi = p2_values(xi);
+    let dphi = p2_gradients(xi);
+    let mut x = [0.0; 2];
+    let mut j = [[0.0; 2]; 2]; // j[a][b] = ∂x_a/∂ξ_b
+    for k in 0..6 {
+        for a in 0..2 {
+            x[a] += phi[k] * nodes[k][a];
+            for b in 0..2 {
+                j[a][b] += nodes[k][a] * dphi[k][b];
+            }
+        }
+    }
+    let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+    // J⁻ᵀ = (1/det) [[j11, −j10], [−j01, j00]]
+    let mut grad = [[0.0; 2]; 6];
+    for k in 0..6 {
+        let (g0, g1) = (dphi[k][0], dphi[k][1]);
+        grad[k] = [
+            (j[1][1] * g0 - j[1][0] * g1) / det,
+            (-j[0][1] * g0 + j[0][0] * g1) / det,
+        ];
+    }
+    MapPoint { x, det, grad }
+}
+
+/// Everything an assembly loop needs on one element, at every point of a rule.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ElementValues {
+    /// Physical quadrature points.
+    pub x: Vec<Point>,
+    /// Weights times det J (so that `Σ dx[q] f(x[q]) ≈ ∫ f dA`).
+    pub dx: Vec<f64>,
+    /// P2 values at each point (the same on every element).
+    pub p2: Vec<[f64; 6]>,
+    /// P1 values at each point.
+    pub p1: Vec<[f64; 3]>,
+    /// Physical P2 gradients at each point.
+    pub grad: Vec<[[f64; 2]; 6]>,
+    /// Smallest det J met (≤ 0 means the element is inverted).
+    pub min_det: f64,
+}
+
+impl ElementValues {
+    /// Evaluate on the element with node coordinates `nodes` with `rule`.
+    pub fn new(nodes: &[Point; 6], rule: &Rule<2>) -> Self {
+        let n = rule.len();
+        let mut v = Self {
+            x: Vec::with_capacity(n),
+            dx: Vec::with_capacity(n),
+            p2: Vec::with_capacity(n),
+            p1: Vec::with_capacity(n),
+            grad: Vec::with_capacity(n),
+            min_det: f64::INFINITY,
+        };
+        for (xi, w) in rule.points.iter().zip(&rule.weights) {
+            let m = map_point(nodes, *xi);
+            v.x.push(m.x);
+            v.dx.push(w * m.det);
+            v.p2.push(p2_values(*xi));
+            v.p1.push(p1_values(*xi));
+            v.grad.push(m.grad);
+            v.min_det = v.min_det.min(m.det);
+        }
+        v
+    }
+}
+
+/// A boundary edge evaluated at the points of an interval rule.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EdgeValues {
+    /// Physical points.
+    pub x: Vec<Point>,
+    /// Weights times |dx/ds|.
+    pub ds: Vec<f64>,
+    /// Unit tangent (direction of travel, fluid on the left).
+    pub tangent: Vec<Point>,
+    /// Unit outward normal of the fluid (tangent turned clockwise).
+    pub normal: Vec<Point>,
+    /// Values of the three edge functions (ends, middle).
+    pub phi: Vec<[f64; 3]>,
+    /// d/ds along the edge of the three edge functions, per unit physical length.
+    pub dphi_ds: Vec<[f64; 3]>,
+}
+
+impl EdgeValues {
+    /// Evaluate the quadratic edge through `nodes` = [start, end, middle].
+    pub fn new(nodes: &[Point; 3], rule: &Rule<1>) -> Self {
+        let n = rule.len();
+        let mut v = Self {
+            x: Vec::with_capacity(n),
+            ds: Vec::with_capacity(n),
+            tangent: Vec::with_capacity(n),
+            normal: Vec::with_capacity(n),
+            phi: Vec::with_capacity(n),
+            dphi_ds: Vec::with_capacity(n),
+        };
+        for (s, w) in rule.points.iter().zip(&rule.weights) {
+            let phi = edge_values(s[0]);
+            let dphi = edge_derivatives(s[0]);
+            let mut x = [0.0; 2];
+            let mut t = [0.0; 2];
+            for k in 0..3 {
+                for a in 0..2 {
+                    x[a] += phi[k] * nodes[k][a];
+                    t[a] += dphi[k] * nodes[k][a];
+                }
+            }
+            let len = t[0].hypot(t[1]);
+            let tu = [t[0] / len, t[1] / len];
+            v.x.push(x);
+            v.ds.push(w * len);
+            v.tangent.push(tu);
+            v.normal.push([tu[1], -tu[0]]);
+            v.phi.push(phi);
+            v.dphi_ds.push([dphi[0] / len, dphi[1] / len, dphi[2] / len]);
+        }
+        v
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fem::quadrature;
+
+    #[test]
+    fn p2_basis_is_nodal_and_a_partition_of_unity() {
+        let nodes = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [0.5, 0.0], [0.5, 0.5], [0.0, 0.5]];
+        for (k, p) in nodes.iter().enumerate() {
+            let v = p2_values(*p);
+            for (j, vj) in v.iter().enumerate() {
+                assert!((vj - if j == k { 1.0 } else { 0.0 }).abs() < 1e-15);
+            }
+        }
+        let x = [0.2, 0.3];
+        assert!((p2_values(x).iter().sum::<f64>() - 1.0).abs() < 1e-15);
+        let g = p2_gradients(x);
+        assert!(g.iter().map(|v| v[0]).sum::<f64>().abs() < 1e-14);
+        // Gradients against central differences.
+        let h = 1e-6;
+        for k in 0..6 {
+            let fd = (p2_values([x[0] + h, x[1]])[k] - p2_values([x[0] - h, x[1]])[k]) / (2.0 * h);
+            assert!((fd - g[k][0]).abs() < 1e-8);
+        }
+    }
+
+    #[test]
+    fn curved_element_reproduces_linear_functions_and_its_area() {
+        // A triangle with one edge bulged: the map is quadratic, yet P2 reproduces x and y exactly.
+        let nodes = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [0.5, -0.1], [0.5, 0.5], [0.0, 0.5]];
+        let rule = quadrature::triangle(4);
+        let ev = ElementValues::new(&nodes, &rule);
+        for q in 0..rule.len() {
+            let mut gx = [0.0; 2];
+            for k in 0..6 {
+                gx[0] += nodes[k][0] * ev.grad[q][k][0];
+                gx[1] += nodes[k][0] * ev.grad[q][k][1];
+            }
+            assert!((gx[0] - 1.0).abs() < 1e-13 && gx[1].abs() < 1e-13);
+        }
+        // Area: 1/2 plus the parabolic segment 2/3 · base · height = 2/3 · 1 · 0.1.
+        let area: f64 = ev.dx.iter().sum();
+        assert!((area - (0.5 + 2.0 / 3.0 * 0.1)).abs() < 1e-14);
+        // The edge rule gives the same segment length as an accurate integration.
+        let e = EdgeValues::new(&[nodes[0], nodes[1], nodes[3]], &quadrature::interval(5));
+        assert!(e.normal[2][1] < -0.99); // outward normal of the bottom edge points down
+    }
+}

@@ -1,0 +1,515 @@
+//! Gas diffusion in the fluid on a mesh that moves with it (eq 14), coupled to the gas
+//! balance of each bubble through Henry's law on its surface (eqs 17–19).
+//!
+//! # Discretisation
+//!
+//! P2 on the same isoparametric mesh as the velocity. In the Lagrangian frame the basis
+//! functions move with the fluid, so `d/dt ∫ c φ_j = −N ∫ ∇c·∇φ_j + (boundary flux)`
+//! with no advection term. A BDF step of order 1 or 2 in conservative form reads
+//!
+//! ```text
+//! a₀ M⁽ⁿ⁺¹⁾ cⁿ⁺¹ + Σ_k a_k M⁽ⁿ⁺¹⁻ᵏ⁾ cⁿ⁺¹⁻ᵏ + Δt N K⁽ⁿ⁺¹⁾ cⁿ⁺¹ = Δt ℓ + r,
+//! a₀ G_iⁿ⁺¹ + Σ_k a_k G_iⁿ⁺¹⁻ᵏ = −Σ_{j on arc i} r_j,          G_i = w_i a_i π_i,
+//! ```
+//!
+//! where `r` are the reactions at the Dirichlet nodes of the arcs — the gas the fluid
+//! receives from each bubble, computed from the discrete equations themselves — and
+//! Henry's law sets `c_j = Φ π_i` on arc i. Summing all the equations, the rows of K sum
+//! to zero (constants are in the P2 space) and `a₀ + Σ a_k = 0`, so the total gas
+//! `∫c + Σ_i G_i` is the same at every step, to round-off, whatever Δt and the mesh motion.
+//!
+//! # The linear system
+//!
+//! With unknowns `y = (c at free nodes, π_1, π_2, …)` and `c = Z y` (Z copies free
+//! values and puts `Φ π_i` on arc i), eliminating the reactions gives
+//!
+//! ```text
+//! (Zᵀ S Z + diag(0, Φ a₀ w_i a_i)) y = Zᵀ(Δt ℓ − b) − Φ h,     S = a₀ M + Δt N K,
+//! ```
+//!
+//! with `b` and `h` the history terms. It is symmetric positive definite: a sparse
+//! Cholesky factorisation whose symbolic part is kept while the connectivity is unchanged.
+//! The columns of the bubble unknowns are the sums of the arc columns of S, so they are
+//! as sparse as a row of nodes along the arc.
+
+use super::basis::{EdgeValues, ElementValues};
+use super::domain::{Point, SideKind};
+use super::linsolve::{SolveError, SparsePattern, SpdSolver};
+use super::mesh::Mesh;
+use super::quadrature::{self, Rule};
+use super::stokes::PhaseTimes;
+
+/// How the values on the bubble arcs are set.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ArcCondition {
+    /// Henry's law `c = Φ π_i` with π_i an unknown tied to the bubble's gas balance.
+    Coupled {
+        /// Solubility Φ.
+        phi: f64,
+        /// Whole-bubble areas a_i at the new time.
+        areas: Vec<f64>,
+    },
+    /// Fixed values on each arc (for verification).
+    Prescribed(Vec<f64>),
+}
+
+/// Manufactured data (verification only).
+#[derive(Clone, Copy, Default)]
+pub struct DiffusionForcing<'a> {
+    /// Volume source s: `∫ s φ`.
+    pub source: Option<&'a (dyn Fn(Point) -> f64 + Sync)>,
+    /// Flux N ∂c/∂n prescribed on the mirror and free sides, `(side, x, n) ↦ value`.
+    pub flux: Option<&'a (dyn Fn(usize, Point, Point) -> f64 + Sync)>,
+}
+
+/// One implicit step.
+#[derive(Clone)]
+pub struct DiffusionStep<'a> {
+    /// Leading BDF coefficient a₀ (1 for backward Euler; 0 for a steady solve).
+    pub a0: f64,
+    /// Time step Δt (1 for a steady solve).
+    pub dt: f64,
+    /// Dimensionless diffusivity N.
+    pub diffusivity: f64,
+    /// History of the fluid, `b = Σ_k a_k M⁽ⁿ⁺¹⁻ᵏ⁾cⁿ⁺¹⁻ᵏ` (per node); see [`mass_action`].
+    pub history_fluid: &'a [f64],
+    /// History of the bubbles, `h_i = Σ_k a_k G_iⁿ⁺¹⁻ᵏ`.
+    pub history_gas: &'a [f64],
+    /// The arc condition.
+    pub arcs: ArcCondition,
+    /// Manufactured data.
+    pub forcing: DiffusionForcing<'a>,
+}
+
+/// Result of a step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DiffusionResult {
+    /// Concentration at every node.
+    pub concentration: Vec<f64>,
+    /// π_i of each bubble (the given values in prescribed mode).
+    pub absolute_pressure: Vec<f64>,
+    /// Gas received by the fluid from each bubble over the step, `Σ_{arc i} r_j`.
+    pub transfer: Vec<f64>,
+    /// Relative residual of the linear solve.
+    pub residual: f64,
+    /// Where the time went.
+    pub timings: PhaseTimes,
+}
+
+/// Errors of a diffusion step.
+#[derive(Debug, thiserror::Error)]
+pub enum DiffusionError {
+    /// Bad input.
+    #[error("diffusion: {0}")]
+    Input(String),
+    /// An inverted element.
+    #[error("diffusion: element {element} is inverted (smallest det J = {det:e})")]
+    Inverted {
+        /// The element.
+        element: usize,
+        /// Its smallest det J.
+        det: f64,
+    },
+    /// The linear solver failed.
+    #[error("diffusion: {0}")]
+    Solve(#[from] SolveError),
+}
+
+/// The diffusion operator on one mesh connectivity.
+pub struct DiffusionSystem {
+    /// Bubble of each node on an arc (`None` elsewhere).
+    arc_of: Vec<Option<usize>>,
+    /// Reduced index of each free node.
+    free_index: Vec<Option<usize>>,
+    n_free: usize,
+    n_bubbles: usize,
+    rule: Rule<2>,
+    pattern: Option<SparsePattern>,
+    pairs: Vec<(usize, usize)>,
+    solver: Option<SpdSolver>,
+}
+
+/// A 6 × 6 element matrix.
+pub type ElementMatrix = [[f64; 6]; 6];
+
+/// Element mass and stiffness matrices of the P2 triangle with nodes `nodes`, or the
+/// smallest det J if the element is inverted.
+pub fn element_matrices(nodes: &[Point; 6], rule: &Rule<2>) -> Result<(ElementMatrix, ElementMatrix), f64> {
+    let ev = ElementValues::new(nodes, rule);
+    if ev.min_det <= 0.0 {
+        return Err(ev.min_det);
+    }
+    let mut m = [[0.0; 6]; 6];
+    let mut k = [[0.0; 6]; 6];
+    for q in 0..rule.len() {
+        for i in 0..6 {
+            for j in 0..6 {
+                m[i][j] += ev.dx[q] * ev.p2[q][i] * ev.p2[q][j];
+                k[i][j] += ev.dx[q] * (ev.grad[q][i][0] * ev.grad[q][j][0] + ev.grad[q][i][1] * ev.grad[q][j][1]);
+            }
+        }
+    }
+    Ok((m, k))
+}
+
+/// `M c` on the mesh as it is: `(∫ c φ_j)_j` for the P2 field `c`.
+pub fn mass_action(mesh: &Mesh, c: &[f64]) -> Vec<f64> {
+    let rule = quadrature::triangle(4);
+    let mut out = vec![0.0; mesh.n_nodes()];
+    for tri in &mesh.triangles {
+        let nodes: [Point; 6] = std::array::from_fn(|k| mesh.nodes[tri[k]]);
+        let ev = ElementValues::new(&nodes, &rule);
+        for q in 0..rule.len() {
+            let cq: f64 = (0..6).map(|k| ev.p2[q][k] * c[tri[k]]).sum();
+            for k in 0..6 {
+                out[tri[k]] += ev.dx[q] * cq * ev.p2[q][k];
+            }
+        }
+    }
+    out
+}
+
+impl DiffusionSystem {
+    /// Set up the unknowns of `mesh`.
+    pub fn new(mesh: &Mesh) -> Self {
+        let mut arc_of = vec![None; mesh.n_nodes()];
+        for e in &mesh.boundary_edges {
+            if let SideKind::Bubble { index } = mesh.sides[e.side] {
+                for &n in &e.nodes {
+                    arc_of[n] = Some(index);
+                }
+            }
+        }
+        let mut free_index = vec![None; mesh.n_nodes()];
+        let mut n_free = 0;
+        for (i, a) in arc_of.iter().enumerate() {
+            if a.is_none() {
+                free_index[i] = Some(n_free);
+                n_free += 1;
+            }
+        }
+        Self {
+            arc_of,
+            free_index,
+            n_free,
+            n_bubbles: mesh.bubbles.len(),
+            rule: quadrature::triangle(4),
+            pattern: None,
+            pairs: Vec::new(),
+            solver: None,
+        }
+    }
+
+    /// Number of unknowns (free nodes plus one per bubble).
+    pub fn n_unknowns(&self) -> usize {
+        self.n_free + self.n_bubbles
+    }
+
+    /// Take one step on `mesh` (the mesh at the new time).
+    pub fn step(&mut self, mesh: &Mesh, step: &DiffusionStep) -> Result<DiffusionResult, DiffusionError> {
+        let nn = mesh.n_nodes();
+        let nb = self.n_bubbles;
+        if step.history_fluid.len() != nn || step.history_gas.len() != nb {
+            return Err(DiffusionError::Input(format!(
+                "history has {} node values and {} bubble values, expected {nn} and {nb}",
+                step.history_fluid.len(),
+                step.history_gas.len()
+            )));
+        }
+        let (coupled, phi, fixed): (bool, f64, Vec<f64>) = match &step.arcs {
+            ArcCondition::Coupled { phi, areas } => {
+                if areas.len() != nb {
+                    return Err(DiffusionError::Input(format!(
+                        "{} bubble areas for {nb} bubbles",
+                        areas.len()
+                    )));
+                }
+                (true, *phi, vec![0.0; nb])
+            }
+            ArcCondition::Prescribed(v) => {
+                if v.len() != nb {
+                    return Err(DiffusionError::Input(format!(
+                        "{} arc values for {nb} bubbles",
+                        v.len()
+                    )));
+                }
+                (false, 1.0, v.clone())
+            }
+        };
+        let n = self.n_free + if coupled { nb } else { 0 };
+        let clock = std::time::Instant::now();
+        // Reduced column of a node: (index, factor), or None with a fixed value.
+        let column = |node: usize| -> (Option<usize>, f64) {
+            match (self.free_index[node], self.arc_of[node]) {
+                (Some(i), _) => (Some(i), 1.0),
+                (None, Some(b)) if coupled => (Some(self.n_free + b), phi),
+                (None, Some(b)) => (None, fixed[b]),
+                (None, None) => unreachable!("every node is free or on an arc"),
+            }
+        };
+        let mut pairs = Vec::new();
+        let mut values = Vec::new();
+        // Full-node load vector Δt ℓ − b (then reduced with Zᵀ).
+        let mut load: Vec<f64> = step.history_fluid.iter().map(|b| -b).collect();
+        // S c for fixed values (moved to the right-hand side), per node.
+        let mut s_fixed = vec![0.0; nn];
+        let mut s_rows: Vec<ElementMatrix> = Vec::with_capacity(mesh.triangles.len());
+        for (t, tri) in mesh.triangles.iter().enumerate() {
+            let nodes: [Point; 6] = std::array::from_fn(|k| mesh.nodes[tri[k]]);
+            let (m, k) =
+                element_matrices(&nodes, &self.rule).map_err(|det| DiffusionError::Inverted { element: t, det })?;
+            let mut s = [[0.0; 6]; 6];
+            for i in 0..6 {
+                for j in 0..6 {
+                    s[i][j] = step.a0 * m[i][j] + step.dt * step.diffusivity * k[i][j];
+                }
+            }
+            if let Some(src) = step.forcing.source {
+                let ev = ElementValues::new(&nodes, &self.rule);
+                for q in 0..self.rule.len() {
+                    let sv = src(ev.x[q]);
+                    for i in 0..6 {
+                        load[tri[i]] += step.dt * ev.dx[q] * sv * ev.p2[q][i];
+                    }
+                }
+            }
+            for i in 0..6 {
+                let (ri, fi) = column(tri[i]);
+                for j in 0..6 {
+                    let (rj, fj) = column(tri[j]);
+                    match (ri, rj) {
+                        (Some(a), Some(b)) => {
+                            pairs.push((a, b));
+                            values.push(fi * s[i][j] * fj);
+                        }
+                        (_, None) => s_fixed[tri[i]] += s[i][j] * fj,
+                        _ => {}
+                    }
+                }
+            }
+            s_rows.push(s);
+        }
+        if let Some(flux) = step.forcing.flux {
+            let rule = quadrature::interval(4);
+            for e in &mesh.boundary_edges {
+                if matches!(mesh.sides[e.side], SideKind::Bubble { .. }) {
+                    continue;
+                }
+                let nodes = [mesh.nodes[e.nodes[0]], mesh.nodes[e.nodes[1]], mesh.nodes[e.nodes[2]]];
+                let ev = EdgeValues::new(&nodes, &rule);
+                for q in 0..ev.x.len() {
+                    let g = flux(e.side, ev.x[q], ev.normal[q]);
+                    for k in 0..3 {
+                        load[e.nodes[k]] += step.dt * ev.ds[q] * g * ev.phi[q][k];
+                    }
+                }
+            }
+        }
+        let mut rhs = vec![0.0; n];
+        for node in 0..nn {
+            if let (Some(r), f) = column(node) {
+                rhs[r] += f * (load[node] - s_fixed[node]);
+            }
+        }
+        if let ArcCondition::Coupled { areas, .. } = &step.arcs {
+            for b in 0..nb {
+                let r = self.n_free + b;
+                pairs.push((r, r));
+                values.push(phi * step.a0 * mesh.bubbles[b].weight * areas[b]);
+                rhs[r] -= phi * step.history_gas[b];
+            }
+        }
+        let rebuild = self.pattern.is_none() || self.pairs != pairs;
+        if rebuild {
+            self.pattern = Some(SparsePattern::new(n, n, &pairs)?);
+            self.pairs = pairs;
+            self.solver = None;
+        }
+        let matrix = self.pattern.as_ref().expect("pattern just built").matrix(&values)?;
+        if self.solver.is_none() {
+            self.solver = Some(SpdSolver::new(&matrix)?);
+        }
+        let assembly = clock.elapsed().as_secs_f64();
+        let clock = std::time::Instant::now();
+        let solver = self.solver.as_mut().expect("solver just built");
+        solver.factor(&matrix)?;
+        let factor = clock.elapsed().as_secs_f64();
+        let clock = std::time::Instant::now();
+        let (y, info) = solver.solve(&matrix, &rhs)?;
+        let solve = clock.elapsed().as_secs_f64();
+        let concentration: Vec<f64> = (0..nn)
+            .map(|node| match column(node) {
+                (Some(r), f) => f * y[r],
+                (None, v) => v,
+            })
+            .collect();
+        let absolute_pressure: Vec<f64> = if coupled {
+            (0..nb).map(|b| y[self.n_free + b]).collect()
+        } else {
+            fixed.clone()
+        };
+        // Reactions: r = S c − (Δt ℓ − b) at the arc nodes, summed per bubble.
+        let mut sc = vec![0.0; nn];
+        for (tri, s) in mesh.triangles.iter().zip(&s_rows) {
+            for i in 0..6 {
+                sc[tri[i]] += (0..6).map(|j| s[i][j] * concentration[tri[j]]).sum::<f64>();
+            }
+        }
+        let mut transfer = vec![0.0; nb];
+        for node in 0..nn {
+            if let Some(b) = self.arc_of[node] {
+                transfer[b] += sc[node] - load[node];
+            }
+        }
+        Ok(DiffusionResult {
+            concentration,
+            absolute_pressure,
+            transfer,
+            residual: info.residual,
+            timings: PhaseTimes {
+                assembly,
+                factor,
+                solve,
+            },
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fem::domain::Domain;
+    use crate::fem::measures;
+    use crate::fem::mesher::{MeshOptions, mesh_domain};
+    use crate::physics::geometry::{Configuration, HexCell};
+
+    const PHI: f64 = 0.32;
+
+    fn hex(h: f64) -> Mesh {
+        let cell = HexCell::paper(Configuration::TwoLargeOneSmall, 3.0);
+        mesh_domain(&Domain::hex_cell(&cell), &MeshOptions::with_h(h), None).unwrap()
+    }
+
+    /// Run `steps` steps of order `order` (1 or 2) with step `dt`, the mesh dilated by
+    /// `1 + growth·t` about the origin; return the total gas at every step and the final π.
+    fn run(order: usize, dt: f64, steps: usize, growth: f64) -> (Vec<f64>, Vec<f64>) {
+        let base = hex(0.25);
+        let moved = |t: f64| {
+            let mut m = base.clone();
+            for p in &mut m.nodes {
+                // A non-uniform motion: the conservation must not depend on it.
+                let s = 1.0 + growth * t * (1.0 + 0.1 * p[1]);
+                *p = [p[0] * s, p[1] * s];
+            }
+            m
+        };
+        let mut mesh = moved(0.0);
+        let mut c: Vec<f64> = mesh.nodes.iter().map(|p| PHI * (0.5 + 0.3 * p[0].sin())).collect();
+        let nb = mesh.bubbles.len();
+        let gas = |m: &Mesh, pi: &[f64]| -> Vec<f64> {
+            (0..nb)
+                .map(|b| m.bubbles[b].weight * measures::bubble_area(m, b) * pi[b])
+                .collect()
+        };
+        let mut pi = vec![1.0; nb];
+        let mut g = gas(&mesh, &pi);
+        let total = |m: &Mesh, c: &[f64], g: &[f64]| measures::integrate_p2(m, c) + g.iter().sum::<f64>();
+        let mut totals = vec![total(&mesh, &c, &g)];
+        let mut prev: Option<(Vec<f64>, Vec<f64>)> = None; // (M c, G) one level back
+        let mut sys = DiffusionSystem::new(&mesh);
+        for k in 0..steps {
+            let mc = mass_action(&mesh, &c);
+            let new_mesh = moved((k + 1) as f64 * dt);
+            let areas: Vec<f64> = (0..nb).map(|b| measures::bubble_area(&new_mesh, b)).collect();
+            let (a0, hist_f, hist_g) = match (&prev, order) {
+                (Some((mc1, g1)), 2) => {
+                    let (a0, a1, a2) = (1.5, -2.0, 0.5);
+                    let hf: Vec<f64> = mc.iter().zip(mc1).map(|(x, y)| a1 * x + a2 * y).collect();
+                    let hg: Vec<f64> = g.iter().zip(g1).map(|(x, y)| a1 * x + a2 * y).collect();
+                    (a0, hf, hg)
+                }
+                _ => (1.0, mc.iter().map(|x| -x).collect(), g.iter().map(|x| -x).collect()),
+            };
+            let res = sys
+                .step(
+                    &new_mesh,
+                    &DiffusionStep {
+                        a0,
+                        dt,
+                        diffusivity: 1.0,
+                        history_fluid: &hist_f,
+                        history_gas: &hist_g,
+                        arcs: ArcCondition::Coupled { phi: PHI, areas },
+                        forcing: DiffusionForcing::default(),
+                    },
+                )
+                .unwrap();
+            prev = Some((mc, g.clone()));
+            mesh = new_mesh;
+            c = res.concentration;
+            pi = res.absolute_pressure;
+            g = gas(&mesh, &pi);
+            totals.push(total(&mesh, &c, &g));
+        }
+        (totals, pi)
+    }
+
+    #[test]
+    fn total_gas_is_conserved_to_round_off_on_a_moving_mesh() {
+        for order in [1, 2] {
+            let (totals, pi) = run(order, 0.05, 20, 0.5);
+            let t0 = totals[0];
+            for t in &totals {
+                assert!((t - t0).abs() < 1e-13 * t0, "order {order}: {t} vs {t0}");
+            }
+            // Gas left the bubbles (the fluid started under-saturated), and Henry's law holds.
+            assert!(pi.iter().all(|&p| p < 1.0 && p > 0.0), "{pi:?}");
+        }
+    }
+
+    #[test]
+    fn backward_euler_and_bdf2_converge_at_orders_one_and_two() {
+        let reference = run(2, 0.4 / 128.0, 128, 0.0).1[0];
+        for (order, expect) in [(1, 0.9), (2, 1.8)] {
+            let errs: Vec<f64> = [8, 16, 32]
+                .iter()
+                .map(|&n| (run(order, 0.4 / n as f64, n, 0.0).1[0] - reference).abs())
+                .collect();
+            let p = (errs[1] / errs[2]).log2();
+            assert!(
+                p > expect && p < expect + 0.5,
+                "order {order}: errors {errs:?}, observed {p}"
+            );
+        }
+    }
+
+    #[test]
+    fn mismatched_input_is_an_error() {
+        let mesh = hex(0.5);
+        let mut sys = DiffusionSystem::new(&mesh);
+        let zeros = vec![0.0; mesh.n_nodes()];
+        let step = DiffusionStep {
+            a0: 1.0,
+            dt: 0.1,
+            diffusivity: 1.0,
+            history_fluid: &zeros,
+            history_gas: &[0.0, 0.0],
+            arcs: ArcCondition::Coupled {
+                phi: PHI,
+                areas: vec![1.0],
+            },
+            forcing: DiffusionForcing::default(),
+        };
+        assert!(
+            sys.step(&mesh, &step)
+                .unwrap_err()
+                .to_string()
+                .contains("1 bubble areas")
+        );
+        let step = DiffusionStep {
+            history_fluid: &zeros[1..],
+            ..step
+        };
+        assert!(sys.step(&mesh, &step).unwrap_err().to_string().contains("history"));
+    }
+}

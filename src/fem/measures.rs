@@ -1,0 +1,158 @@
+//! Integrals over the discrete (curved) geometry: areas, arc lengths, their rates of
+//! change under a velocity field, and integrals of finite-element fields.
+//!
+//! Everything is computed on the isoparametric geometry, the same one the assembly
+//! sees, so the discrete identities (fluid incompressibility, gas conservation, the
+//! trace identity and eq (22)) hold to round-off rather than to discretisation error.
+//!
+//! * Bubble sector area: `w_i a_i = −½ ∫_arc (x − c_i) × dx` (the radial sides of the
+//!   sector, through the centre, contribute nothing).
+//! * Sector area rate (SPEC §4): `w_i ȧ_i = −∫_arc u·n ds + ε·h·|segment|` for a
+//!   bubble whose sector has a side on a mirror at offset h (bubble 2 on O2A).
+//! * Arc length rate: `Ċ = ∫ t·∂_s u ds` (the arc is a material curve).
+
+use super::basis::{EdgeValues, ElementValues};
+use super::domain::{Point, SideKind};
+use super::mesh::Mesh;
+use super::quadrature;
+
+fn edge_nodes(mesh: &Mesh, nodes: [usize; 3]) -> [Point; 3] {
+    [mesh.nodes[nodes[0]], mesh.nodes[nodes[1]], mesh.nodes[nodes[2]]]
+}
+
+/// Whole-bubble area a_i (the sector inside the domain divided by its weight).
+pub fn bubble_area(mesh: &Mesh, bubble: usize) -> f64 {
+    let c = mesh.bubbles[bubble].centre;
+    let rule = quadrature::interval(3);
+    let sides = mesh.bubble_sides(bubble);
+    let mut s = 0.0;
+    for e in mesh.boundary_edges.iter().filter(|e| sides.contains(&e.side)) {
+        let ev = EdgeValues::new(&edge_nodes(mesh, e.nodes), &rule);
+        for q in 0..ev.x.len() {
+            let r = [ev.x[q][0] - c[0], ev.x[q][1] - c[1]];
+            s += ev.ds[q] * (r[0] * ev.tangent[q][1] - r[1] * ev.tangent[q][0]);
+        }
+    }
+    -0.5 * s / mesh.bubbles[bubble].weight
+}
+
+/// Length of the part of bubble `bubble`'s surface inside the domain (C_i of eq 22).
+pub fn arc_length(mesh: &Mesh, bubble: usize) -> f64 {
+    let rule = quadrature::interval(5);
+    let sides = mesh.bubble_sides(bubble);
+    mesh.boundary_edges
+        .iter()
+        .filter(|e| sides.contains(&e.side))
+        .map(|e| {
+            EdgeValues::new(&edge_nodes(mesh, e.nodes), &rule)
+                .ds
+                .iter()
+                .sum::<f64>()
+        })
+        .sum()
+}
+
+/// Segments of offset mirrors inside bubble `bubble`: (offset h, length |node − centre|).
+pub fn mirror_segments(mesh: &Mesh, bubble: usize) -> Vec<(f64, f64)> {
+    let c = mesh.bubbles[bubble].centre;
+    let mut out = Vec::new();
+    for (node, sides) in mesh.node_sides().iter().enumerate() {
+        let on_bubble = sides
+            .iter()
+            .any(|&s| matches!(mesh.sides[s], SideKind::Bubble { index } if index == bubble));
+        let offset = sides.iter().find_map(|&s| match mesh.sides[s] {
+            SideKind::Mirror { offset, .. } if offset != 0.0 => Some(offset),
+            _ => None,
+        });
+        if let (true, Some(h)) = (on_bubble, offset) {
+            let x = mesh.nodes[node];
+            out.push((h, (x[0] - c[0]).hypot(x[1] - c[1])));
+        }
+    }
+    out
+}
+
+/// Whole-bubble area rate ȧ_i for nodal velocities `u` and expansion rate `eps`.
+pub fn bubble_area_rate(mesh: &Mesh, bubble: usize, u: &[[f64; 2]], eps: f64) -> f64 {
+    let rule = quadrature::interval(3);
+    let sides = mesh.bubble_sides(bubble);
+    let mut flux = 0.0;
+    for e in mesh.boundary_edges.iter().filter(|e| sides.contains(&e.side)) {
+        let ev = EdgeValues::new(&edge_nodes(mesh, e.nodes), &rule);
+        for q in 0..ev.x.len() {
+            let mut uq = [0.0; 2];
+            for k in 0..3 {
+                uq[0] += ev.phi[q][k] * u[e.nodes[k]][0];
+                uq[1] += ev.phi[q][k] * u[e.nodes[k]][1];
+            }
+            flux += ev.ds[q] * (uq[0] * ev.normal[q][0] + uq[1] * ev.normal[q][1]);
+        }
+    }
+    let segments: f64 = mirror_segments(mesh, bubble).iter().map(|(h, l)| eps * h * l).sum();
+    (-flux + segments) / mesh.bubbles[bubble].weight
+}
+
+/// Rate of change of the arc length of bubble `bubble` (Ċ_i of eq 22).
+pub fn arc_length_rate(mesh: &Mesh, bubble: usize, u: &[[f64; 2]]) -> f64 {
+    let rule = quadrature::interval(4);
+    let sides = mesh.bubble_sides(bubble);
+    let mut s = 0.0;
+    for e in mesh.boundary_edges.iter().filter(|e| sides.contains(&e.side)) {
+        let ev = EdgeValues::new(&edge_nodes(mesh, e.nodes), &rule);
+        for q in 0..ev.x.len() {
+            for k in 0..3 {
+                let du = u[e.nodes[k]];
+                s += ev.ds[q] * ev.dphi_ds[q][k] * (du[0] * ev.tangent[q][0] + du[1] * ev.tangent[q][1]);
+            }
+        }
+    }
+    s
+}
+
+/// Fluid area of the discrete domain.
+pub fn fluid_area(mesh: &Mesh) -> f64 {
+    integrate(mesh, 2, |_, _, _| 1.0)
+}
+
+/// `∫ f dA` where `f(element, point index, x)` is evaluated at the points of the
+/// triangle rule of degree `degree`.
+pub fn integrate(mesh: &Mesh, degree: usize, f: impl Fn(usize, usize, Point) -> f64) -> f64 {
+    let rule = quadrature::triangle(degree);
+    let mut s = 0.0;
+    for (t, tri) in mesh.triangles.iter().enumerate() {
+        let nodes: [Point; 6] = std::array::from_fn(|k| mesh.nodes[tri[k]]);
+        let ev = ElementValues::new(&nodes, &rule);
+        for q in 0..rule.len() {
+            s += ev.dx[q] * f(t, q, ev.x[q]);
+        }
+    }
+    s
+}
+
+/// `∫ u_h dA` of a P1 field given at the vertices.
+pub fn integrate_p1(mesh: &Mesh, values: &[f64]) -> f64 {
+    let rule = quadrature::triangle(4);
+    let mut s = 0.0;
+    for tri in &mesh.triangles {
+        let nodes: [Point; 6] = std::array::from_fn(|k| mesh.nodes[tri[k]]);
+        let ev = ElementValues::new(&nodes, &rule);
+        for q in 0..rule.len() {
+            s += ev.dx[q] * (0..3).map(|i| ev.p1[q][i] * values[tri[i]]).sum::<f64>();
+        }
+    }
+    s
+}
+
+/// `∫ u_h dA` of a P2 field given at the nodes.
+pub fn integrate_p2(mesh: &Mesh, values: &[f64]) -> f64 {
+    let rule = quadrature::triangle(4);
+    let mut s = 0.0;
+    for tri in &mesh.triangles {
+        let nodes: [Point; 6] = std::array::from_fn(|k| mesh.nodes[tri[k]]);
+        let ev = ElementValues::new(&nodes, &rule);
+        for q in 0..rule.len() {
+            s += ev.dx[q] * (0..6).map(|k| ev.p2[q][k] * values[tri[k]]).sum::<f64>();
+        }
+    }
+    s
+}

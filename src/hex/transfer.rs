@@ -1,0 +1,1 @@
+//! Field transfer between meshes (in progress).
