@@ -73,6 +73,9 @@ pub struct Export {
     pub quadrature_points: Vec<[f64; 2]>,
     /// Their weights (sum 1/2).
     pub quadrature_weights: Vec<f64>,
+    /// Number of Gauss–Legendre points per boundary edge (the surface-tension integrand
+    /// is rational on a curved edge, so the rule matters at round-off level).
+    pub edge_quadrature_points: usize,
     /// De, β, 1/Γ of the Stokes problem.
     pub stokes_params: [f64; 3],
     /// Gas pressures of the Stokes problem.
@@ -213,6 +216,7 @@ pub fn export(h: f64) -> anyhow::Result<Export> {
         bubble_weights: mesh.bubbles.iter().map(|b| b.weight).collect(),
         quadrature_points: rule.points.clone(),
         quadrature_weights: rule.weights.clone(),
+        edge_quadrature_points: StokesSystem::EDGE_POINTS,
         stokes_params: [params.de, params.beta, params.inv_capillary],
         gas_pressure: pg,
         polymer_stress: tau,

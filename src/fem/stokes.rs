@@ -154,13 +154,16 @@ struct Local {
 }
 
 impl StokesSystem {
+    /// Gauss–Legendre points per boundary edge for the traction integrals.
+    pub const EDGE_POINTS: usize = 4;
+
     /// Set up the unknowns of `mesh`.
     pub fn new(mesh: &Mesh) -> Self {
         Self {
             dofs: VelocityDofs::new(mesh),
             n_p: mesh.n_vertices,
             rule: Self::stress_rule(),
-            edge_rule: quadrature::interval(4),
+            edge_rule: quadrature::interval(Self::EDGE_POINTS),
             pattern: None,
             pairs: Vec::new(),
             solver: None,
