@@ -136,6 +136,7 @@ pub struct RunArgs {
     #[arg(short, long)]
     pub quiet: bool,
     /// Sweeps: do not run again the members already completed in DIR with the same input (their summary.json).
+    /// Hex runs: continue from DIR/checkpoint.json if it belongs to the same input.
     #[arg(long)]
     pub resume: bool,
 }
@@ -485,16 +486,22 @@ fn run(args: &RunArgs, command_line: &[String]) -> Result<ExitCode, Failure> {
     let visible = show_progress(args.quiet);
     match input {
         Input::Single(case) => {
-            if args.resume {
-                err!("warning: --resume applies to sweeps only; running the case");
+            if args.resume && !matches!(case.case, crate::model::Case::Hex(_)) {
+                err!("warning: --resume applies to sweeps and hex runs only; running the case");
             }
-            run_single(&case, &out, command_line, visible)
+            run_single(&case, &out, command_line, visible, args.resume)
         }
         Input::Sweep(s) => run_many(&s, &out, command_line, visible, args.resume),
     }
 }
 
-fn run_single(case: &CaseFile, out: &Path, command_line: &[String], visible: bool) -> Result<ExitCode, Failure> {
+fn run_single(
+    case: &CaseFile,
+    out: &Path,
+    command_line: &[String],
+    visible: bool,
+    resume: bool,
+) -> Result<ExitCode, Failure> {
     let samples = case.numerics.sampling.times(case.numerics.t_end).len() as u64;
     let pb = progress_bar(
         samples,
@@ -504,6 +511,7 @@ fn run_single(case: &CaseFile, out: &Path, command_line: &[String], visible: boo
     let ctx = RunContext {
         command_line,
         member: None,
+        resume,
     };
     let record = output::run_to_dir(case, out, &ctx, &output::model_runner, Some(&mut Progress(&pb)));
     pb.finish_and_clear();
@@ -524,6 +532,9 @@ fn run_single(case: &CaseFile, out: &Path, command_line: &[String], visible: boo
             Ok(_) => files.extend(["profiles.png".to_string(), "profiles.svg".to_string()]),
             Err(e) => err!("warning: {e}"),
         }
+    }
+    if out.join(crate::io::fields::FIELDS_PVD).exists() {
+        files.push(crate::io::fields::FIELDS_PVD.into());
     }
     if !record.series.t.is_empty() {
         let size_label = record.outcome.as_ref().map_or("size", |o| o.size_label.as_str());

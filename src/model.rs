@@ -2,7 +2,10 @@
 //! samples (the time series), and an outcome (final state, invariant errors,
 //! events, solver statistics).
 
+use crate::hex::run::HexCase;
 use crate::io::output::{de_f64, de_f64_vec};
+use crate::physics::params::ParamError;
+use crate::radial::{CirclesCase, Numerics, ShellCase, SpheresCase, circles, shell, spheres};
 use serde::{Deserialize, Serialize};
 
 /// Receives the time series as it is computed, so that nothing is lost when a
@@ -18,6 +21,30 @@ pub trait Observer {
     fn profiles(&mut self, _t: f64, _profiles: &[Profile]) -> std::io::Result<()> {
         Ok(())
     }
+
+    /// The `index`-th 2-D field snapshot, at time `t` (the hex model, at `[numerics]
+    /// profile_times` and at the end; a resumed run continues the numbering). Ignored
+    /// unless overridden.
+    fn fields(&mut self, _index: usize, _t: f64, _grid: &crate::io::vtu::UnstructuredGrid) -> std::io::Result<()> {
+        Ok(())
+    }
+
+    /// Where a long run keeps its checkpoint, and whether to resume from it. `None`
+    /// (the default): no checkpoints.
+    fn checkpoint(&self) -> Option<CheckpointSpec> {
+        None
+    }
+}
+
+/// Checkpointing of a long run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CheckpointSpec {
+    /// The checkpoint file.
+    pub path: std::path::PathBuf,
+    /// Resume from it if it exists and belongs to the same input.
+    pub resume: bool,
+    /// Seconds of wall time between checkpoints.
+    pub every_seconds: f64,
 }
 
 /// The fields around one bubble of a radially symmetric model at one time:
@@ -77,6 +104,12 @@ impl Observer for Tee<'_> {
     }
     fn profiles(&mut self, t: f64, profiles: &[Profile]) -> std::io::Result<()> {
         self.0.iter_mut().try_for_each(|o| o.profiles(t, profiles))
+    }
+    fn fields(&mut self, index: usize, t: f64, grid: &crate::io::vtu::UnstructuredGrid) -> std::io::Result<()> {
+        self.0.iter_mut().try_for_each(|o| o.fields(index, t, grid))
+    }
+    fn checkpoint(&self) -> Option<CheckpointSpec> {
+        self.0.iter().find_map(|o| o.checkpoint())
     }
 }
 
@@ -169,5 +202,75 @@ impl RunOutcome {
     /// Largest residual of invariant `name`.
     pub fn invariant(&self, name: &str) -> Option<f64> {
         self.invariants.iter().find(|i| i.name == name).map(|i| i.max_abs)
+    }
+}
+
+/// Any case: the three 1-D models and the 2-D hexagonal array.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "model", rename_all = "snake_case")]
+pub enum Case {
+    /// See [`SpheresCase`].
+    Spheres(SpheresCase),
+    /// See [`CirclesCase`].
+    Circles(CirclesCase),
+    /// See [`ShellCase`].
+    Shell(ShellCase),
+    /// See [`HexCase`].
+    Hex(HexCase),
+}
+
+/// A case that cannot be run, or output that cannot be written.
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    /// Bad input.
+    #[error(transparent)]
+    Param(#[from] ParamError),
+    /// The observer failed (e.g. disk full).
+    #[error("writing output: {0}")]
+    Io(#[from] std::io::Error),
+    /// The initial mesh could not be made.
+    #[error("meshing: {0}")]
+    Mesh(String),
+    /// A checkpoint cannot be used.
+    #[error("checkpoint: {0}")]
+    Checkpoint(String),
+}
+
+impl Case {
+    /// Validate every input; errors name the case-file field.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        match self {
+            Case::Spheres(c) => spheres::validate(c),
+            Case::Circles(c) => circles::validate(c),
+            Case::Shell(c) => shell::validate(c),
+            Case::Hex(c) => c.validate(),
+        }
+    }
+
+    /// The column a study of this case looks at by default: the relative size
+    /// ratio `rel_ratio_2` with two or more bubbles (the quantity of Fig. 13),
+    /// else the bubble size.
+    pub fn headline_column(&self) -> &'static str {
+        let n = match self {
+            Case::Spheres(c) => c.volumes.len(),
+            Case::Circles(c) => c.areas.len(),
+            Case::Shell(_) => 1,
+            Case::Hex(c) => return if c.cell.bubbles() == 2 { "area_ratio" } else { "area_1" },
+        };
+        if n > 1 { "rel_ratio_2" } else { "size_1" }
+    }
+
+    /// Run the case, streaming samples to `observer`. A run that goes wrong
+    /// mid-way returns `Ok` with [`RunStatus::Failed`]: everything
+    /// sampled before has been delivered.
+    pub fn run(&self, numerics: &Numerics, observer: &mut dyn Observer) -> Result<RunOutcome, ModelError> {
+        self.validate()?;
+        numerics.validate("numerics")?;
+        match self {
+            Case::Spheres(c) => spheres::run(c, numerics, observer),
+            Case::Circles(c) => circles::run(c, numerics, observer),
+            Case::Shell(c) => shell::run(c, numerics, observer),
+            Case::Hex(c) => crate::hex::run::run(c, numerics, observer),
+        }
     }
 }

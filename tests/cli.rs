@@ -46,10 +46,10 @@ fn check_default_case() {
     assert!(o.status.success(), "{}", stderr(&o));
     let out = stdout(&o);
     assert!(
-        out.contains("model: spheres") && out.contains("De") && out.contains("1.5"),
+        out.contains("model: hex") && out.contains("De") && out.contains("beta        = 0.5"),
         "{out}"
     );
-    assert!(out.contains("0.8333333333333334"), "{out}");
+    assert!(out.contains("lattice") || out.contains("bidisperse"), "{out}");
 }
 
 #[test]
@@ -189,11 +189,12 @@ fn run_invalid_case_exits_2_without_output() {
 // The tests below run the models.
 
 #[test]
-fn run_default_case_writes_outputs() {
+fn run_spheres_example_writes_outputs() {
     let dir = temp_dir("run_default");
-    let o = foamgrowth(&dir, &["run", "--quiet"]);
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/examples/two_spheres.toml");
+    let o = foamgrowth(&dir, &["run", file.to_str().expect("utf-8 path"), "--quiet"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let out_dir = dir.join("out/default");
+    let out_dir = dir.join("out/two_spheres");
     for f in [
         "timeseries.csv",
         "summary.json",
@@ -227,9 +228,51 @@ fn run_default_case_writes_outputs() {
     assert_eq!(&std::fs::read(out_dir.join("plot.png")).expect("png")[..4], b"\x89PNG");
     let line = stdout(&o);
     assert!(
-        line.contains("completed") && line.contains("size_1") && line.contains("out/default"),
+        line.contains("completed") && line.contains("size_1") && line.contains("out/two_spheres"),
         "{line}"
     );
+}
+
+#[test]
+fn run_hex_case_writes_series_plots_and_field_snapshots() {
+    let dir = temp_dir("run_hex");
+    let f = case(
+        &dir,
+        "hex.toml",
+        "model = \"hex\"\n[fluid]\nDe = 9\nbeta = 0.5\nN = 10\n[bubbles]\nlattice = \"1L2S\"\n\
+         [numerics]\nh = 0.3\nt_end = 0.05\nsampling = { kind = \"linear\", n = 5 }\nprofile_times = [0.02]\n",
+    );
+    let o = foamgrowth(&dir, &["run", &f, "--quiet", "--out", "hexout"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = dir.join("hexout");
+    for f in [
+        "timeseries.csv",
+        "summary.json",
+        "plot.png",
+        "fields.pvd",
+        "checkpoint.json",
+    ] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    let pvd = std::fs::read_to_string(out.join("fields.pvd")).expect("pvd");
+    assert_eq!(
+        pvd.matches("<DataSet").count(),
+        2,
+        "a snapshot at t = 0.02 and the final one"
+    );
+    let vtu = std::fs::read_to_string(out.join("fields/field_0001.vtu")).expect("vtu");
+    assert!(vtu.contains("eigenvalue_difference_A") && vtu.contains("Name=\"velocity\""));
+    let csv = std::fs::read_to_string(out.join("timeseries.csv")).expect("csv");
+    assert!(
+        csv.starts_with("t,area_1,area_2,area_ratio,pg_1,pg_2,"),
+        "{}",
+        &csv[..100]
+    );
+    assert_eq!(csv.lines().count(), 7);
+    // --resume from the finished run's checkpoint reproduces it.
+    let again = foamgrowth(&dir, &["run", &f, "--quiet", "--out", "hexout", "--resume"]);
+    assert!(again.status.success(), "{}", stderr(&again));
+    assert_eq!(std::fs::read_to_string(out.join("timeseries.csv")).expect("csv"), csv);
 }
 
 #[test]
@@ -418,7 +461,11 @@ fn run_single_case_with_resume_runs_it() {
     );
     let o = foamgrowth(&dir, &["run", &f, "--out", "o", "-q", "--resume"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stderr(&o).contains("--resume applies to sweeps only"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("--resume applies to sweeps and hex runs only"),
+        "{}",
+        stderr(&o)
+    );
     assert!(dir.join("o/summary.json").exists());
 }
 

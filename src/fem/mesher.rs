@@ -5,10 +5,14 @@
 //! 1. **Boundary discretisation.** Each arc is cut into pieces whose length follows the
 //!    target size `h(x) = min(h_max, size(x))`: we march along it accumulating `∫ ds / h`
 //!    and cut it into `n = ⌈∫ ds / h⌉` pieces of equal `∫ ds / h` (at least two pieces,
-//!    and enough that each chord spans at most 15°). A straight side is given to spade as
-//!    *one* segment: spade splits it itself during refinement, to the local size, because
-//!    the interior refinement below encroaches it (see the pitfalls). Every input segment
-//!    remembers the side it came from (the *registry*).
+//!    and enough that each chord spans at most 15°). A [`Curve::Chain`] (the P2 boundary of
+//!    a moved mesh, when remeshing) is cut the same way at equal steps of
+//!    `∫ max(1/h, |dθ/ds|/15°) ds`, so its pieces also turn by at most about 15° wherever the
+//!    deformed surface curves, and its own (possibly bunched) nodes play no part. A straight
+//!    side is given to spade as *one* segment: spade splits it itself during refinement, to
+//!    the local size, because the interior refinement below encroaches it (see the
+//!    pitfalls). Every input segment remembers the side it came from (the *registry*), and
+//!    the parameter range it spans on it.
 //! 2. **Constrained Delaunay triangulation** of the closed chord polygon, refined by spade
 //!    with the angle limit `min_angle_deg` and the maximum area `(√3/4) h_max²` (the
 //!    area of the equilateral triangle of edge `h_max`).
@@ -22,11 +26,14 @@
 //!    gives every boundary edge in counter-clockwise order with the fluid on its left, and
 //!    its input segment, hence its side. Vertices that spade inserted when it split a
 //!    constraint lie on a chord; they are projected onto their side ([`Curve::project`]),
-//!    so they lie exactly on the circle of an arc.
+//!    so they lie exactly on the circle of an arc; on a chain, onto the stretch of it that
+//!    their input segment spans ([`Chain::project_between`]), so that a side which comes back
+//!    close to itself (a neck) cannot send a point to the wrong stretch of it.
 //! 6. **Renumbering.** Vertices used by domain faces are numbered first (in spade's
 //!    order), then one midpoint node per edge in order of first appearance. The midpoint of
-//!    a boundary edge on an arc is the arc point at the mid-angle of its end vertices, so
-//!    elements along a bubble are isoparametric; all other midpoints are straight.
+//!    a boundary edge on an arc is the arc point at the mid-angle of its end vertices, on a
+//!    chain the point halfway in arc length between them, so elements along a bubble are
+//!    isoparametric; all other midpoints are straight.
 //! 7. **Assembly** of the [`Mesh`] (side kinds and bubbles copied from the domain), which is
 //!    checked with [`Mesh::validate`] before it is returned.
 //!
@@ -49,6 +56,11 @@
 //! * **Constraint sub-edges lose their tags** (spade gives split constraint edges default
 //!   data): sides are recovered from our own registry of input segments by the boundary
 //!   walk of step 5, which also checks that the constraints still form one simple loop.
+//! * **Acute corners refine without grace.** Where a side meets the next at an angle well
+//!   below 60°, spade's angle-limited refinement cascades into the corner (a graded fan of
+//!   ever shorter edges). The paper's corners are 90° or more, and in the moving mesh a bubble
+//!   meets its mirrors at right angles by symmetry; a chain from a badly distorted mesh
+//!   (a few strongly bent quadratic edges) may not, so remesh before that happens.
 //! * **Near-collinear input points make sliver faces.** Points computed on a slanted
 //!   straight side are off the line by rounding, so spade builds zero-area triangles
 //!   outside the loop between them; later, spade's check that a constraint split point is
@@ -60,7 +72,7 @@
 //! The output is deterministic: spade is deterministic for a given input, and all our
 //! orderings come from spade's indices, never from hash-map iteration.
 
-use super::domain::{Curve, Domain, Point};
+use super::domain::{Chain, Curve, Domain, Point};
 use super::mesh::{BoundaryEdge, Mesh};
 use spade::handles::{FixedDirectedEdgeHandle, FixedVertexHandle};
 use spade::{AngleLimit, ConstrainedDelaunayTriangulation, Point2, RefinementParameters, Triangulation};
@@ -260,12 +272,16 @@ fn build(domain: &Domain, options: &MeshOptions, size: Option<SizeField>) -> Res
 
     // (1) Boundary points and the registry segment -> side. Segment j runs from point j to
     // point j + 1 (cyclically); each side contributes its start point and interior points.
+    // Segment j also remembers the parameter range (s_j, s_j+1) it spans on its side.
     let mut points: Vec<Point> = Vec::new();
     let mut segment_side: Vec<usize> = Vec::new();
+    let mut segment_range: Vec<(f64, f64)> = Vec::new();
     for (k, side) in domain.sides.iter().enumerate() {
-        for s in side_parameters(&side.curve, &sizer, budget)? {
+        let params = side_parameters(&side.curve, &sizer, budget)?;
+        for (i, &s) in params.iter().enumerate() {
             points.push(side.curve.point(s));
             segment_side.push(k);
+            segment_range.push((s, params.get(i + 1).copied().unwrap_or(1.0)));
         }
         if points.len() > budget {
             return Err(MeshError::BudgetExceeded {
@@ -416,12 +432,21 @@ fn build(domain: &Domain, options: &MeshOptions, size: Option<SizeField>) -> Res
     // (5) Walk the boundary loop: edges in CCW order with the fluid on the left.
     let walk = walk_boundary(&cdt, &outside, &handles, &input_of, n_input)?;
 
-    // Vertex positions; Steiner points on the boundary projected onto their side.
+    // Vertex positions; Steiner points on the boundary projected onto their side (on a
+    // chain, onto the stretch of it between the ends of their input segment), with their
+    // parameters on the side.
     let mut pos: Vec<Point> = cdt.vertices().map(|v| [v.position().x, v.position().y]).collect();
+    let is_input = |v: usize| v < n_input && input_of[v].is_some();
+    let mut steiner_param = vec![f64::NAN; cdt.num_vertices()];
     for &(e, seg) in &walk {
         let to = cdt.directed_edge(e).to().fix().index();
-        if to >= n_input || input_of[to].is_none() {
-            pos[to] = domain.sides[segment_side[seg]].curve.project(pos[to]).1;
+        if !is_input(to) {
+            let (s, p) = match &domain.sides[segment_side[seg]].curve {
+                Curve::Chain(chain) => chain.project_between(pos[to], segment_range[seg].0, segment_range[seg].1),
+                curve => curve.project(pos[to]),
+            };
+            pos[to] = p;
+            steiner_param[to] = s;
         }
     }
 
@@ -441,10 +466,27 @@ fn build(domain: &Domain, options: &MeshOptions, size: Option<SizeField>) -> Res
     }
     let n_vertices = nodes.len();
 
-    // Side of each boundary (undirected) edge.
+    // Side of each boundary (undirected) edge, and the parameters of its ends on the side.
     let mut edge_side = vec![usize::MAX; cdt.num_undirected_edges()];
+    let mut edge_params = vec![(f64::NAN, f64::NAN); cdt.num_undirected_edges()];
     for &(e, seg) in &walk {
-        edge_side[e.as_undirected().index()] = segment_side[seg];
+        let u = e.as_undirected().index();
+        edge_side[u] = segment_side[seg];
+        let edge = cdt.directed_edge(e);
+        let (from, to) = (edge.from().fix().index(), edge.to().fix().index());
+        // An input vertex starting the edge is the start of segment `seg`; one ending it
+        // is the start of the next segment, at the end of this segment's range.
+        let sa = if is_input(from) {
+            segment_range[seg].0
+        } else {
+            steiner_param[from]
+        };
+        let sb = if is_input(to) {
+            segment_range[seg].1
+        } else {
+            steiner_param[to]
+        };
+        edge_params[u] = (sa, sb);
     }
     let mut edge_mid = vec![usize::MAX; cdt.num_undirected_edges()];
     let mut face_new = vec![usize::MAX; cdt.num_all_faces()];
@@ -460,11 +502,13 @@ fn build(domain: &Domain, options: &MeshOptions, size: Option<SizeField>) -> Res
                 edge_mid[u] = nodes.len();
                 let (a, b) = (pos[vs[k]], pos[vs[(k + 1) % 3]]);
                 let mid = match edge_side.get(u).copied().filter(|&s| s != usize::MAX) {
-                    Some(side) => match domain.sides[side].curve {
+                    Some(side) => match &domain.sides[side].curve {
                         curve @ Curve::Arc { .. } => {
                             let (sa, sb) = (curve.project(a).0, curve.project(b).0);
                             curve.point(0.5 * (sa + sb))
                         }
+                        // Halfway in arc length between the ends.
+                        Curve::Chain(chain) => chain.point(0.5 * (edge_params[u].0 + edge_params[u].1)),
                         Curve::Line { .. } => [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])],
                     },
                     None => [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])],
@@ -521,10 +565,12 @@ fn side_parameters(curve: &Curve, sizer: &Sizer, budget: usize) -> Result<Vec<f6
     if length.is_nan() || length <= 0.0 {
         return Err(MeshError::InvalidDomain(format!("a side has length {length}")));
     }
-    if let Curve::Line { .. } = curve {
+    let angle = match curve {
         // One constraint segment, split by spade itself (see the module docs: slivers).
-        return Ok(vec![0.0]);
-    }
+        Curve::Line { .. } => return Ok(vec![0.0]),
+        Curve::Chain(chain) => return chain_parameters(chain, sizer, budget),
+        Curve::Arc { from, to, .. } => (to - from).abs(),
+    };
     // March with steps of a tenth of the local h, integrating 1/h by the trapezoidal rule.
     let mut table = vec![(0.0, 0.0)];
     let (mut s, mut acc) = (0.0, 0.0);
@@ -543,13 +589,16 @@ fn side_parameters(curve: &Curve, sizer: &Sizer, budget: usize) -> Result<Vec<f6
         }
         (s, h0) = (s1, h1);
     }
-    let angle = match *curve {
-        Curve::Arc { from, to, .. } => (to - from).abs(),
-        Curve::Line { .. } => unreachable!("straight sides returned above"),
-    };
     let n = ((acc - 1e-9).ceil() as usize)
         .max(2)
         .max((angle / MAX_ARC_PIECE_ANGLE - 1e-9).ceil() as usize);
+    Ok(equidistribute(&table, n))
+}
+
+/// `n` parameters `0 = s_0 < … < s_{n-1}` at equal steps of the cumulative measure
+/// `table = [(s, ∫_0^s ρ)]`, interpolated linearly.
+fn equidistribute(table: &[(f64, f64)], n: usize) -> Vec<f64> {
+    let acc = table[table.len() - 1].1;
     let mut params = Vec::with_capacity(n);
     params.push(0.0);
     let mut j = 0;
@@ -559,9 +608,82 @@ fn side_parameters(curve: &Curve, sizer: &Sizer, budget: usize) -> Result<Vec<f6
             j += 1;
         }
         let ((sa, ca), (sb, cb)) = (table[j], table[j + 1]);
-        params.push(sa + (sb - sa) * (target - ca) / (cb - ca));
+        params.push(if cb > ca {
+            sa + (sb - sa) * (target - ca) / (cb - ca)
+        } else {
+            sb
+        });
     }
-    Ok(params)
+    params
+}
+
+/// The boundary parameters of a [`Chain`]: points at equal steps of the measure
+/// `∫ max(1/h, |dθ/ds| / 15°) ds`, so that each piece is at most about `h` long *and*
+/// turns by at most about 15°, with at least two pieces. The march steps by a tenth of the
+/// local `h` (at most 1/16 of the side); θ is the direction of the chord of each step, so
+/// the kinks between the chain's quadratic pieces count with their angle, and features
+/// shorter than a step (such as the hairpin a quadratic piece makes near an end when its
+/// midpoint sits close to a quarter of the way along it) are ignored.
+fn chain_parameters(chain: &Chain, sizer: &Sizer, budget: usize) -> Result<Vec<f64>, MeshError> {
+    let length = chain.length();
+    let turn = |a: Point, b: Point| (a[0] * b[1] - a[1] * b[0]).atan2(a[0] * b[0] + a[1] * b[1]).abs();
+    let mut table = vec![(0.0, 0.0)];
+    let (mut s, mut acc) = (0.0, 0.0);
+    let mut x0 = chain.point(0.0);
+    let mut h0 = sizer.at(x0)?;
+    let mut previous: Option<Point> = None;
+    while s < 1.0 {
+        let s1 = (s + (SAMPLING_STEP * h0 / length).min(1.0 / 16.0)).min(1.0);
+        let x1 = chain.point(s1);
+        let h1 = sizer.at(x1)?;
+        let chord = [x1[0] - x0[0], x1[1] - x0[1]];
+        let by_size = 0.5 * (1.0 / h0 + 1.0 / h1) * (s1 - s) * length;
+        let by_turn = previous.map_or(0.0, |p| turn(p, chord) / MAX_ARC_PIECE_ANGLE);
+        acc += by_size.max(by_turn);
+        table.push((s1, acc));
+        if acc > budget as f64 {
+            return Err(MeshError::BudgetExceeded {
+                stage: "boundary discretisation",
+                max_vertices: budget,
+                reached: acc as usize,
+            });
+        }
+        (s, x0, h0, previous) = (s1, x1, h1, Some(chord));
+    }
+    let n = ((acc - 1e-9).ceil() as usize).max(2);
+    Ok(merge_collinear(chain, equidistribute(&table, n)))
+}
+
+/// Relative distance from a chord below which boundary points count as collinear.
+const COLLINEAR_TOLERANCE: f64 = 1e-9;
+
+/// Drop the boundary points of a chain that lie on the chord between their neighbours to
+/// within [`COLLINEAR_TOLERANCE`] of its length: a straight stretch of a chain (a flat film)
+/// becomes one constraint segment, which spade splits itself, as it does straight sides
+/// (the sliver pitfall of the module docs: points computed on a straight stretch are off it
+/// by rounding only, and we saw 18° angles left behind). The first point always stays.
+fn merge_collinear(chain: &Chain, params: Vec<f64>) -> Vec<f64> {
+    let points: Vec<Point> = params
+        .iter()
+        .map(|&s| chain.point(s))
+        .chain([chain.point(1.0)])
+        .collect();
+    let off_chord = |p: Point, a: Point, b: Point| {
+        let d = [b[0] - a[0], b[1] - a[1]];
+        let l = d[0].hypot(d[1]);
+        ((p[0] - a[0]) * d[1] - (p[1] - a[1]) * d[0]).abs() / l > COLLINEAR_TOLERANCE * l
+    };
+    let mut keep = vec![0];
+    let mut last = 0;
+    for j in 1..params.len() {
+        // Point j can go if every point after the last kept one, j included, is on the
+        // chord from the last kept point to point j + 1.
+        if (last + 1..=j).any(|m| off_chord(points[m], points[last], points[j + 1])) {
+            keep.push(j);
+            last = j;
+        }
+    }
+    keep.into_iter().map(|k| params[k]).collect()
 }
 
 /// Faces outside the loop (indexed by spade face index): those reachable from the convex
@@ -742,7 +864,7 @@ mod tests {
                 .iter()
                 .map(|&n| ((mesh.nodes[n][0] - centre[0]).hypot(mesh.nodes[n][1] - centre[1]) - radius).abs())
                 .fold(0.0, f64::max),
-            Curve::Line { .. } => 0.0,
+            Curve::Line { .. } | Curve::Chain(_) => 0.0,
         }
     }
 
@@ -1119,5 +1241,127 @@ mod tests {
             assert!(ratio > 0.7 && ratio < 1.6, "{ratio}");
             let _ = triangle_angles(mesh.corner_points(0));
         }
+    }
+
+    #[test]
+    fn chain_sides_mesh_with_even_vertices_on_the_chain() {
+        // The hex cell with its arcs replaced by chains through points of the circles that
+        // bunch up towards the start (node angles quadratic in the index): pieces from a
+        // tiny one to one 2n − 1 times longer.
+        let mut dom = Domain::hex_cell(&HexCell::paper(Configuration::TwoLargeOneSmall, 3.0));
+        let exact = dom.fluid_area();
+        for side in dom.sides.iter_mut() {
+            if let Curve::Arc {
+                centre,
+                radius,
+                from,
+                to,
+            } = side.curve
+            {
+                let n = 24;
+                let points = (0..=n)
+                    .map(|i| {
+                        let t = from + (to - from) * (i as f64 / n as f64).powi(2);
+                        [centre[0] + radius * t.cos(), centre[1] + radius * t.sin()]
+                    })
+                    .collect();
+                side.curve = Curve::chain(points).unwrap();
+            }
+        }
+        dom.validate().unwrap();
+        assert!((dom.fluid_area() - exact).abs() < 1e-5);
+        let h = 0.05;
+        let t = Instant::now();
+        let mesh = mesh_domain(&dom, &MeshOptions::with_h(h), None).unwrap();
+        let dt = t.elapsed();
+        let q = quality(&mesh);
+        assert!(q.min_angle_deg > 24.0, "{}", q.min_angle_deg);
+        assert!(q.max_edge_length <= SIZE_TOLERANCE * h + 1e-12);
+        // The discrete boundary follows the chains, so the P2 area is the chain domain's
+        // up to the re-interpolation error.
+        assert!(
+            (p2_area(&mesh) - dom.fluid_area()).abs() < 1e-6,
+            "{:e}",
+            p2_area(&mesh) - dom.fluid_area()
+        );
+        let mut spacing = (f64::INFINITY, 0.0f64);
+        for (k, side) in dom.sides.iter().enumerate() {
+            let Curve::Chain(chain) = &side.curve else { continue };
+            for e in mesh.edges_on_side(k) {
+                let x = e.nodes.map(|n| mesh.nodes[n]);
+                let s = x.map(|p| chain.project(p));
+                for j in 0..3 {
+                    assert!(
+                        dist(s[j].1, x[j]) < 1e-12,
+                        "side {k}: node off the chain by {:e}",
+                        dist(s[j].1, x[j])
+                    );
+                }
+                // The midpoint halfway in arc length.
+                assert!((s[2].0 - 0.5 * (s[0].0 + s[1].0)).abs() < 1e-12);
+                let l = dist(x[0], x[1]);
+                spacing = (spacing.0.min(l), spacing.1.max(l));
+            }
+        }
+        eprintln!(
+            "chain sides: {} vertices in {:.1} ms, min angle {:.2}°, boundary edges on the chains from {:.4} to {:.4} \
+             (h = {h}; the input chain pieces range over a factor 47)",
+            mesh.n_vertices,
+            dt.as_secs_f64() * 1e3,
+            q.min_angle_deg,
+            spacing.0,
+            spacing.1
+        );
+        // Even in arc length, whatever the spacing of the chain's own nodes (spade halves
+        // some boundary edges, as on arcs).
+        assert!(spacing.0 > 0.4 * h && spacing.1 <= SIZE_TOLERANCE * h);
+    }
+
+    #[test]
+    fn straight_stretches_of_chains_are_single_segments() {
+        // A triangle whose slanted side is a chain of collinear points (a flat film): meshed
+        // with a graded size field, it must keep the angle bound, as a straight side does.
+        let (a, b) = ([1.0, 0.3], [0.2, 1.0]);
+        let n = 37;
+        let points: Vec<Point> = (0..=2 * n)
+            .map(|i| {
+                let t = i as f64 / (2 * n) as f64;
+                [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]
+            })
+            .collect();
+        let side = |curve: Curve| Side {
+            curve,
+            kind: SideKind::Free,
+        };
+        let line = |from: Point, to: Point| side(Curve::Line { from, to });
+        let chain = Curve::chain(points).unwrap();
+        let dom = Domain {
+            sides: vec![line([0.0, 0.0], a), side(chain.clone()), line(b, [0.0, 0.0])],
+            bubbles: vec![],
+            cell_area: 0.0,
+        };
+        let mut straight = dom.clone();
+        straight.sides[1] = line(a, b);
+        for h in [0.02, 0.005] {
+            let field = move |x: Point| h * (1.0 + 4.0 * (x[0] - 0.3).abs());
+            let opts = MeshOptions::with_h(4.0 * h);
+            let mesh = mesh_domain(&dom, &opts, Some(&field)).unwrap();
+            let reference = mesh_domain(&straight, &opts, Some(&field)).unwrap();
+            let (q, r) = (quality(&mesh), quality(&reference));
+            eprintln!(
+                "flat chain, h = {h}: {} vertices, min angle {:.2}° (as a straight side: {} vertices, {:.2}°)",
+                q.n_vertices, q.min_angle_deg, r.n_vertices, r.min_angle_deg
+            );
+            assert!(q.min_angle_deg > 24.0, "{}", q.min_angle_deg);
+            for e in mesh.edges_on_side(1) {
+                for &n in &e.nodes {
+                    assert!(dist(chain.project(mesh.nodes[n]).1, mesh.nodes[n]) < 1e-12);
+                }
+            }
+        }
+        // The merge keeps curved chains as they are.
+        let curved = Chain::new(vec![[1.0, 0.0], [0.8, 0.6], [0.0, 1.0]]).unwrap();
+        let params: Vec<f64> = (0..8).map(|i| i as f64 / 8.0).collect();
+        assert_eq!(merge_collinear(&curved, params.clone()), params);
     }
 }

@@ -1,8 +1,9 @@
 //! The 2-D finite-element core: small pieces, each usable alone.
 //!
-//! * [`domain`] — fluid domains as loops of straight and circular sides with boundary kinds.
+//! * [`domain`] — fluid domains as loops of straight, circular and piecewise-quadratic sides with boundary kinds.
 //! * [`mesh`] — six-node (quadratic) triangle meshes with tagged boundary edges.
 //! * [`mesher`] — meshing a domain with spade's constrained Delaunay refinement and a size field.
+//! * [`remesh`] — the current domain of a moved mesh, a film-thickness size field, remeshing and when to.
 //! * [`quality`] — element quality: angles, aspect ratios, Jacobians of curved elements.
 //! * [`quadrature`] — rules on the reference triangle and interval.
 //! * [`basis`] — P1 and P2 Lagrange bases and the isoparametric map.
@@ -27,6 +28,7 @@ pub mod mesh;
 pub mod mesher;
 pub mod quadrature;
 pub mod quality;
+pub mod remesh;
 pub mod sparse;
 pub mod stokes;
 pub mod verification;

@@ -9,16 +9,17 @@
 //! invariant or a failed step stops the run with [`RunStatus::Failed`], after the samples
 //! so far have been delivered and the last accepted state written.
 
-use super::state::{Diagnostics, HexState, diagnostics};
-use super::step::Stepper;
+use super::state::{Diagnostics, HexState, diagnostics, eigenvalues};
+use super::step::{History, Stepper};
 use crate::fem::domain::Domain;
 use crate::fem::mesh::Mesh;
 use crate::fem::mesher::{MeshOptions, mesh_domain};
-use crate::model::{InvariantReport, ModelEvent, Observer, RunOutcome, RunStatus, SolverStats};
+use crate::io::vtu::{UnstructuredGrid, mesh_grid};
+use crate::model::{InvariantReport, ModelError, ModelEvent, Observer, RunOutcome, RunStatus, SolverStats};
 use crate::physics::gas::GasLaw;
 use crate::physics::geometry::{Configuration, HexCell};
 use crate::physics::params::{Dimensionless, ParamError, require};
-use crate::radial::Sampling;
+use crate::radial::Numerics;
 use serde::{Deserialize, Serialize};
 
 /// Which cell is simulated.
@@ -56,6 +57,14 @@ impl CellChoice {
         }
     }
 
+    /// Number of bubbles in the cell.
+    pub fn bubbles(&self) -> usize {
+        match self {
+            CellChoice::Bidisperse { .. } => 2,
+            CellChoice::Monodisperse { .. } => 1,
+        }
+    }
+
     fn validate(&self, prefix: &str) -> Result<(), ParamError> {
         match self {
             CellChoice::Bidisperse { cell } => cell.validate(prefix),
@@ -72,68 +81,66 @@ impl CellChoice {
     }
 }
 
-/// A hex case: fluid and cell.
+/// A hex case: fluid, cell and the space–time discretisation. The time span, the
+/// sampling, the step budget, the error tolerance (`rtol`) and the snapshot times
+/// (`profile_times`) come from the shared [`Numerics`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct HexCase {
     /// Dimensionless groups.
     pub fluid: Dimensionless,
     /// The cell.
     pub cell: CellChoice,
+    /// Mesh and time-step settings.
+    pub mesh: HexMesh,
 }
 
-/// Discretisation and run settings of the hex model.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct HexNumerics {
+/// Mesh and time-step settings of the hex model.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct HexMesh {
     /// Element size of the initial mesh.
     pub h: f64,
-    /// Final time.
-    pub t_end: f64,
-    /// Error tolerance per step.
-    pub tol: f64,
-    /// First step.
+    /// Elements across the thinnest film when remeshing.
+    pub elements_across: f64,
+    /// First time step.
     pub dt_init: f64,
-    /// Largest step.
+    /// Largest time step.
     pub dt_max: f64,
-    /// Smallest step before the run is declared failed.
+    /// Smallest time step before the run is declared failed.
     pub dt_min: f64,
-    /// Cap on accepted steps.
-    pub max_steps: usize,
-    /// Sample times of the time series.
-    pub sampling: Sampling,
 }
 
-impl Default for HexNumerics {
+impl Default for HexMesh {
     fn default() -> Self {
         Self {
             h: 0.08,
-            t_end: 10.0,
-            tol: 1e-3,
+            elements_across: 4.0,
             dt_init: 1e-3,
             dt_max: 0.5,
             dt_min: 1e-9,
-            max_steps: 200_000,
-            sampling: Sampling::Log { n: 120, t_first: 1e-3 },
         }
     }
 }
 
-impl HexNumerics {
-    /// Check every setting; errors name the field.
-    pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
-        let f = |n: &str| format!("{prefix}.{n}");
-        let pos = |n: &str, v: f64| require(&f(n), v, v.is_finite() && v > 0.0, "a finite number > 0");
-        pos("h", self.h)?;
-        pos("t_end", self.t_end)?;
-        pos("tol", self.tol)?;
-        pos("dt_init", self.dt_init)?;
-        pos("dt_max", self.dt_max)?;
-        pos("dt_min", self.dt_min)?;
-        require(
-            &f("dt_min"),
-            self.dt_min,
-            self.dt_min <= self.dt_init,
-            "at most dt_init",
-        )?;
+impl HexCase {
+    /// Check every input; errors name the case-file field.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        self.fluid.validate("fluid")?;
+        self.cell.validate("bubbles")?;
+        let m = &self.mesh;
+        let pos = |n: &str, v: f64| {
+            require(
+                &format!("numerics.{n}"),
+                v,
+                v.is_finite() && v > 0.0,
+                "a finite number > 0",
+            )
+        };
+        pos("h", m.h)?;
+        pos("elements_across", m.elements_across)?;
+        pos("dt_init", m.dt_init)?;
+        pos("dt_max", m.dt_max)?;
+        pos("dt_min", m.dt_min)?;
+        require("numerics.dt_min", m.dt_min, m.dt_min <= m.dt_init, "at most dt_init")?;
         Ok(())
     }
 }
@@ -210,91 +217,371 @@ fn row(r: &Row) -> Vec<f64> {
     v
 }
 
-/// Errors that prevent a run from starting.
-#[derive(Debug, thiserror::Error)]
-pub enum HexError {
-    /// Bad input.
-    #[error(transparent)]
-    Param(#[from] ParamError),
-    /// The mesher failed.
-    #[error("meshing: {0}")]
-    Mesh(#[from] crate::fem::mesher::MeshError),
-    /// Output failed.
-    #[error("writing output: {0}")]
-    Io(#[from] std::io::Error),
-}
-
 /// The initial mesh of a case.
-pub fn initial_mesh(case: &HexCase, numerics: &HexNumerics) -> Result<Mesh, HexError> {
-    Ok(mesh_domain(
-        &case.cell.domain(),
-        &MeshOptions::with_h(numerics.h),
-        None,
-    )?)
+pub fn initial_mesh(case: &HexCase) -> Result<Mesh, ModelError> {
+    mesh_domain(&case.cell.domain(), &MeshOptions::with_h(case.mesh.h), None)
+        .map_err(|e| ModelError::Mesh(e.to_string()))
 }
 
-/// Run `case` to `numerics.t_end`, streaming samples to `observer`.
-pub fn run(case: &HexCase, numerics: &HexNumerics, observer: &mut dyn Observer) -> Result<RunOutcome, HexError> {
-    case.fluid.validate("fluid")?;
-    case.cell.validate("cell")?;
-    numerics.validate("numerics")?;
-    let gas = GasLaw::new(case.fluid.pa_over_pg0, case.fluid.phi);
-    let mesh = initial_mesh(case, numerics)?;
-    let mut state = HexState::initial(&mesh, &gas, case.fluid.n.is_infinite());
-    let mut stepper = Stepper::new(mesh, case.fluid, &state);
-    let gas0 = stepper.total_gas();
-    let d0 = diagnostics(&stepper.mesh, &state, &gas);
-    let initial_areas = d0.areas.clone();
-    let cols = columns(initial_areas.len());
-    observer.start(&cols)?;
-    let samples = numerics.sampling.times(numerics.t_end);
-    let mut next_sample = 0;
-    let mut stats = SolverStats::default();
-    let mut inv = [0.0f64; 2]; // gas, identities
-    let mut min_eig = f64::INFINITY;
-    let mut dt = numerics.dt_init;
-    let mut status = RunStatus::Completed;
-    let mut last_row: Vec<f64>;
-    // Sample t = 0 (the flow at t = 0 is computed by the first step).
-    {
-        last_row = row(&Row {
-            diag: &d0,
-            initial_areas: &initial_areas,
-            eps: f64::NAN,
-            scale: 1.0,
-            gas0,
-            defect: 0.0,
-            triangles: stepper.mesh.triangles.len(),
-            dt: 0.0,
+/// The field snapshot of `state` on `mesh` (geometry applied) with its flow.
+pub fn snapshot(mesh: &Mesh, state: &HexState, flow: Option<&crate::fem::stokes::StokesSolution>) -> UnstructuredGrid {
+    let mut g = mesh_grid(mesh);
+    let nq = crate::fem::stokes::StokesSystem::stress_rule().len();
+    let mut diff = Vec::with_capacity(mesh.triangles.len());
+    let mut comps = [Vec::new(), Vec::new(), Vec::new()];
+    for t in 0..mesh.triangles.len() {
+        let a = &state.a[t * nq..(t + 1) * nq];
+        let mean: [f64; 3] = std::array::from_fn(|k| a.iter().map(|v| v[k]).sum::<f64>() / nq as f64);
+        let d = a.iter().map(|v| {
+            let (l1, l2) = eigenvalues(v);
+            l2 - l1
         });
-        if samples.first() == Some(&0.0) {
-            observer.sample(0.0, &last_row)?;
-            next_sample = 1;
+        diff.push(d.sum::<f64>() / nq as f64);
+        for k in 0..3 {
+            comps[k].push(mean[k]);
         }
     }
-    while next_sample < samples.len() {
+    g.cell_data.push(("eigenvalue_difference_A".into(), diff));
+    for (k, name) in ["A_xx", "A_xy", "A_yy"].iter().enumerate() {
+        g.cell_data.push(((*name).into(), std::mem::take(&mut comps[k])));
+    }
+    if !state.c.is_empty() {
+        g.point_data.push(("c".into(), state.c.clone()));
+    }
+    if let Some(f) = flow {
+        g.point_vectors.push((
+            "velocity".into(),
+            f.velocity.iter().map(|u| [u[0], u[1], 0.0]).collect(),
+        ));
+        // P1 pressure at the vertices, its linear interpolant at the midpoints.
+        let mut p = vec![0.0; mesh.n_nodes()];
+        p[..mesh.n_vertices].copy_from_slice(&f.pressure);
+        for tri in &mesh.triangles {
+            for (m, [i, j]) in crate::fem::mesh::EDGE_VERTICES.iter().enumerate() {
+                p[tri[3 + m]] = 0.5 * (f.pressure[tri[*i]] + f.pressure[tri[*j]]);
+            }
+        }
+        g.point_data.push(("P".into(), p));
+    }
+    g
+}
+
+/// Remesh the current state: a new mesh of the deformed domain sized by the local film
+/// thickness (`fem::remesh`), and the fields moved onto it with gas conserved exactly and
+/// A kept SPD (`hex::transfer`). `h` stays the element size in units of R0 as the cell
+/// grows (so the element count grows with the cell area), and films get
+/// `elements_across` elements however thin they become (down to `h/20`).
+fn remesh_state(
+    mesh: &Mesh,
+    state: &HexState,
+    case: &HexCase,
+    gas: &GasLaw,
+    total_gas: f64,
+) -> Result<(Mesh, HexState, String), String> {
+    use crate::fem::remesh::{RemeshOptions, remesh};
+    let opts = RemeshOptions {
+        elements_across: case.mesh.elements_across,
+        ..RemeshOptions::with_h(case.mesh.h)
+    };
+    let new_mesh = remesh(mesh, &opts).map_err(|e| e.to_string())?;
+    let mut next = state.clone();
+    next.nodes.clone_from(&new_mesh.nodes);
+    let old_len = mesh.triangles.len();
+    if state.c.is_empty() {
+        // N = ∞: A moves; π follows from the total gas on the new geometry.
+        next.a = super::transfer::transfer_tensor(mesh, &state.a, &new_mesh);
+        let nb = new_mesh.bubbles.len();
+        let bubbles: f64 = (0..nb)
+            .map(|b| new_mesh.bubbles[b].weight * crate::fem::measures::bubble_area(&new_mesh, b))
+            .sum();
+        let pi = total_gas / (bubbles + gas.phi * crate::fem::measures::fluid_area(&new_mesh));
+        next.pi = vec![pi; nb];
+    } else {
+        let (fields, _report) = super::transfer::transfer_fields(
+            mesh,
+            &super::transfer::Fields {
+                c: state.c.clone(),
+                a: state.a.clone(),
+                pi: state.pi.clone(),
+            },
+            &new_mesh,
+            gas.phi,
+        );
+        next.c = fields.c;
+        next.a = fields.a;
+        next.pi = fields.pi;
+    }
+    let note = format!("{old_len} → {} triangles", new_mesh.triangles.len());
+    Ok((new_mesh, next, note))
+}
+
+/// The remesh triggers.
+fn remesh_check(case: &HexCase, _state: &HexState) -> crate::fem::remesh::RemeshOptions {
+    crate::fem::remesh::RemeshOptions {
+        elements_across: case.mesh.elements_across,
+        ..crate::fem::remesh::RemeshOptions::with_h(case.mesh.h)
+    }
+}
+
+/// Node arrays of a mesh, for a checkpoint (sides and bubbles come from the case).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct MeshRecord {
+    n_vertices: usize,
+    triangles: Vec<[usize; 6]>,
+    boundary_edges: Vec<[usize; 6]>,
+}
+
+impl MeshRecord {
+    fn of(mesh: &Mesh) -> Self {
+        Self {
+            n_vertices: mesh.n_vertices,
+            triangles: mesh.triangles.clone(),
+            boundary_edges: mesh
+                .boundary_edges
+                .iter()
+                .map(|e| [e.nodes[0], e.nodes[1], e.nodes[2], e.side, e.triangle, e.local_edge])
+                .collect(),
+        }
+    }
+
+    fn mesh(&self, template: &Mesh, state: &HexState) -> Mesh {
+        let mut m = Mesh {
+            nodes: state.nodes.clone(),
+            n_vertices: self.n_vertices,
+            triangles: self.triangles.clone(),
+            boundary_edges: self
+                .boundary_edges
+                .iter()
+                .map(|e| crate::fem::mesh::BoundaryEdge {
+                    nodes: [e[0], e[1], e[2]],
+                    side: e[3],
+                    triangle: e[4],
+                    local_edge: e[5],
+                })
+                .collect(),
+            sides: template.sides.clone(),
+            bubbles: template.bubbles.clone(),
+        };
+        state.apply_geometry(&mut m);
+        m
+    }
+}
+
+/// Everything needed to continue a run exactly where it was.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+struct Checkpoint {
+    /// The input (case and numerics) as JSON: a checkpoint is only used for the same input.
+    input: serde_json::Value,
+    state: HexState,
+    mesh: MeshRecord,
+    history: Option<History>,
+    dt: f64,
+    next_target: usize,
+    snapshots: usize,
+    stats: SolverStats,
+    invariants: [f64; 2],
+    min_eig: f64,
+    rows: Vec<(f64, Vec<f64>)>,
+    last_row: Vec<f64>,
+    events: Vec<ModelEvent>,
+}
+
+fn write_checkpoint(path: &std::path::Path, cp: &Checkpoint) -> std::io::Result<()> {
+    let tmp = path.with_extension("json.tmp");
+    std::fs::write(&tmp, serde_json::to_vec(cp).map_err(std::io::Error::other)?)?;
+    std::fs::rename(&tmp, path)
+}
+
+/// One time the loop must land on: a sample of the time series, a field snapshot, or both.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Target {
+    t: f64,
+    sample: bool,
+    snapshot: bool,
+}
+
+fn targets(numerics: &Numerics) -> Vec<Target> {
+    let mut v: Vec<Target> = numerics
+        .sampling
+        .times(numerics.t_end)
+        .into_iter()
+        .map(|t| Target {
+            t,
+            sample: true,
+            snapshot: false,
+        })
+        .collect();
+    for &t in numerics
+        .profile_times
+        .iter()
+        .filter(|&&t| t > 0.0 && t <= numerics.t_end)
+    {
+        match v.iter_mut().find(|x| (x.t - t).abs() <= 1e-12 * t.max(1.0)) {
+            Some(x) => x.snapshot = true,
+            None => v.push(Target {
+                t,
+                sample: false,
+                snapshot: true,
+            }),
+        }
+    }
+    v.sort_by(|a, b| a.t.total_cmp(&b.t));
+    if let Some(last) = v.last_mut() {
+        last.snapshot = true; // the final state is always written
+    }
+    v
+}
+
+/// Run `case` to `numerics.t_end`, streaming samples to `observer`; field snapshots at
+/// `numerics.profile_times` and at the end; checkpoints where the observer asks.
+pub fn run(case: &HexCase, numerics: &Numerics, observer: &mut dyn Observer) -> Result<RunOutcome, ModelError> {
+    case.validate()?;
+    let tol = numerics.rtol;
+    let gas = GasLaw::new(case.fluid.pa_over_pg0, case.fluid.phi);
+    let template = initial_mesh(case)?;
+    let initial = HexState::initial(&template, &gas, case.fluid.n.is_infinite());
+    let d0 = diagnostics(&template, &initial, &gas);
+    let initial_areas = d0.areas.clone();
+    let gas0 = d0.gas;
+    let cols = columns(initial_areas.len());
+    let targets = targets(numerics);
+    // The total gas and the error length scale of the run, fixed at t = 0 (a remesh or a
+    // resume must not re-evaluate them, or a resumed run would differ in the last bits).
+    let reference = {
+        let s = Stepper::new(template.clone(), case.fluid, &initial);
+        (s.total_gas(), s.length_scale())
+    };
+    let spec = observer.checkpoint();
+    let input = serde_json::json!({ "case": case, "numerics": numerics });
+    let resumed: Option<Checkpoint> = match &spec {
+        Some(s) if s.resume && s.path.exists() => {
+            let text = std::fs::read(&s.path)?;
+            let cp: Checkpoint = serde_json::from_slice(&text)
+                .map_err(|e| ModelError::Checkpoint(format!("{}: {e}", s.path.display())))?;
+            if cp.input != input {
+                return Err(ModelError::Checkpoint(format!(
+                    "{} belongs to a different input (case or numerics changed); remove it or run without --resume",
+                    s.path.display()
+                )));
+            }
+            Some(cp)
+        }
+        _ => None,
+    };
+    observer.start(&cols)?;
+    let mut rows: Vec<(f64, Vec<f64>)> = Vec::new();
+    let mut resumed_events: Vec<ModelEvent> = Vec::new();
+    let (mut state, mut stepper, mut dt, mut next, mut snapshots, mut stats, mut inv, mut min_eig, mut last_row);
+    match resumed {
+        Some(cp) => {
+            let mesh = cp.mesh.mesh(&template, &cp.state);
+            stepper = Stepper::new(mesh, case.fluid, &cp.state);
+            stepper.set_reference(reference.0, reference.1);
+            stepper.set_history(cp.history);
+            for (t, r) in &cp.rows {
+                observer.sample(*t, r)?;
+            }
+            rows = cp.rows;
+            state = cp.state;
+            dt = cp.dt;
+            next = cp.next_target;
+            snapshots = cp.snapshots;
+            stats = cp.stats;
+            inv = cp.invariants;
+            min_eig = cp.min_eig;
+            last_row = cp.last_row;
+            resumed_events = cp.events;
+        }
+        None => {
+            state = initial.clone();
+            stepper = Stepper::new(template.clone(), case.fluid, &state);
+            dt = case.mesh.dt_init;
+            next = 0;
+            snapshots = 0;
+            stats = SolverStats::default();
+            inv = [0.0; 2];
+            min_eig = d0.min_eig_a;
+            let eps0 = stepper.flow(&state).map(|f| f.expansion_rate).unwrap_or(f64::NAN);
+            last_row = row(&Row {
+                diag: &d0,
+                initial_areas: &initial_areas,
+                eps: eps0,
+                scale: 1.0,
+                gas0,
+                defect: 0.0,
+                triangles: template.triangles.len(),
+                dt: 0.0,
+            });
+            if targets.first().is_some_and(|t| t.t == 0.0) {
+                observer.sample(0.0, &last_row)?;
+                rows.push((0.0, last_row.clone()));
+                next = 1;
+            }
+        }
+    }
+    let mut status = RunStatus::Completed;
+    let mut events: Vec<ModelEvent> = resumed_events;
+    let mut last_checkpoint = std::time::Instant::now();
+    let save = |stepper: &Stepper,
+                state: &HexState,
+                dt: f64,
+                next: usize,
+                snapshots: usize,
+                stats: &SolverStats,
+                inv: [f64; 2],
+                min_eig: f64,
+                rows: &[(f64, Vec<f64>)],
+                last_row: &[f64],
+                events: &[ModelEvent]|
+     -> std::io::Result<()> {
+        if let Some(s) = &spec {
+            write_checkpoint(
+                &s.path,
+                &Checkpoint {
+                    input: input.clone(),
+                    state: state.clone(),
+                    mesh: MeshRecord::of(&stepper.mesh),
+                    history: stepper.history().cloned(),
+                    dt,
+                    next_target: next,
+                    snapshots,
+                    stats: stats.clone(),
+                    invariants: inv,
+                    min_eig,
+                    rows: rows.to_vec(),
+                    last_row: last_row.to_vec(),
+                    events: events.to_vec(),
+                },
+            )?;
+        }
+        Ok(())
+    };
+    while next < targets.len() {
         if stats.steps >= numerics.max_steps {
             status = RunStatus::Failed {
                 t: state.t,
-                message: format!("max_steps = {} reached", numerics.max_steps),
+                message: format!("numerics.max_steps = {} reached", numerics.max_steps),
             };
             break;
         }
-        let target = samples[next_sample];
-        let step = dt.min(numerics.dt_max).min(target - state.t);
-        let landing = step >= target - state.t;
+        let target = targets[next];
+        // Land on the target when the step would reach it or leave a sliver of under 10 %
+        // of a step (slivers make the variable-step BDF2 history useless).
+        let remaining = target.t - state.t;
+        let wanted = dt.min(case.mesh.dt_max);
+        let landing = wanted >= 0.9 * remaining;
+        let step = if landing { remaining } else { wanted };
         match stepper.step(&state, step) {
             Ok((new, report)) => {
-                let accept = report.error <= numerics.tol;
-                let factor = (0.9 * (numerics.tol / report.error.max(1e-300)).sqrt()).clamp(0.2, 2.0);
-                if !accept {
+                let factor = (0.9 * (tol / report.error.max(1e-300)).sqrt()).clamp(0.2, 2.0);
+                if report.error > tol {
                     stats.rejected += 1;
                     dt = step * factor;
                 } else {
                     stepper.accept();
                     stats.steps += 1;
-                    state = if landing { HexState { t: target, ..new } } else { new };
-                    // Grow dt from the step actually taken, unless it was cut short to land on a sample.
+                    state = if landing { HexState { t: target.t, ..new } } else { new };
+                    // Grow dt from the step actually taken, unless it was cut short to land.
                     if !landing || factor < 1.0 {
                         dt = step * factor;
                     }
@@ -314,32 +601,70 @@ pub fn run(case: &HexCase, numerics: &HexNumerics, observer: &mut dyn Observer) 
                         dt: step,
                     });
                     if landing {
-                        observer.sample(state.t, &last_row)?;
-                        next_sample += 1;
+                        if target.sample {
+                            observer.sample(state.t, &last_row)?;
+                            rows.push((state.t, last_row.clone()));
+                        }
+                        if target.snapshot {
+                            let flow = stepper.flow(&state).ok();
+                            observer.fields(snapshots, state.t, &snapshot(&stepper.mesh, &state, flow.as_ref()))?;
+                            snapshots += 1;
+                        }
+                        next += 1;
                     }
-                    if gas_defect > 1e-8 {
-                        status = RunStatus::Failed {
-                            t: state.t,
-                            message: format!("gas conservation violated: relative defect {gas_defect:e} > 1e-8"),
-                        };
+                    let failure = if gas_defect > 1e-8 {
+                        Some(format!(
+                            "gas conservation violated: relative defect {gas_defect:e} > 1e-8"
+                        ))
+                    } else if report.identity_defect > 1e-8 {
+                        Some(format!(
+                            "trace identity / eq (22) violated: relative defect {:e} > 1e-8",
+                            report.identity_defect
+                        ))
+                    } else {
+                        None
+                    };
+                    if let Some(message) = failure {
+                        status = RunStatus::Failed { t: state.t, message };
                         break;
                     }
-                    if report.identity_defect > 1e-8 {
-                        status = RunStatus::Failed {
-                            t: state.t,
-                            message: format!(
-                                "trace identity / eq (22) violated: relative defect {:e} > 1e-8",
-                                report.identity_defect
-                            ),
-                        };
-                        break;
+                    // Mesh quality: checked every few steps; a poor mesh is replaced.
+                    if stats.steps % 10 == 0
+                        && let Some(reason) =
+                            crate::fem::remesh::needs_remesh(&stepper.mesh, &remesh_check(case, &state))
+                    {
+                        match remesh_state(&stepper.mesh, &state, case, &gas, reference.0) {
+                            Ok((mesh, next_state, note)) => {
+                                events.push(ModelEvent {
+                                    t: state.t,
+                                    what: format!("remeshed ({reason}): {note}"),
+                                });
+                                state = next_state;
+                                stepper = Stepper::new(mesh, case.fluid, &state);
+                                stepper.set_reference(reference.0, reference.1);
+                            }
+                            Err(e) => {
+                                status = RunStatus::Failed {
+                                    t: state.t,
+                                    message: format!("remeshing failed ({reason}): {e}"),
+                                };
+                                break;
+                            }
+                        }
+                    }
+                    let every = spec.as_ref().map_or(f64::INFINITY, |s| s.every_seconds);
+                    if last_checkpoint.elapsed().as_secs_f64() >= every {
+                        save(
+                            &stepper, &state, dt, next, snapshots, &stats, inv, min_eig, &rows, &last_row, &events,
+                        )?;
+                        last_checkpoint = std::time::Instant::now();
                     }
                 }
             }
             Err(e) => {
                 stats.rejected += 1;
                 dt = step * 0.25;
-                if dt < numerics.dt_min {
+                if dt < case.mesh.dt_min {
                     status = RunStatus::Failed {
                         t: state.t,
                         message: format!("step failed at Δt = {step:e}: {e}"),
@@ -348,14 +673,22 @@ pub fn run(case: &HexCase, numerics: &HexNumerics, observer: &mut dyn Observer) 
                 }
             }
         }
-        if dt < numerics.dt_min && matches!(status, RunStatus::Completed) {
+        if dt < case.mesh.dt_min && matches!(status, RunStatus::Completed) {
             status = RunStatus::Failed {
                 t: state.t,
-                message: format!("time step fell below dt_min = {:e}", numerics.dt_min),
+                message: format!("time step fell below numerics.dt_min = {:e}", case.mesh.dt_min),
             };
             break;
         }
     }
+    if let RunStatus::Failed { .. } = status {
+        // Keep the last accepted state: a snapshot of it, and the checkpoint.
+        let flow = stepper.flow(&state).ok();
+        observer.fields(snapshots, state.t, &snapshot(&stepper.mesh, &state, flow.as_ref()))?;
+    }
+    save(
+        &stepper, &state, dt, next, snapshots, &stats, inv, min_eig, &rows, &last_row, &events,
+    )?;
     Ok(RunOutcome {
         size_label: "area (whole bubble, units of R0²)".into(),
         columns: cols,
@@ -378,7 +711,7 @@ pub fn run(case: &HexCase, numerics: &HexNumerics, observer: &mut dyn Observer) 
                 max_abs: min_eig,
             },
         ],
-        events: Vec::<ModelEvent>::new(),
+        events,
         solver: stats,
         status,
     })

@@ -66,15 +66,15 @@ pub enum StepError {
     NonFinite(&'static str),
 }
 
-/// History of the previous accepted step (for BDF2 diffusion).
-#[derive(Debug, Clone)]
-struct History {
+/// History of the previous accepted step (for BDF2 diffusion); part of a checkpoint.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct History {
     /// `M c` at the start of the previous step, on its mesh.
-    mc: Vec<f64>,
+    pub mc: Vec<f64>,
     /// Bubble gas contents at the start of the previous step.
-    gas: Vec<f64>,
+    pub gas: Vec<f64>,
     /// The previous step's Δt.
-    dt: f64,
+    pub dt: f64,
 }
 
 /// What one step reports besides the new state.
@@ -152,7 +152,9 @@ fn advance_all(a: &[Sym2], l: &[[[f64; 2]; 2]], dt: f64) -> Vec<Sym2> {
 }
 
 impl Stepper {
-    /// Operators for `mesh`, fluid `fluid`; `state` is the state the run starts from on this mesh.
+    /// Operators for `mesh`, fluid `fluid`, at `state`. The total gas to conserve and the
+    /// length scale of the error estimate are taken from `state` (call
+    /// [`Stepper::set_reference`] to carry a run's values across a remesh or a resume).
     pub fn new(mesh: Mesh, fluid: Dimensionless, state: &HexState) -> Self {
         let gas = GasLaw::new(fluid.pa_over_pg0, fluid.phi);
         let diffusion = (!state.c.is_empty()).then(|| DiffusionSystem::new(&mesh));
@@ -188,6 +190,17 @@ impl Stepper {
     /// Total gas the run conserves.
     pub fn total_gas(&self) -> f64 {
         self.total_gas
+    }
+
+    /// Length scale of the error estimate on node positions.
+    pub fn length_scale(&self) -> f64 {
+        self.mesh_size
+    }
+
+    /// Use the run's total gas and length scale (after a remesh or on resume).
+    pub fn set_reference(&mut self, total_gas: f64, length_scale: f64) {
+        self.total_gas = total_gas;
+        self.mesh_size = length_scale;
     }
 
     /// The fluid parameters.
@@ -270,8 +283,12 @@ impl Stepper {
         old.apply_geometry(&mut self.mesh);
         let mc_old = mass_action(&self.mesh, &old.c);
         new.apply_geometry(&mut self.mesh);
+        // Variable-step BDF2 is used for step ratios in [1/5, 5]; outside (after a landing
+        // on a sample time, say) its coefficients grow like the ratio and cancel badly,
+        // so the step falls back to backward Euler.
+        let usable = |h: &History| (0.2..=5.0).contains(&(dt / h.dt));
         let (a0, hist_f, hist_g) = match (&self.history, bdf2) {
-            (Some(h), true) => {
+            (Some(h), true) if usable(h) => {
                 let w = dt / h.dt;
                 let (a0, a1, a2) = ((1.0 + 2.0 * w) / (1.0 + w), -(1.0 + w), w * w / (1.0 + w));
                 (
@@ -418,6 +435,21 @@ impl Stepper {
                 seconds,
             },
         ))
+    }
+
+    /// The BDF2 history (for a checkpoint).
+    pub fn history(&self) -> Option<&History> {
+        self.history.as_ref()
+    }
+
+    /// Restore the BDF2 history (from a checkpoint).
+    pub fn set_history(&mut self, history: Option<History>) {
+        self.history = history;
+    }
+
+    /// The flow of `state` (velocity, pressure, ε), for output.
+    pub fn flow(&mut self, state: &HexState) -> Result<StokesSolution, StepError> {
+        Ok(self.stokes(state)?.0)
     }
 
     /// Keep the last candidate step: its start becomes the BDF2 history.

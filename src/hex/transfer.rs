@@ -36,19 +36,24 @@ pub const LOCATE_TOL: f64 = 1e-10;
 /// Degree of the triangle rule whose points carry the configuration tensor (6 points).
 pub const TENSOR_RULE_DEGREE: usize = 4;
 
-/// Locality γ of the maximum-entropy weights: the prior is `exp(−γ |x − x_j|² / area_e)`, with
-/// `area_e` the area of the old element containing the point. With the 6-point rule the
-/// nearest-neighbour spacing of quadrature points is about `0.53 √area_e`, so γ = 12 gives
-/// `β·spacing² ≈ 3.4`: local (close to piecewise-linear interpolation on the Delaunay
-/// triangulation of the points, the γ → ∞ limit) but smooth.
-pub const LME_LOCALITY: f64 = 12.0;
+/// Locality γ of the maximum-entropy weights: the prior is `exp(−γ |x − x_j|² / ā(x))`, with
+/// `ā` the local element area (P1 interpolant of the mean area of the elements around each
+/// vertex, so the weights are continuous across elements). With the 6-point rule the
+/// nearest-neighbour spacing of quadrature points is about `0.5 √ā`, so γ = 40 gives
+/// `β·spacing² ≈ 10`: local, close to piecewise-linear interpolation on the Delaunay
+/// triangulation of the points (the γ → ∞ limit), so that a transfer onto the same mesh changes
+/// a smooth field by only ~1e-5 of its second differences (less smearing per remesh); smaller γ
+/// is smoother but more diffusive (γ = 8: ten times the identity error).
+pub const LME_LOCALITY: f64 = 40.0;
 
 /// Prior exponents beyond this are dropped from a stencil (weight below e⁻⁴⁰ relative).
 const LME_CUTOFF: f64 = 40.0;
 /// Newton iterations of the LME dual problem.
 const LME_MAX_ITERATIONS: usize = 40;
-/// Convergence of the LME first-moment condition `|Σ p_j (x_j − x)| / √area_e`.
+/// Convergence of the LME first-moment condition `|Σ p_j (x_j − x)| / √ā`.
 const LME_TOL: f64 = 1e-13;
+/// Size of the LME tilt |μ| taken to mean the point is outside the hull of its candidates.
+const LME_MAX_TILT: f64 = 500.0;
 /// Newton iterations of the inversion of the element map.
 const NEWTON_MAX_ITERATIONS: usize = 30;
 
@@ -97,16 +102,27 @@ fn invert(nodes: &[Point; 6], p: Point) -> Option<[f64; 2]> {
         let (x, j) = map_and_jacobian(nodes, xi);
         let r = [x[0] - p[0], x[1] - p[1]];
         let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
-        if !(det > 0.0) {
+        if det.is_nan() || det <= 0.0 {
             return None;
         }
-        let d = [(j[1][1] * r[0] - j[0][1] * r[1]) / det, (-j[1][0] * r[0] + j[0][0] * r[1]) / det];
+        let d = [
+            (j[1][1] * r[0] - j[0][1] * r[1]) / det,
+            (-j[1][0] * r[0] + j[0][0] * r[1]) / det,
+        ];
         xi = [xi[0] - d[0], xi[1] - d[1]];
         if xi[0].abs().max(xi[1].abs()) > 4.0 {
             return None;
         }
-        if d[0].abs().max(d[1].abs()) <= 1e-14 {
-            return Some(xi);
+        if d[0].abs().max(d[1].abs()) <= 1e-9 {
+            // Quadratic convergence: one more step reaches round-off.
+            let (x, j) = map_and_jacobian(nodes, xi);
+            let r = [x[0] - p[0], x[1] - p[1]];
+            let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
+            let d = [
+                (j[1][1] * r[0] - j[0][1] * r[1]) / det,
+                (-j[1][0] * r[0] + j[0][0] * r[1]) / det,
+            ];
+            return Some([xi[0] - d[0], xi[1] - d[1]]);
         }
     }
     None
@@ -123,7 +139,10 @@ const REFERENCE_VERTICES: [[f64; 2]; 3] = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]];
 fn closest_on_edge(a: Point, b: Point, m: Point, p: Point) -> (f64, f64) {
     let q = |s: f64| {
         let n = edge_values(s);
-        [n[0] * a[0] + n[1] * b[0] + n[2] * m[0], n[0] * a[1] + n[1] * b[1] + n[2] * m[1]]
+        [
+            n[0] * a[0] + n[1] * b[0] + n[2] * m[0],
+            n[0] * a[1] + n[1] * b[1] + n[2] * m[1],
+        ]
     };
     let dist2 = |s: f64| {
         let x = q(s);
@@ -143,11 +162,14 @@ fn closest_on_edge(a: Point, b: Point, m: Point, p: Point) -> (f64, f64) {
     for _ in 0..12 {
         let x = q(s);
         let dn = edge_derivatives(s);
-        let qp = [dn[0] * a[0] + dn[1] * b[0] + dn[2] * m[0], dn[0] * a[1] + dn[1] * b[1] + dn[2] * m[1]];
+        let qp = [
+            dn[0] * a[0] + dn[1] * b[0] + dn[2] * m[0],
+            dn[0] * a[1] + dn[1] * b[1] + dn[2] * m[1],
+        ];
         let r = [x[0] - p[0], x[1] - p[1]];
         let g = r[0] * qp[0] + r[1] * qp[1];
         let gp = qp[0] * qp[0] + qp[1] * qp[1] + r[0] * qpp[0] + r[1] * qpp[1];
-        if !(gp > 0.0) {
+        if gp.is_nan() || gp <= 0.0 {
             break;
         }
         let s_new = (s - g / gp).clamp(0.0, 1.0);
@@ -233,7 +255,10 @@ pub struct Locator {
 impl Locator {
     /// Build the locator of `mesh` (which must have at least one triangle).
     pub fn new(mesh: &Mesh) -> Self {
-        assert!(!mesh.triangles.is_empty(), "cannot locate points in a mesh without triangles");
+        assert!(
+            !mesh.triangles.is_empty(),
+            "cannot locate points in a mesh without triangles"
+        );
         let elements: Vec<[Point; 6]> = (0..mesh.triangles.len()).map(|t| element_nodes(mesh, t)).collect();
         let boxes: Vec<[f64; 4]> = elements.iter().map(element_box).collect();
         let mut bounds = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
@@ -421,7 +446,11 @@ pub fn bubble_gas(mesh: &Mesh, pi: &[f64]) -> Vec<f64> {
 /// New bubble pressure ratios keeping each bubble's gas content `w_i a_i π_i` exactly:
 /// `π_i^new = w_i a_i^old π_i^old / (w_i a_i^new)`.
 pub fn transfer_gas(old: &Mesh, pi_old: &[f64], new: &Mesh) -> Vec<f64> {
-    assert_eq!(old.bubbles.len(), new.bubbles.len(), "the meshes must cut the same bubbles");
+    assert_eq!(
+        old.bubbles.len(),
+        new.bubbles.len(),
+        "the meshes must cut the same bubbles"
+    );
     let g = bubble_gas(old, pi_old);
     (0..new.bubbles.len())
         .map(|i| g[i] / (new.bubbles[i].weight * measures::bubble_area(new, i)))
@@ -480,7 +509,11 @@ pub fn transfer_concentration_with(
 ) -> ConcentrationTransfer {
     assert_eq!(c_old.len(), old.n_nodes(), "one concentration per old node");
     assert_eq!(pi_new.len(), new.bubbles.len(), "one pressure ratio per bubble");
-    assert_eq!(locator.n_elements(), old.triangles.len(), "the locator is not the old mesh's");
+    assert_eq!(
+        locator.n_elements(),
+        old.triangles.len(),
+        "the locator is not the old mesh's"
+    );
     let locations: Vec<Location> = new.nodes.par_iter().map(|&p| locator.locate_nearest(p)).collect();
     let mut c: Vec<f64> = locations
         .iter()
@@ -511,7 +544,7 @@ pub fn transfer_concentration_with(
         for (v, s) in c.iter_mut().zip(&psi) {
             *v += lambda * s;
         }
-        // One polishing pass takes out the rounding of the first (it changes λ by ~1e-16 relative).
+        // One polishing pass takes out the rounding left by the first (a change of c ~ 1e-16).
         let residual = integral_old - measures::integrate_p2(new, &c);
         let extra = residual / psi_integral;
         for (v, s) in c.iter_mut().zip(&psi) {
@@ -528,7 +561,11 @@ pub fn transfer_concentration_with(
         integral_new,
         interpolation_defect,
         lambda,
-        max_correction: if psi.iter().any(|&s| s > 0.0) { lambda.abs() } else { 0.0 },
+        max_correction: if psi.iter().any(|&s| s > 0.0) {
+            lambda.abs()
+        } else {
+            0.0
+        },
         henry_adjustment,
         max_outside_distance: locations.iter().map(|l| l.distance).fold(0.0, f64::max),
         fallback_nodes: locations.iter().filter(|l| l.distance > 0.0).count(),
@@ -551,26 +588,47 @@ pub fn min_eigenvalue(a: &[f64; 3]) -> f64 {
 /// star of `e` (every element sharing a vertex with it; for an interior element their hull
 /// covers `e`). The weights are the local maximum-entropy coordinates of Arroyo & Ortiz (2006):
 ///
-/// `p_j ∝ exp(−γ |x_j − x|²/area_e + μ·(x_j − x)/√area_e)`,
+/// `p_j ∝ exp(−γ |x_j − x|²/ā + μ·(x_j − x)/√ā)`, ā the local element area,
 ///
 /// with μ ∈ ℝ² found by Newton's method on the convex dual `log Σ_j exp(…)` so that
 /// `Σ p_j x_j = x`. The weights are positive and sum to one (a convex combination), reproduce
-/// constants exactly and linear fields exactly where `x` is inside the hull of the candidates;
-/// outside that hull (the thin layers next to the domain boundary that no convex scheme on
-/// quadrature points can reach) the iteration drives the weights onto the nearest face of the
-/// hull, a first-order but still convex approximation.
+/// constants exactly and linear fields exactly where `x` is inside the hull of the candidates.
+///
+/// Where Newton's method stops (|μ| unbounded: `x` outside the hull, or inside it only through
+/// far candidates, e.g. across the chord of a bubble arc), the limits of the LME weights are
+/// taken instead: the barycentric weights of the Delaunay triangle of candidates containing
+/// `x` (found by brute force, at most three non-zero weights, linear fields still exact), or,
+/// outside the hull, the linear weights on the nearest hull edge at the projection of `x`.
+/// That last case is the thin layer next to the domain boundary (within ≈ 0.1 h of it, a few
+/// per cent of the points) that no convex combination of quadrature values can reach; there a
+/// linear field is off by |∇A| times the distance to the hull.
 #[derive(Debug, Clone)]
 pub struct QuadratureCloud {
     points: Vec<Point>,
-    area: Vec<f64>,
+    /// Vertices of each element, and the mean area of the elements around each vertex: the
+    /// P1 interpolant of the latter is the (continuous) local length scale squared.
+    corners: Vec<[usize; 3]>,
+    vertex_area: Vec<f64>,
     star_start: Vec<usize>,
     star: Vec<usize>,
     per_element: usize,
+    locality: f64,
 }
 
 impl QuadratureCloud {
-    /// The cloud of the points of `quadrature::triangle(TENSOR_RULE_DEGREE)` on `mesh`.
+    /// The cloud of the points of `quadrature::triangle(TENSOR_RULE_DEGREE)` on `mesh`, with
+    /// the default locality [`LME_LOCALITY`].
     pub fn new(mesh: &Mesh) -> Self {
+        Self::with_locality(mesh, LME_LOCALITY)
+    }
+
+    /// As [`new`](Self::new) with locality γ (> 0; larger is more local, γ → ∞ is piecewise
+    /// linear interpolation on the Delaunay triangulation of the points).
+    pub fn with_locality(mesh: &Mesh, locality: f64) -> Self {
+        assert!(
+            locality > 0.0 && locality.is_finite(),
+            "locality must be positive, got {locality}"
+        );
         let rule = quadrature::triangle(TENSOR_RULE_DEGREE);
         let per_element = rule.len();
         let mut points = Vec::with_capacity(per_element * mesh.triangles.len());
@@ -594,6 +652,18 @@ impl QuadratureCloud {
         }
         for v in 0..mesh.n_vertices {
             v_start[v + 1] += v_start[v];
+        }
+        let mut vertex_area = vec![0.0; mesh.n_vertices];
+        for (tri, a) in mesh.triangles.iter().zip(&area) {
+            for &v in &tri[..3] {
+                vertex_area[v] += a;
+            }
+        }
+        for v in 0..mesh.n_vertices {
+            let n = v_start[v + 1] - v_start[v];
+            if n > 0 {
+                vertex_area[v] /= n as f64;
+            }
         }
         let mut fill = v_start.clone();
         let mut v_elems = vec![0usize; v_start[mesh.n_vertices]];
@@ -619,10 +689,12 @@ impl QuadratureCloud {
         }
         Self {
             points,
-            area,
+            corners: mesh.triangles.iter().map(|t| [t[0], t[1], t[2]]).collect(),
+            vertex_area,
             star_start,
             star,
             per_element,
+            locality,
         }
     }
 
@@ -631,16 +703,20 @@ impl QuadratureCloud {
         self.per_element
     }
 
-    /// Convex weights for the value at `x`, located in old element `element`: the pairs
-    /// (old quadrature point index `6e + q`, weight) are written to `out`, weights ≥ 0 summing
-    /// to 1. Returns whether the first-moment condition `Σ p_j x_j = x` was met (linear fields
-    /// reproduced), false for points outside the hull of the candidates.
-    pub fn stencil(&self, element: usize, x: Point, out: &mut Vec<(usize, f64)>) -> bool {
+    /// Convex weights for the value at `x`, located in the old mesh at `at` (from
+    /// [`Locator::locate_nearest`]): the pairs (old quadrature point index `6e + q`, weight)
+    /// are written to `out`, weights ≥ 0 summing to 1. Returns whether the first-moment
+    /// condition `Σ p_j x_j = x` holds (linear fields reproduced): false only for points
+    /// outside the hull of the candidates, which get the nearest point of the hull.
+    pub fn stencil(&self, at: &Location, x: Point, out: &mut Vec<(usize, f64)>) -> bool {
         out.clear();
-        let scale = self.area[element].sqrt();
+        let element = at.element;
+        let l = [1.0 - at.xi[0] - at.xi[1], at.xi[0], at.xi[1]];
+        let c = &self.corners[element];
+        let scale = (0..3).map(|k| l[k] * self.vertex_area[c[k]]).sum::<f64>().sqrt();
         let mut u: Vec<[f64; 2]> = Vec::with_capacity(96);
         let mut prior: Vec<f64> = Vec::with_capacity(96);
-        let gamma = LME_LOCALITY;
+        let gamma = self.locality;
         for &f in &self.star[self.star_start[element]..self.star_start[element + 1]] {
             for q in 0..self.per_element {
                 let j = f * self.per_element + q;
@@ -687,7 +763,7 @@ impl QuadratureCloud {
                 break;
             }
             let det = h[0] * h[2] - h[1] * h[1];
-            if !(det > 1e-300) {
+            if det.is_nan() || det <= 1e-300 {
                 break;
             }
             let mut d = [-(h[2] * r[0] - h[1] * r[1]) / det, -(-h[1] * r[0] + h[0] * r[1]) / det];
@@ -701,22 +777,103 @@ impl QuadratureCloud {
             for _ in 0..40 {
                 let trial = [mu[0] + t * d[0], mu[1] + t * d[1]];
                 let (ft, rt, ht) = eval(trial, out);
-                if ft <= f + 1e-4 * t * slope {
+                // Armijo on F, or (near the solution, where F's decrease is below its rounding)
+                // a smaller first-moment residual.
+                if ft <= f + 1e-4 * t * slope || rt[0].hypot(rt[1]) < 0.5 * r[0].hypot(r[1]) {
                     (mu, f, r, h) = (trial, ft, rt, ht);
                     accepted = true;
                     break;
                 }
                 t *= 0.5;
             }
+            // μ grows without bound only when x is outside the hull (or within ~1/|μ| of it).
+            if accepted && mu[0].hypot(mu[1]) > LME_MAX_TILT {
+                break;
+            }
             if !accepted {
                 // Restore the weights of the current μ and stop (no further decrease possible).
-                (f, r, h) = eval(mu, out);
+                r = eval(mu, out).1;
                 break;
             }
         }
-        let _ = (f, h);
-        converged || r[0].hypot(r[1]) <= LME_TOL
+        if converged || r[0].hypot(r[1]) <= LME_TOL {
+            return true;
+        }
+        // Newton stopped: x is outside the hull of the candidates, or inside it only thanks to
+        // far candidates (next to a bubble, across it) that the prior all but excludes. Take the
+        // limits of the LME weights instead: the Delaunay triangle containing x if there is one
+        // (linear fields still reproduced), else the nearest face of the hull at the projection
+        // of x (where the LME weights tend as x approaches the hull from inside).
+        let fallback = fallback_weights(&u);
+        for o in out.iter_mut() {
+            o.1 = 0.0;
+        }
+        let inside = fallback.len() == 3;
+        for (k, w) in fallback {
+            out[k].1 += w;
+        }
+        inside
     }
+}
+
+/// The fallback of the LME weights, for the origin relative to the points `u`: if it lies in
+/// the hull, the barycentric weights of the triangle of points containing it that minimise
+/// `Σ w_j |u_j|²` (the Delaunay triangle, Rajan's characterisation: the γ → ∞ limit of the
+/// LME weights); otherwise the linear weights on the nearest segment at the projection of the
+/// origin (the face of the hull nearest to it). At most three (index, weight) pairs, weights
+/// ≥ 0 summing to one. `O(n³)`, used only for the few points where Newton's method stops.
+fn fallback_weights(u: &[[f64; 2]]) -> Vec<(usize, f64)> {
+    let cross = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]);
+    let n2: Vec<f64> = u.iter().map(|p| p[0] * p[0] + p[1] * p[1]).collect();
+    let o = [0.0, 0.0];
+    let mut best: Option<(f64, [(usize, f64); 3])> = None;
+    for a in 0..u.len() {
+        for b in a + 1..u.len() {
+            for c in b + 1..u.len() {
+                let area = cross(u[a], u[b], u[c]);
+                if area.abs() <= 1e-14 * (n2[a] + n2[b] + n2[c]) {
+                    continue;
+                }
+                let w = [
+                    cross(o, u[b], u[c]) / area,
+                    cross(u[a], o, u[c]) / area,
+                    cross(u[a], u[b], o) / area,
+                ];
+                if w.iter().any(|&x| x < -1e-14) {
+                    continue;
+                }
+                let w = w.map(|x| x.max(0.0));
+                let sum = w[0] + w[1] + w[2];
+                let w = w.map(|x| x / sum);
+                let cost = w[0] * n2[a] + w[1] * n2[b] + w[2] * n2[c];
+                if best.is_none_or(|(bc, _)| cost < bc) {
+                    best = Some((cost, [(a, w[0]), (b, w[1]), (c, w[2])]));
+                }
+            }
+        }
+    }
+    if let Some((_, w)) = best {
+        return w.to_vec();
+    }
+    // Outside the hull: the nearest point of all segments is the nearest point of the hull.
+    let mut near = (f64::INFINITY, 0, 0, 0.0);
+    for a in 0..u.len() {
+        for b in a..u.len() {
+            let d = [u[b][0] - u[a][0], u[b][1] - u[a][1]];
+            let l2 = d[0] * d[0] + d[1] * d[1];
+            let t = if l2 > 0.0 {
+                (-(u[a][0] * d[0] + u[a][1] * d[1]) / l2).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let q = [u[a][0] + t * d[0], u[a][1] + t * d[1]];
+            let dist = q[0] * q[0] + q[1] * q[1];
+            if dist < near.0 {
+                near = (dist, a, b, t);
+            }
+        }
+    }
+    vec![(near.1, 1.0 - near.3), (near.2, near.3)]
 }
 
 /// The transferred configuration tensor and what the transfer did.
@@ -781,7 +938,7 @@ pub fn transfer_tensor_with(
                     out.fallback += 1;
                     out.distance = out.distance.max(loc.distance);
                 }
-                if !cloud.stencil(loc.element, x, stencil) {
+                if !cloud.stencil(&loc, x, stencil) {
                     out.outside_hull += 1;
                 }
                 let mut v = [0.0; 3];
@@ -897,4 +1054,447 @@ pub fn transfer_fields(old: &Mesh, fields: &Fields, new: &Mesh, phi: f64) -> (Fi
         },
         report,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fem::basis::map_point;
+    use crate::fem::domain::Domain;
+    use crate::fem::mesher::{MeshOptions, mesh_domain};
+    use crate::physics::geometry::{Configuration, HexCell};
+    use std::sync::OnceLock;
+
+    fn domain() -> Domain {
+        Domain::hex_cell(&HexCell::paper(Configuration::TwoLargeOneSmall, 3.0))
+    }
+
+    /// Meshes of the same domain with h = 0.1, 0.07 and 0.05 (built once).
+    fn meshes() -> &'static [Mesh; 3] {
+        static M: OnceLock<[Mesh; 3]> = OnceLock::new();
+        M.get_or_init(|| {
+            let d = domain();
+            [0.1, 0.07, 0.05].map(|h| mesh_domain(&d, &MeshOptions::with_h(h), None).unwrap())
+        })
+    }
+
+    /// A small deterministic generator (xorshift64*), uniform on [0, 1).
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> f64 {
+            self.0 ^= self.0 >> 12;
+            self.0 ^= self.0 << 25;
+            self.0 ^= self.0 >> 27;
+            (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    #[test]
+    fn located_points_map_back_and_outside_points_get_the_nearest_element() {
+        let mesh = &meshes()[0];
+        let loc = Locator::new(mesh);
+        let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+        let mut worst: f64 = 0.0;
+        for k in 0..4000 {
+            let t = (rng.next() * mesh.triangles.len() as f64) as usize;
+            let (mut a, mut b) = (rng.next(), rng.next());
+            if a + b > 1.0 {
+                (a, b) = (1.0 - a, 1.0 - b);
+            }
+            // Every tenth point on an edge or at a vertex (shared by several elements).
+            match k % 20 {
+                0 => b = 0.0,
+                10 => (a, b) = (0.0, 0.0),
+                _ => {}
+            }
+            let nodes = element_nodes(mesh, t);
+            let p = map_point(&nodes, [a, b]).x;
+            let (e, xi) = loc
+                .locate(p)
+                .unwrap_or_else(|| panic!("point {p:?} of element {t} not found"));
+            assert!(inside_reference(xi, LOCATE_TOL));
+            let q = map_point(&element_nodes(mesh, e), xi).x;
+            worst = worst.max((q[0] - p[0]).hypot(q[1] - p[1]));
+        }
+        assert!(worst < 1e-12, "mapped back with error {worst:e}");
+        // Points outside (inside the bubbles, beyond the mirrors, far away): the fallback finds
+        // the same distance as a brute-force search over every element.
+        for p in [
+            [0.2, 0.05],
+            [2.9, 0.3],
+            [1.5, -0.01],
+            [2.3, 1.5],
+            [-1.0, -1.0],
+            [10.0, 7.0],
+            [0.3, 0.3],
+        ] {
+            assert!(loc.locate(p).is_none(), "{p:?} is outside the domain");
+            let l = loc.locate_nearest(p);
+            let brute = (0..mesh.triangles.len())
+                .map(|t| closest_on_element(&element_nodes(mesh, t), p).0)
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                l.distance > 0.0 && (l.distance - brute).abs() <= 1e-12 * brute,
+                "{p:?}: {l:?} vs {brute}"
+            );
+            assert!(inside_reference(l.xi, 1e-15));
+            let q = map_point(&element_nodes(mesh, l.element), l.xi).x;
+            assert!(((q[0] - p[0]).hypot(q[1] - p[1]) - l.distance).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn every_node_of_one_mesh_is_located_in_the_other() {
+        let [a, b, _] = meshes();
+        for (from, to) in [(a, b), (b, a)] {
+            let loc = Locator::new(to);
+            let on_boundary: Vec<bool> = {
+                let mut v = vec![false; from.n_nodes()];
+                for e in &from.boundary_edges {
+                    for &n in &e.nodes {
+                        v[n] = true;
+                    }
+                }
+                v
+            };
+            let (mut fallback, mut worst) = (0, 0.0f64);
+            for (n, &p) in from.nodes.iter().enumerate() {
+                if !on_boundary[n] {
+                    assert!(loc.locate(p).is_some(), "interior node {n} at {p:?} not found");
+                }
+                let l = loc.locate_nearest(p);
+                assert!(l.xi[0].is_finite() && l.xi[1].is_finite());
+                if l.distance > 0.0 {
+                    fallback += 1;
+                    assert!(on_boundary[n], "interior node {n} needed the fallback");
+                }
+                worst = worst.max(l.distance);
+            }
+            // Arc nodes lie on their circle, and the old P2 arcs lie just inside it (the radial
+            // error of the parabolic interpolant has one sign), so here even the boundary nodes
+            // are found inside; the fallback is exercised by `nodes_a_hair_outside_…` below.
+            assert!(worst < 1e-5, "boundary node {worst:e} outside");
+            eprintln!(
+                "{} nodes, {fallback} by fallback, max distance {worst:e}",
+                from.n_nodes()
+            );
+        }
+    }
+
+    const PHI: f64 = 0.8;
+    const PI_OLD: [f64; 2] = [1.3, 0.9];
+
+    /// A smooth concentration equal to Φ π_i on bubble i's circle.
+    fn smooth_c(p: Point) -> f64 {
+        let d = domain();
+        let q: Vec<f64> = d
+            .bubbles
+            .iter()
+            .map(|b| (p[0] - b.centre[0]).powi(2) + (p[1] - b.centre[1]).powi(2) - b.radius * b.radius)
+            .collect();
+        let s = q[0] / (q[0] + q[1]);
+        PHI * (PI_OLD[0] + (PI_OLD[1] - PI_OLD[0]) * s + 0.2 * p[0].sin() * p[1].cos() * q[0] * q[1])
+    }
+
+    fn total_gas(mesh: &Mesh, c: &[f64], pi: &[f64]) -> f64 {
+        measures::integrate_p2(mesh, c) + bubble_gas(mesh, pi).iter().sum::<f64>()
+    }
+
+    #[test]
+    fn concentration_transfer_converges_conserves_and_keeps_henry() {
+        let [m10, m07, m05] = meshes();
+        let new = m07;
+        let bubble = bubble_of_node(new);
+        let mut errors = Vec::new();
+        for old in [m10, m05] {
+            let c_old: Vec<f64> = old.nodes.iter().map(|&p| smooth_c(p)).collect();
+            // The old arc values are Henry's (the arc nodes lie on the circles).
+            for (n, b) in bubble_of_node(old).iter().enumerate() {
+                if let Some(i) = b {
+                    assert!((c_old[n] - PHI * PI_OLD[*i]).abs() < 1e-13);
+                }
+            }
+            let pi_new = transfer_gas(old, &PI_OLD, new);
+            let r = transfer_concentration_with(&Locator::new(old), old, &c_old, new, PHI, &pi_new);
+            // Conservation, Henry, total gas.
+            let rel = (r.integral_new - r.integral_old).abs() / r.integral_old;
+            assert!(rel < 1e-14, "∫c changed by {rel:e}");
+            let recomputed = measures::integrate_p2(new, &r.values);
+            assert!((recomputed - r.integral_old).abs() < 1e-14 * r.integral_old);
+            for (n, b) in bubble.iter().enumerate() {
+                if let Some(i) = b {
+                    assert_eq!(r.values[n], PHI * pi_new[*i], "Henry's value at node {n}");
+                }
+            }
+            let (g_old, g_new) = (total_gas(old, &c_old, &PI_OLD), total_gas(new, &r.values, &pi_new));
+            assert!((g_new - g_old).abs() < 1e-14 * g_old, "total gas {g_old} -> {g_new}");
+            assert_eq!(r.negative_nodes, 0);
+            assert!(r.min_value > 0.0);
+            // Error against the exact field at the new nodes off the arcs.
+            let err = new
+                .nodes
+                .iter()
+                .zip(&r.values)
+                .zip(&bubble)
+                .filter(|(_, b)| b.is_none())
+                .map(|((p, v), _)| (v - smooth_c(*p)).abs())
+                .fold(0.0, f64::max);
+            eprintln!(
+                "old h: err {err:.3e}, λ {:.3e}, defect {:.3e}, henry adj {:.3e}, outside {:.3e} ({} nodes)",
+                r.lambda, r.interpolation_defect, r.henry_adjustment, r.max_outside_distance, r.fallback_nodes
+            );
+            assert!(r.lambda.abs() < 1e-4 && r.henry_adjustment < 1e-5);
+            errors.push(err);
+        }
+        // h 0.1 -> 0.05: O(h³) means a factor 8; ask for a rate above 2.5.
+        let rate = (errors[0] / errors[1]).log2();
+        eprintln!("nodal interpolation errors {errors:?}, rate {rate:.2}");
+        assert!(rate > 2.5, "rate {rate}");
+        assert!(errors[1] < 1e-4);
+    }
+
+    #[test]
+    fn gas_transfer_keeps_each_bubble_content() {
+        let [old, new, _] = meshes();
+        let pi_new = transfer_gas(old, &PI_OLD, new);
+        let (g_old, g_new) = (bubble_gas(old, &PI_OLD), bubble_gas(new, &pi_new));
+        for i in 0..2 {
+            assert!((g_new[i] - g_old[i]).abs() <= 2e-16 * g_old[i], "bubble {i}");
+            // The discrete areas differ by O(h⁴), so π barely moves.
+            assert!(pi_new[i] != PI_OLD[i] && (pi_new[i] / PI_OLD[i] - 1.0).abs() < 1e-5);
+        }
+    }
+
+    #[test]
+    fn correction_that_would_make_c_negative_is_reported() {
+        // c = 0 off the arcs, and the new π doubled: the arc values add gas, λ < 0 takes it away
+        // from nodes that hold none.
+        let [old, new, _] = meshes();
+        let c_old: Vec<f64> = bubble_of_node(old)
+            .iter()
+            .map(|b| b.map_or(0.0, |i| PHI * PI_OLD[i]))
+            .collect();
+        let pi_new = [2.0 * PI_OLD[0], 2.0 * PI_OLD[1]];
+        let r = transfer_concentration_with(&Locator::new(old), old, &c_old, new, PHI, &pi_new);
+        assert!(r.lambda < 0.0 && r.negative_nodes > 0 && r.min_value < 0.0, "{r:?}");
+        assert!((r.integral_new - r.integral_old).abs() < 1e-14 * r.integral_old);
+    }
+
+    /// Old values of a tensor field at the quadrature points of `mesh`.
+    fn sample(mesh: &Mesh, f: impl Fn(Point) -> [f64; 3]) -> Vec<[f64; 3]> {
+        QuadratureCloud::new(mesh).points.iter().map(|&p| f(p)).collect()
+    }
+
+    fn new_points(mesh: &Mesh) -> Vec<Point> {
+        QuadratureCloud::new(mesh).points
+    }
+
+    /// Eigenvalues 1e3 and 1e-3, the principal direction turning with position.
+    fn anisotropic(p: Point) -> [f64; 3] {
+        let th = 2.0 * p[0] + 3.0 * p[1];
+        let (c, s) = (th.cos(), th.sin());
+        let (l1, l2) = (1e3, 1e-3);
+        [l1 * c * c + l2 * s * s, (l1 - l2) * c * s, l1 * s * s + l2 * c * c]
+    }
+
+    #[test]
+    fn tensor_transfer_is_convex_and_keeps_spd() {
+        let [old, new, _] = meshes();
+        let a_old = sample(old, anisotropic);
+        let loc = Locator::new(old);
+        let cloud = QuadratureCloud::new(old);
+        let r = transfer_tensor_with(&loc, &cloud, &a_old, new);
+        assert_eq!(r.values.len(), 6 * new.triangles.len());
+        let lam_old: Vec<f64> = a_old.iter().map(min_eigenvalue).collect();
+        // Accurate smallest eigenvalue: det / λ_max (the closed form m − d cancels at 1e6 condition).
+        let lmin = |a: &[f64; 3]| {
+            let m = 0.5 * (a[0] + a[2]);
+            let d = (0.25 * (a[0] - a[2]).powi(2) + a[1] * a[1]).sqrt();
+            (a[0] * a[2] - a[1] * a[1]) / (m + d)
+        };
+        let min_old = a_old.iter().map(lmin).fold(f64::INFINITY, f64::min);
+        let mut stencil = Vec::new();
+        let mut min_new = f64::INFINITY;
+        for (j, (x, a)) in new_points(new).iter().zip(&r.values).enumerate() {
+            let l = loc.locate_nearest(*x);
+            cloud.stencil(&l, *x, &mut stencil);
+            let wsum: f64 = stencil.iter().map(|s| s.1).sum();
+            assert!(
+                stencil.iter().all(|s| s.1 >= 0.0) && (wsum - 1.0).abs() < 1e-14,
+                "point {j}"
+            );
+            // Concavity of λ_min: at least the smallest of the values combined (a relative 1e-9
+            // of the largest eigenvalue, 1e3, covers the rounding of the 2×2 eigenvalue).
+            let local_min = stencil.iter().map(|s| lam_old[s.0]).fold(f64::INFINITY, f64::min);
+            let lm = lmin(a);
+            assert!(lm > 0.0 && lm >= local_min - 1e-12, "point {j}: {lm:e} < {local_min:e}");
+            min_new = min_new.min(lm);
+        }
+        eprintln!(
+            "anisotropic: λ_min old {min_old:.6e} new {min_new:.6e}; outside hull {} of {}, fallback {}",
+            r.outside_hull,
+            r.values.len(),
+            r.fallback_points
+        );
+        assert!(min_new >= min_old * (1.0 - 1e-9));
+        assert!(r.min_eigenvalue_new > 0.0);
+    }
+
+    #[test]
+    fn tensor_transfer_reproduces_constants_and_linear_fields() {
+        let [old, new, _] = meshes();
+        let loc = Locator::new(old);
+        let cloud = QuadratureCloud::new(old);
+        let constant = [2.5, -0.3, 0.7];
+        let r = transfer_tensor_with(&loc, &cloud, &sample(old, |_| constant), new);
+        for v in &r.values {
+            for c in 0..3 {
+                assert!((v[c] - constant[c]).abs() <= 1e-14 * constant[c].abs(), "{v:?}");
+            }
+        }
+        let linear = |p: Point| {
+            [
+                2.0 + 0.3 * p[0] - 0.2 * p[1],
+                0.1 * p[0] + 0.4 * p[1],
+                1.5 - 0.1 * p[0] + 0.3 * p[1],
+            ]
+        };
+        let r = transfer_tensor_with(&loc, &cloud, &sample(old, linear), new);
+        let pts = new_points(new);
+        let mut stencil = Vec::new();
+        let (mut err_in, mut err_all) = (0.0f64, 0.0f64);
+        for (x, v) in pts.iter().zip(&r.values) {
+            let e = linear(*x);
+            let err = (0..3).map(|c| (v[c] - e[c]).abs()).fold(0.0, f64::max);
+            err_all = err_all.max(err);
+            if cloud.stencil(&loc.locate_nearest(*x), *x, &mut stencil) {
+                err_in = err_in.max(err);
+            }
+        }
+        eprintln!(
+            "linear: max error inside hulls {err_in:.2e}, everywhere {err_all:.2e}; {} of {} points outside",
+            r.outside_hull,
+            pts.len()
+        );
+        // Inside the hulls the reproduction is exact up to the Newton tolerance; in the boundary
+        // layer outside them the error is |∇A| times the distance to the hull (≤ 0.1 h).
+        assert!(err_in < 1e-11, "{err_in:e}");
+        // |∇A| ≤ 0.42 per component; the layer is at most 0.2 h_old = 0.02 thick.
+        assert!(err_all < 0.42 * 0.02, "{err_all:e}");
+        assert!(r.outside_hull < pts.len() / 10);
+    }
+
+    #[test]
+    fn transfer_fields_conserves_gas_and_reports() {
+        let [old, new, _] = meshes();
+        let fields = Fields {
+            c: old.nodes.iter().map(|&p| smooth_c(p)).collect(),
+            a: sample(old, anisotropic),
+            pi: PI_OLD.to_vec(),
+        };
+        let (out, rep) = transfer_fields(old, &fields, new, PHI);
+        assert_eq!(out.c.len(), new.n_nodes());
+        assert_eq!(out.a.len(), 6 * new.triangles.len());
+        assert!((rep.gas[1] - rep.gas[0]).abs() < 1e-14 * rep.gas[0], "{rep:?}");
+        assert!((total_gas(new, &out.c, &out.pi) - rep.gas[0]).abs() < 1e-14 * rep.gas[0]);
+        assert!(rep.min_eigenvalue[1] >= rep.min_eigenvalue[0] * (1.0 - 1e-6) && rep.min_eigenvalue[1] > 0.0);
+        assert!(rep.max_outside_distance < 1e-5 && rep.negative_nodes == 0);
+        eprintln!("{rep:#?}");
+    }
+
+    /// `mesh` with its bubble nodes moved radially into their bubble by `delta`: a new boundary
+    /// a hair outside the old discrete domain (the P2 arcs lie just inside their circles, so an
+    /// unperturbed remesh of these domains never needs the fallback).
+    fn pushed_into_bubbles(mesh: &Mesh, delta: f64) -> Mesh {
+        let mut m = mesh.clone();
+        for (n, b) in bubble_of_node(mesh).iter().enumerate() {
+            if let Some(i) = b {
+                let c = mesh.bubbles[*i].centre;
+                let p = mesh.nodes[n];
+                let r = (p[0] - c[0]).hypot(p[1] - c[1]);
+                let f = (r - delta) / r;
+                m.nodes[n] = [c[0] + f * (p[0] - c[0]), c[1] + f * (p[1] - c[1])];
+            }
+        }
+        m.validate().unwrap();
+        m
+    }
+
+    #[test]
+    fn nodes_a_hair_outside_use_the_fallback_and_still_conserve() {
+        let [old, b, _] = meshes();
+        let delta = 1e-5;
+        let new = pushed_into_bubbles(b, delta);
+        let loc = Locator::new(old);
+        let bubble = bubble_of_node(&new);
+        // How far inside its circle the old P2 arc goes (≈ R θ⁴/128 for pieces of angle θ).
+        let mut sag: f64 = 0.0;
+        for e in &old.boundary_edges {
+            if let SideKind::Bubble { index } = old.sides[e.side] {
+                let (c, r) = (old.bubbles[index].centre, old.bubbles[index].radius);
+                for k in 0..=64 {
+                    let n = edge_values(f64::from(k) / 64.0);
+                    let x: [f64; 2] = std::array::from_fn(|a| (0..3).map(|m| n[m] * old.nodes[e.nodes[m]][a]).sum());
+                    sag = sag.max(r - (x[0] - c[0]).hypot(x[1] - c[1]));
+                }
+            }
+        }
+        eprintln!("old arcs at most {sag:.2e} inside their circles");
+        assert!(sag > 0.0 && sag < 0.5 * delta);
+        let mut fallback = 0;
+        for (n, &p) in new.nodes.iter().enumerate() {
+            let l = loc.locate_nearest(p);
+            if bubble[n].is_some() {
+                assert!(loc.locate(p).is_none(), "node {n} should be outside");
+                assert!(
+                    l.distance >= delta - sag - 1e-12 && l.distance <= delta + 1e-12,
+                    "node {n}: {l:?}"
+                );
+                assert!(inside_reference(l.xi, 1e-15));
+                fallback += 1;
+            } else {
+                assert_eq!(l.distance, 0.0, "node {n}");
+            }
+        }
+        assert!(fallback > 20);
+        let fields = Fields {
+            c: old.nodes.iter().map(|&p| smooth_c(p)).collect(),
+            a: sample(old, anisotropic),
+            pi: PI_OLD.to_vec(),
+        };
+        let (out, rep) = transfer_fields(old, &fields, &new, PHI);
+        assert!(out.c.iter().all(|v| v.is_finite()) && out.a.iter().all(|v| v.iter().all(|x| x.is_finite())));
+        assert!((rep.gas[1] - rep.gas[0]).abs() < 1e-14 * rep.gas[0], "{rep:?}");
+        assert!((rep.c_integral[1] - rep.c_integral[0]).abs() < 1e-14 * rep.c_integral[0]);
+        assert!(rep.max_outside_distance <= delta + 1e-12 && rep.fallback_points >= fallback);
+        assert!(rep.min_eigenvalue[1] > 0.0 && rep.negative_nodes == 0);
+        // π moves by the relative area change of a bubble whose radius shrank by δ, about 2δ/R,
+        // give or take the change of discretisation of the arc (a few sag/R).
+        for i in 0..2 {
+            let r = new.bubbles[i].radius;
+            let expected = 1.0 + 2.0 * delta / r;
+            assert!(
+                (out.pi[i] / PI_OLD[i] / expected - 1.0).abs() < 4.0 * sag / r,
+                "bubble {i}: {}",
+                out.pi[i]
+            );
+        }
+    }
+
+    #[test]
+    fn tensor_transfer_onto_the_same_mesh_barely_smears() {
+        // The weights are not interpolatory (finite γ), so a remesh onto identical points
+        // smears a field by a little: second differences times ~1e-5 here.
+        let [old, _, _] = meshes();
+        let smooth = |p: Point| [2.0 + (2.0 * p[0]).sin(), (p[0] * p[1]).cos(), 3.0 + p[1] * p[1]];
+        let a_old = sample(old, smooth);
+        let r = transfer_tensor(old, &a_old, old);
+        let err = r
+            .iter()
+            .zip(&a_old)
+            .map(|(a, b)| (0..3).map(|c| (a[c] - b[c]).abs()).fold(0.0, f64::max))
+            .fold(0.0, f64::max);
+        eprintln!("identity transfer error {err:.2e}");
+        assert!(err < 1e-4, "{err:e}");
+    }
 }

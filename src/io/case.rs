@@ -24,6 +24,9 @@
 //! #            lattice = "2L1S" | "1L2S", spacing = 3.0, partition = "area" | "circumference"
 //! #            (the paper's hexagonal cell; radii, fluid areas and weights come from it)
 //! # shell:   geometry = "sphere" | "circle" (default sphere), radius = 1.0, fluid_size = X (required)
+//! # hex:     lattice = "2L1S" | "1L2S" (the paper's radii 1 and 1/2) OR radii = [r1, r2] (bidisperse
+//! #          cell of Fig. 1, r1 the less frequent bubble) OR radius = r (monodisperse cell of ref. [5]);
+//! #          spacing = d (default 3)
 //! radii = [1.0, 0.6]
 //! reservoir = 20.0
 //!
@@ -38,6 +41,9 @@
 //! sampling = { kind = "log", n = 200, t_first = 1e-3 }
 //! # or { kind = "linear", n = 100 } or { kind = "times", times = [1.0, 10.0] };
 //! # n defaults to 200 (log) / 100 (linear), t_first to 1e-3
+//! # hex only: h (element size, default 0.08), elements_across (4), dt_init (1e-3), dt_max (0.5),
+//! #   dt_min (1e-9); rtol is the step error tolerance (default 1e-3 for hex), t_end defaults to 10;
+//! #   profile_times are the VTU snapshot times. cells, atol, far_field, cluster are 1-D only.
 //!
 //! [sweep]                      # optional: several values of some keys, see io::sweep
 //! [plot]                       # optional: x, y, series, logx, logy, title, see io::plot
@@ -51,6 +57,7 @@
 //! [`parse_case`] reads a file without `[sweep]`; files with one are read by
 //! [`crate::io::parse_input`] (or [`crate::io::sweep::parse_sweep`]).
 
+use crate::hex::run::{CellChoice, HexCase, HexMesh};
 use crate::io::output::format_f64;
 use crate::physics::geometry::{Configuration, DOMAIN_WEIGHTS, HexCell};
 use crate::physics::params::{Dimensionless, ParamError, Physical, Scales, require};
@@ -62,6 +69,9 @@ use std::path::{Path, PathBuf};
 
 /// The case run by `foamgrowth run` without a case file (`cases/default.toml`).
 pub const DEFAULT_CASE: &str = include_str!("../../cases/default.toml");
+
+/// A small two-sphere case (`cases/examples/two_spheres.toml`), used by tests and examples.
+pub const SPHERES_EXAMPLE: &str = include_str!("../../cases/examples/two_spheres.toml");
 
 /// Largest number of samples of a time series.
 pub const MAX_SAMPLES: usize = 1_000_000;
@@ -291,6 +301,7 @@ pub(crate) enum ModelKind {
     Spheres,
     Circles,
     Shell,
+    Hex,
 }
 
 impl ModelKind {
@@ -299,6 +310,7 @@ impl ModelKind {
             ModelKind::Spheres => "spheres",
             ModelKind::Circles => "circles",
             ModelKind::Shell => "shell",
+            ModelKind::Hex => "hex",
         }
     }
 }
@@ -392,6 +404,42 @@ struct RawNumerics {
     cluster: Option<Num>,
     sampling: Option<RawSampling>,
     profile_times: Option<Vec<Num>>,
+    h: Option<Num>,
+    elements_across: Option<Num>,
+    dt_init: Option<Num>,
+    dt_max: Option<Num>,
+    dt_min: Option<Num>,
+}
+
+impl RawNumerics {
+    /// Refuse the keys of the other family of models (1-D or hex).
+    fn check_keys(&self, model: ModelKind) -> Result<(), CaseError> {
+        let one_d = [
+            ("cells", self.cells.is_some()),
+            ("atol", self.atol.is_some()),
+            ("far_field", self.far_field.is_some()),
+            ("cluster", self.cluster.is_some()),
+        ];
+        let hex = [
+            ("h", self.h.is_some()),
+            ("elements_across", self.elements_across.is_some()),
+            ("dt_init", self.dt_init.is_some()),
+            ("dt_max", self.dt_max.is_some()),
+            ("dt_min", self.dt_min.is_some()),
+        ];
+        let (wrong, why) = if model == ModelKind::Hex {
+            (&one_d[..], "a key of the 1-D models, not of model = \"hex\"")
+        } else {
+            (&hex[..], "a key of model = \"hex\" only")
+        };
+        match wrong.iter().find(|(_, given)| *given) {
+            Some((k, _)) => Err(CaseError::NotApplicable {
+                field: format!("numerics.{k}"),
+                why: why.into(),
+            }),
+            None => Ok(()),
+        }
+    }
 }
 
 #[derive(Debug, Deserialize)]
@@ -604,7 +652,7 @@ fn numerics(n: &RawNumerics) -> Result<Numerics, CaseError> {
 pub(crate) fn build(raw: RawCase) -> Result<CaseFile, CaseError> {
     let model = raw.model.ok_or_else(|| CaseError::Missing {
         field: "model".into(),
-        allowed: "one of \"spheres\", \"circles\", \"shell\"".into(),
+        allowed: "one of \"spheres\", \"circles\", \"shell\", \"hex\"".into(),
     })?;
     let (groups, physical) = match (&raw.fluid, &raw.physical) {
         (Some(_), Some(_)) => {
@@ -651,8 +699,20 @@ pub(crate) fn build(raw: RawCase) -> Result<CaseFile, CaseError> {
             (Case::Circles(c), cell)
         }
         ModelKind::Shell => (Case::Shell(shell(b, groups)?), None),
+        ModelKind::Hex => (Case::Hex(hex(b, groups, raw.numerics.as_ref())?), None),
     };
-    let numerics = numerics(raw.numerics.as_ref().unwrap_or(&RawNumerics::default()))?;
+    let default_numerics = RawNumerics::default();
+    let raw_numerics = raw.numerics.as_ref().unwrap_or(&default_numerics);
+    raw_numerics.check_keys(model)?;
+    let mut numerics = numerics(raw_numerics)?;
+    if model == ModelKind::Hex {
+        if raw_numerics.rtol.is_none() {
+            numerics.rtol = 1e-3;
+        }
+        if raw_numerics.t_end.is_none() {
+            numerics.t_end = 10.0;
+        }
+    }
     case.validate()?;
     Ok(CaseFile {
         title: raw.title,
@@ -663,6 +723,67 @@ pub(crate) fn build(raw: RawCase) -> Result<CaseFile, CaseError> {
         cell,
         plot: raw.plot.unwrap_or_default(),
     })
+}
+
+fn hex(b: &RawBubbles, fluid: Dimensionless, n: Option<&RawNumerics>) -> Result<HexCase, CaseError> {
+    b.only(&["lattice", "radii", "radius", "spacing"], ModelKind::Hex)?;
+    let spacing = or(b.spacing, 3.0);
+    let given = [
+        ("bubbles.lattice", b.lattice.is_some()),
+        ("bubbles.radii", b.radii.is_some()),
+        ("bubbles.radius", b.radius.is_some()),
+    ];
+    let present: Vec<&str> = given.iter().filter(|(_, g)| *g).map(|(k, _)| *k).collect();
+    if present.len() > 1 {
+        return Err(CaseError::Conflict {
+            first: present[0].into(),
+            second: present[1].into(),
+            why: "give the cell as lattice (paper radii), radii = [r1, r2] or radius (monodisperse)".into(),
+        });
+    }
+    let cell = if let Some(config) = b.lattice {
+        CellChoice::paper(config, spacing)
+    } else if let Some(r) = &b.radii {
+        let r = positive_list("bubbles.radii", r, "radii")?;
+        if r.len() != 2 {
+            return Err(ParamError::new(
+                "bubbles.radii",
+                list(&r),
+                "two radii [r1, r2] (bubble 1 is the less frequent)",
+            )
+            .into());
+        }
+        CellChoice::Bidisperse {
+            cell: HexCell {
+                spacing,
+                r1: r[0],
+                r2: r[1],
+            },
+        }
+    } else if let Some(r) = b.radius {
+        CellChoice::Monodisperse { spacing, radius: r.0 }
+    } else {
+        return Err(CaseError::Missing {
+            field: "bubbles.lattice".into(),
+            allowed: "lattice = \"2L1S\" | \"1L2S\", or radii = [r1, r2], or radius = r".into(),
+        });
+    };
+    let d = HexMesh::default();
+    let e = RawNumerics::default();
+    let n = n.unwrap_or(&e);
+    let case = HexCase {
+        fluid,
+        cell,
+        mesh: HexMesh {
+            h: or(n.h, d.h),
+            elements_across: or(n.elements_across, d.elements_across),
+            dt_init: or(n.dt_init, d.dt_init),
+            dt_max: or(n.dt_max, d.dt_max),
+            dt_min: or(n.dt_min, d.dt_min),
+        },
+    };
+    case.validate()?;
+    Ok(case)
 }
 
 fn spheres(b: &RawBubbles, fluid: Dimensionless) -> Result<SpheresCase, CaseError> {
@@ -849,6 +970,7 @@ pub fn model_name(case: &Case) -> &'static str {
         Case::Spheres(_) => "spheres",
         Case::Circles(_) => "circles",
         Case::Shell(_) => "shell",
+        Case::Hex(_) => "hex",
     }
 }
 
@@ -929,6 +1051,30 @@ impl fmt::Display for CaseFile {
                     c.radius, c.fluid_size
                 )?;
             }
+            Case::Hex(c) => {
+                let dom = c.cell.domain();
+                match &c.cell {
+                    CellChoice::Bidisperse { cell } => writeln!(
+                        f,
+                        "cell: bidisperse hexagonal array, spacing d = {}, r1 = {} (1/12 in the domain), r2 = {} (1/6), gas fraction = {}",
+                        cell.spacing,
+                        cell.r1,
+                        cell.r2,
+                        cell.gas_fraction()
+                    )?,
+                    CellChoice::Monodisperse { spacing, radius } => writeln!(
+                        f,
+                        "cell: monodisperse hexagonal array, spacing d = {spacing}, radius {radius} (1/12 in the domain)"
+                    )?,
+                }
+                writeln!(f, "  fluid area A_f = {}", dom.fluid_area())?;
+                let m = &c.mesh;
+                writeln!(
+                    f,
+                    "mesh: h = {}, elements across films = {}; steps: dt_init = {:e}, dt_max = {}, dt_min = {:e}",
+                    m.h, m.elements_across, m.dt_init, m.dt_max, m.dt_min
+                )?;
+            }
         }
         let n = &self.numerics;
         writeln!(
@@ -962,7 +1108,7 @@ mod tests {
 
     #[test]
     fn default_case_parses() {
-        let c = parse_case(DEFAULT_CASE).expect("default case");
+        let c = parse_case(SPHERES_EXAMPLE).expect("spheres example");
         let Case::Spheres(s) = &c.case else {
             panic!("not spheres")
         };

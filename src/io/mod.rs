@@ -11,6 +11,7 @@
 //! [`parse_input`] and [`load_input`] read either kind of case file.
 
 pub mod case;
+pub mod fields;
 pub mod output;
 pub mod plot;
 pub mod profiles;

@@ -438,6 +438,8 @@ pub struct RunContext<'a> {
     pub command_line: &'a [String],
     /// The sweep member, if the run is one.
     pub member: Option<&'a MemberInfo>,
+    /// Continue a long run from the checkpoint in its output directory.
+    pub resume: bool,
 }
 
 /// Runs a case, streaming to the observer: [`model_runner`], or a fake in tests.
@@ -689,9 +691,10 @@ pub fn run_to_dir(
     let mut csv = CsvObserver::create(&csv_path).map_err(OutputError::at(&csv_path))?;
     let mut series = Collect::default();
     let mut profiles = crate::io::profiles::ProfileWriter::new(dir);
+    let mut fields = crate::io::fields::FieldWriter::new(dir, ctx.resume);
     let start = Instant::now();
     let result = {
-        let mut observers: Vec<&mut dyn Observer> = vec![&mut csv, &mut series, &mut profiles];
+        let mut observers: Vec<&mut dyn Observer> = vec![&mut csv, &mut series, &mut profiles, &mut fields];
         if let Some(e) = extra {
             observers.push(e);
         }
@@ -868,7 +871,7 @@ pub(crate) mod tests {
             assert!(serde_json::from_str::<S>(bad).is_err(), "{bad}");
         }
         // A whole outcome survives the round trip through summary.json's JSON.
-        let case = crate::io::parse_case(crate::io::DEFAULT_CASE).unwrap();
+        let case = crate::io::parse_case(crate::io::case::SPHERES_EXAMPLE).unwrap();
         let mut outcome = fake_runner(&case, &mut Collect::default()).unwrap();
         outcome.invariants[0].max_abs = f64::NAN;
         outcome.status = RunStatus::Failed {
@@ -885,7 +888,7 @@ pub(crate) mod tests {
     #[test]
     fn run_to_dir_removes_an_old_summary_first() {
         let dir = temp_dir("stale");
-        let case = crate::io::parse_case(crate::io::DEFAULT_CASE).unwrap();
+        let case = crate::io::parse_case(crate::io::case::SPHERES_EXAMPLE).unwrap();
         std::fs::write(dir.join(SUMMARY_FILE), "{\"status\": \"completed\"}").unwrap();
         let summary = dir.join(SUMMARY_FILE);
         // While the model runs (and could be killed), no summary describes the new time series.
@@ -902,12 +905,13 @@ pub(crate) mod tests {
     #[test]
     fn run_to_dir_writes_files() {
         let dir = temp_dir("run");
-        let mut case = crate::io::parse_case(crate::io::DEFAULT_CASE).unwrap();
+        let mut case = crate::io::parse_case(crate::io::case::SPHERES_EXAMPLE).unwrap();
         case.numerics.sampling = crate::radial::Sampling::Linear { n: 4 };
         let cl = vec!["foamgrowth".to_string(), "run".to_string()];
         let ctx = RunContext {
             command_line: &cl,
             member: None,
+            resume: false,
         };
         let mut extra = Collect::default();
         let rec = run_to_dir(&case, &dir, &ctx, &fake_runner, Some(&mut extra)).unwrap();
@@ -935,7 +939,7 @@ pub(crate) mod tests {
     #[test]
     fn run_to_dir_records_panics_and_errors() {
         let dir = temp_dir("panic");
-        let case = crate::io::parse_case(crate::io::DEFAULT_CASE).unwrap();
+        let case = crate::io::parse_case(crate::io::case::SPHERES_EXAMPLE).unwrap();
         let ctx = RunContext::default();
         let panicking = |_: &CaseFile, o: &mut dyn Observer| -> Result<RunOutcome, ModelError> {
             o.start(&["size_1".into()])?;

@@ -472,6 +472,21 @@ pub fn run_panels(plot: &RunPlot, t: &[f64], columns: &[String], rows: &[Vec<f64
         }
         return Ok(vec![panel(&plot.title, y, column_series(t, columns, rows, |c| c == y))]);
     }
+    let areas = column_series(t, columns, rows, |c| c.starts_with("area_") && c != "area_ratio");
+    if !areas.is_empty() {
+        // The hex model: areas, their ratio (Figs 2, 3, 5, 8, 10), gas pressures (Fig. 7).
+        let mut panels = vec![panel(&plot.title, "bubble area a_i", areas)];
+        let ratio = column_series(t, columns, rows, |c| c == "area_ratio");
+        if !ratio.is_empty() {
+            panels.push(panel("area ratio (initially larger / smaller)", "ratio", ratio));
+        }
+        panels.push(panel(
+            "bubble gas pressure",
+            "P_g",
+            column_series(t, columns, rows, |c| c.starts_with("pg_")),
+        ));
+        return Ok(panels);
+    }
     let sizes = column_series(t, columns, rows, |c| c.starts_with("size_"));
     if sizes.is_empty() {
         return Ok(vec![panel(

@@ -719,6 +719,7 @@ pub fn run_sweep_with(
             let ctx = RunContext {
                 command_line,
                 member: Some(&m.info),
+                resume: false,
             };
             let record = match catch_unwind(AssertUnwindSafe(|| {
                 output::run_to_dir(&m.case, &mdir, &ctx, runner, None)

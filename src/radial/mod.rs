@@ -16,7 +16,7 @@ pub mod shell;
 pub mod spheres;
 mod system;
 
-use crate::model::{Observer, RunOutcome};
+pub use crate::model::{Case, ModelError};
 use crate::physics::params::{Dimensionless, ParamError, require};
 use serde::{Deserialize, Serialize};
 
@@ -236,63 +236,4 @@ pub struct ShellCase {
     pub radius: f64,
     /// Fluid volume of the shell (units of (4π/3)R0³ for a sphere; area for a circle).
     pub fluid_size: f64,
-}
-
-/// Any 1-D case.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "model", rename_all = "snake_case")]
-pub enum Case {
-    /// See [`SpheresCase`].
-    Spheres(SpheresCase),
-    /// See [`CirclesCase`].
-    Circles(CirclesCase),
-    /// See [`ShellCase`].
-    Shell(ShellCase),
-}
-
-/// A case that cannot be run, or output that cannot be written.
-#[derive(Debug, thiserror::Error)]
-pub enum ModelError {
-    /// Bad input.
-    #[error(transparent)]
-    Param(#[from] ParamError),
-    /// The observer failed (e.g. disk full).
-    #[error("writing output: {0}")]
-    Io(#[from] std::io::Error),
-}
-
-impl Case {
-    /// Validate every input; errors name the case-file field.
-    pub fn validate(&self) -> Result<(), ParamError> {
-        match self {
-            Case::Spheres(c) => spheres::validate(c),
-            Case::Circles(c) => circles::validate(c),
-            Case::Shell(c) => shell::validate(c),
-        }
-    }
-
-    /// The column a study of this case looks at by default: the relative size
-    /// ratio `rel_ratio_2` with two or more bubbles (the quantity of Fig. 13),
-    /// else the bubble size.
-    pub fn headline_column(&self) -> &'static str {
-        let n = match self {
-            Case::Spheres(c) => c.volumes.len(),
-            Case::Circles(c) => c.areas.len(),
-            Case::Shell(_) => 1,
-        };
-        if n > 1 { "rel_ratio_2" } else { "size_1" }
-    }
-
-    /// Run the case, streaming samples to `observer`. A run that goes wrong
-    /// mid-way returns `Ok` with [`crate::model::RunStatus::Failed`]: everything
-    /// sampled before has been delivered.
-    pub fn run(&self, numerics: &Numerics, observer: &mut dyn Observer) -> Result<RunOutcome, ModelError> {
-        self.validate()?;
-        numerics.validate("numerics")?;
-        match self {
-            Case::Spheres(c) => spheres::run(c, numerics, observer),
-            Case::Circles(c) => circles::run(c, numerics, observer),
-            Case::Shell(c) => shell::run(c, numerics, observer),
-        }
-    }
 }
