@@ -522,6 +522,9 @@ pub fn run(case: &HexCase, numerics: &Numerics, observer: &mut dyn Observer) -> 
     let mut status = RunStatus::Completed;
     let mut events: Vec<ModelEvent> = resumed_events;
     let mut last_checkpoint = std::time::Instant::now();
+    let wall = std::time::Instant::now();
+    // Seconds in Stokes, diffusion, the rest of the steps, remeshing (this session of the run).
+    let mut cost = [0.0f64; 4];
     let save = |stepper: &Stepper,
                 state: &HexState,
                 dt: f64,
@@ -573,6 +576,9 @@ pub fn run(case: &HexCase, numerics: &Numerics, observer: &mut dyn Observer) -> 
         let step = if landing { remaining } else { wanted };
         match stepper.step(&state, step) {
             Ok((new, report)) => {
+                for k in 0..3 {
+                    cost[k] += report.seconds[k];
+                }
                 let factor = (0.9 * (tol / report.error.max(1e-300)).sqrt()).clamp(0.2, 2.0);
                 if report.error > tol {
                     stats.rejected += 1;
@@ -633,7 +639,10 @@ pub fn run(case: &HexCase, numerics: &Numerics, observer: &mut dyn Observer) -> 
                         && let Some(reason) =
                             crate::fem::remesh::needs_remesh(&stepper.mesh, &remesh_check(case, &state))
                     {
-                        match remesh_state(&stepper.mesh, &state, case, &gas, reference.0) {
+                        let clock = std::time::Instant::now();
+                        let remeshed = remesh_state(&stepper.mesh, &state, case, &gas, reference.0);
+                        cost[3] += clock.elapsed().as_secs_f64();
+                        match remeshed {
                             Ok((mesh, next_state, note)) => {
                                 events.push(ModelEvent {
                                     t: state.t,
@@ -689,6 +698,22 @@ pub fn run(case: &HexCase, numerics: &Numerics, observer: &mut dyn Observer) -> 
     save(
         &stepper, &state, dt, next, snapshots, &stats, inv, min_eig, &rows, &last_row, &events,
     )?;
+    let total = wall.elapsed().as_secs_f64();
+    events.push(ModelEvent {
+        t: state.t,
+        what: format!(
+            "cost: {} steps ({} rejected), {:.2} s: Stokes {:.2} s, diffusion {:.2} s, A update and checks {:.2} s, \
+             remeshing {:.2} s, output and diagnostics {:.2} s",
+            stats.steps,
+            stats.rejected,
+            total,
+            cost[0],
+            cost[1],
+            cost[2],
+            cost[3],
+            total - cost.iter().sum::<f64>()
+        ),
+    });
     Ok(RunOutcome {
         size_label: "area (whole bubble, units of R0²)".into(),
         columns: cols,

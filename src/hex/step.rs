@@ -142,8 +142,9 @@ fn min_det(mesh: &Mesh) -> Option<(usize, f64)> {
 }
 
 fn advance_all(a: &[Sym2], l: &[[[f64; 2]; 2]], dt: f64) -> Vec<Sym2> {
-    a.iter()
-        .zip(l)
+    use rayon::prelude::*;
+    a.par_iter()
+        .zip(l.par_iter())
         .map(|(a, l)| {
             let m = advance::<2>(&[[a[0], a[1]], [a[1], a[2]]], l, dt);
             [m[0][0], 0.5 * (m[0][1] + m[1][0]), m[1][1]]
