@@ -16,10 +16,11 @@ def limit(lattice_note, spacing, r1, r2):
 
 print("| figure | member | status | t_end | P_g (1, 2) | a1 | a2 | ratio | gas area | limit | deviation | gas invariant | identities | remeshes | wall s |")
 print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
-for d in sorted(glob.glob("docs/results/*_hex/members/*/summary.json")):
+paths = glob.glob("docs/results/*_hex/members/*/summary.json") + glob.glob("docs/results/*_hex/summary.json")
+for d in sorted(paths, key=lambda p: (int(p.split("/")[2][3:].split("_")[0]), p)):
     s = json.load(open(d))
     fig = d.split("/")[2].replace("_hex", "")
-    member = os.path.basename(os.path.dirname(d)).split("_", 1)[1]
+    member = os.path.basename(os.path.dirname(d)).split("_", 1)[1] if "/members/" in d else "–"
     o = s.get("outcome") or {}
     cols = o.get("columns", [])
     v = dict(zip(cols, o.get("final_values", [])))

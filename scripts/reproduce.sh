@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Regenerate everything under docs/results/ (the outputs behind docs/*.md).
-# Takes about a minute on the 2-core machine.
+# Takes about 25 minutes on the 2-core machine (the hex figure runs; the 1-D ones take a minute).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --quiet
@@ -13,7 +13,17 @@ for c in fig13_extent fig13_capillary; do
 done
 $fg run --out docs/results/default --quiet
 cp docs/results/default/plot.png docs/images/default.png
-cp docs/results/default/profiles.png docs/images/default_profiles.png
+$fg run cases/examples/two_spheres.toml --out docs/results/two_spheres --quiet
+cp docs/results/two_spheres/profiles.png docs/images/default_profiles.png
+for c in fig2 fig3 fig4 fig5 fig7 fig8 fig10 fig11 fig12 fig14_hex; do
+  $fg run cases/paper/$c.toml --out docs/results/${c%_hex}_hex --quiet || true
+done
+for k in h rtol; do
+  $fg run cases/studies/fig5_beta05_refine_$k.toml --out docs/results/fig5_refine_$k --quiet
+done
+python3 scripts/hex_refinement.py > docs/results/fig5_refine.md
+python3 scripts/hex_summary.py > docs/results/hex_runs.md
+$fg fem-convergence --h 0.2,0.1,0.05,0.025,0.0125 --out docs/results/fem_convergence.md > /dev/null
 $fg converge cases/studies/fig13_refine.toml --out docs/results/fig13_refine.md > /dev/null
 $fg converge cases/studies/fig13_truncated_refine.toml --out docs/results/fig13_truncated_refine.md > /dev/null
 $fg converge cases/studies/shell_boundary_layer.toml --quantity size_1 --cells 8,16,32,64,128,256 --out docs/results/shell_boundary_layer.md > /dev/null

@@ -41,7 +41,7 @@
 //! sampling = { kind = "log", n = 200, t_first = 1e-3 }
 //! # or { kind = "linear", n = 100 } or { kind = "times", times = [1.0, 10.0] };
 //! # n defaults to 200 (log) / 100 (linear), t_first to 1e-3
-//! # hex only: h (element size, default 0.08), elements_across (4), dt_init (1e-3), dt_max (0.5),
+//! # hex only: h (element size, default 0.08), elements_across (4), dt_init (1e-3), dt_max (0.1),
 //! #   dt_min (1e-9); rtol is the step error tolerance (default 1e-3 for hex), t_end defaults to 10;
 //! #   profile_times are the VTU snapshot times. cells, atol, far_field, cluster are 1-D only.
 //!
