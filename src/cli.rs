@@ -562,7 +562,7 @@ fn result_line(record: &RunRecord) -> String {
                 .columns
                 .iter()
                 .zip(&o.final_values)
-                .filter(|(c, _)| c.starts_with("size_"))
+                .filter(|(c, _)| c.starts_with("size_") || c.starts_with("area_"))
                 .map(|(c, v)| format!("{c} = {}", format_f64(*v)))
                 .collect();
             format!(
