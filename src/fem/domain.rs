@@ -675,6 +675,24 @@ impl Domain {
     }
 }
 
+/// The four domains of the paper's problems, named (for tests across the FEM modules).
+#[cfg(test)]
+pub(crate) fn examples() -> Vec<(&'static str, Domain)> {
+    use crate::physics::geometry::Configuration;
+    vec![
+        (
+            "hex 2L1S",
+            Domain::hex_cell(&HexCell::paper(Configuration::TwoLargeOneSmall, 3.0)),
+        ),
+        (
+            "hex 1L2S",
+            Domain::hex_cell(&HexCell::paper(Configuration::OneLargeTwoSmall, 3.0)),
+        ),
+        ("monodisperse", Domain::monodisperse_cell(3.0, 1.0)),
+        ("annulus", Domain::annular_sector(0.5, 2.0, PI / 6.0)),
+    ]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -132,27 +132,19 @@ pub fn integrate(mesh: &Mesh, degree: usize, f: impl Fn(usize, usize, Point) -> 
 /// `∫ u_h dA` of a P1 field given at the vertices.
 pub fn integrate_p1(mesh: &Mesh, values: &[f64]) -> f64 {
     let rule = quadrature::triangle(4);
-    let mut s = 0.0;
-    for tri in &mesh.triangles {
-        let nodes: [Point; 6] = std::array::from_fn(|k| mesh.nodes[tri[k]]);
-        let ev = ElementValues::new(&nodes, &rule);
-        for q in 0..rule.len() {
-            s += ev.dx[q] * (0..3).map(|i| ev.p1[q][i] * values[tri[i]]).sum::<f64>();
-        }
-    }
-    s
+    let p1: Vec<[f64; 3]> = rule.points.iter().map(|x| super::basis::p1_values(*x)).collect();
+    integrate(mesh, 4, |t, q, _| {
+        let tri = &mesh.triangles[t];
+        (0..3).map(|i| p1[q][i] * values[tri[i]]).sum()
+    })
 }
 
 /// `∫ u_h dA` of a P2 field given at the nodes.
 pub fn integrate_p2(mesh: &Mesh, values: &[f64]) -> f64 {
     let rule = quadrature::triangle(4);
-    let mut s = 0.0;
-    for tri in &mesh.triangles {
-        let nodes: [Point; 6] = std::array::from_fn(|k| mesh.nodes[tri[k]]);
-        let ev = ElementValues::new(&nodes, &rule);
-        for q in 0..rule.len() {
-            s += ev.dx[q] * (0..6).map(|k| ev.p2[q][k] * values[tri[k]]).sum::<f64>();
-        }
-    }
-    s
+    let p2: Vec<[f64; 6]> = rule.points.iter().map(|x| super::basis::p2_values(*x)).collect();
+    integrate(mesh, 4, |t, q, _| {
+        let tri = &mesh.triangles[t];
+        (0..6).map(|k| p2[q][k] * values[tri[k]]).sum()
+    })
 }

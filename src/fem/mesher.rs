@@ -783,18 +783,7 @@ mod tests {
     use std::time::Instant;
 
     fn domains() -> Vec<(&'static str, Domain)> {
-        vec![
-            (
-                "hex 2L1S",
-                Domain::hex_cell(&HexCell::paper(Configuration::TwoLargeOneSmall, 3.0)),
-            ),
-            (
-                "hex 1L2S",
-                Domain::hex_cell(&HexCell::paper(Configuration::OneLargeTwoSmall, 3.0)),
-            ),
-            ("monodisperse", Domain::monodisperse_cell(3.0, 1.0)),
-            ("annulus", Domain::annular_sector(0.5, 2.0, PI / 6.0)),
-        ]
+        crate::fem::domain::examples()
     }
 
     fn build_stats(domain: &Domain, options: &MeshOptions, size: Option<SizeField>) -> (Mesh, Stats) {

@@ -829,18 +829,7 @@ mod tests {
     use std::time::Instant;
 
     fn domains() -> Vec<(&'static str, Domain)> {
-        vec![
-            (
-                "hex 2L1S",
-                Domain::hex_cell(&HexCell::paper(Configuration::TwoLargeOneSmall, 3.0)),
-            ),
-            (
-                "hex 1L2S",
-                Domain::hex_cell(&HexCell::paper(Configuration::OneLargeTwoSmall, 3.0)),
-            ),
-            ("monodisperse", Domain::monodisperse_cell(3.0, 1.0)),
-            ("annulus", Domain::annular_sector(0.5, 2.0, PI / 6.0)),
-        ]
+        crate::fem::domain::examples()
     }
 
     /// The hex cell with radii 1.5 and 1.4 at d = 3: a film of 0.1 between bubbles 1 and 2
