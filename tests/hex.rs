@@ -199,3 +199,27 @@ fn dense_sample_times_do_not_break_conservation() {
     let (out, _) = go(&c, &n);
     assert!(out.invariant("gas").unwrap() < 1e-12, "{:?}", out.invariants);
 }
+
+#[test]
+fn the_monodisperse_cell_and_finite_capillary_numbers_run() {
+    // The monodisperse array of ref. [5].
+    let mono = CellChoice::Monodisperse {
+        spacing: 3.0,
+        radius: 1.0,
+    };
+    let (out, obs) = go(&case(mono, fluid(9.0, 0.5, 1.0), 0.2), &numerics(0.2, 4));
+    assert!(out.invariant("gas").unwrap() < 1e-12 && out.invariant("identities").unwrap() < 1e-10);
+    let a = obs.column("area_1").unwrap();
+    assert!(a.last().unwrap() > &(1.5 * a[0]), "{a:?}");
+    // Surface tension slows the small bubble most: with Γ = 2 its growth lags Γ = ∞.
+    let cell = CellChoice::paper(Configuration::TwoLargeOneSmall, 3.0);
+    let capillary = Dimensionless {
+        gamma: 2.0,
+        ..fluid(9.0, 0.5, 1.0)
+    };
+    let (out, with_tension) = go(&case(cell.clone(), capillary, 0.2), &numerics(0.1, 2));
+    assert!(out.invariant("gas").unwrap() < 1e-12 && out.invariant("identities").unwrap() < 1e-10);
+    let (_, without) = go(&case(cell, fluid(9.0, 0.5, 1.0), 0.2), &numerics(0.1, 2));
+    let (s, s0) = (with_tension.column("area_1").unwrap(), without.column("area_1").unwrap());
+    assert!(s.last().unwrap() < s0.last().unwrap(), "{s:?} vs {s0:?}");
+}
