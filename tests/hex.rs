@@ -220,6 +220,9 @@ fn the_monodisperse_cell_and_finite_capillary_numbers_run() {
     let (out, with_tension) = go(&case(cell.clone(), capillary, 0.2), &numerics(0.1, 2));
     assert!(out.invariant("gas").unwrap() < 1e-12 && out.invariant("identities").unwrap() < 1e-10);
     let (_, without) = go(&case(cell, fluid(9.0, 0.5, 1.0), 0.2), &numerics(0.1, 2));
-    let (s, s0) = (with_tension.column("area_1").unwrap(), without.column("area_1").unwrap());
+    let (s, s0) = (
+        with_tension.column("area_1").unwrap(),
+        without.column("area_1").unwrap(),
+    );
     assert!(s.last().unwrap() < s0.last().unwrap(), "{s:?} vs {s0:?}");
 }
