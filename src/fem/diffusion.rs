@@ -34,7 +34,7 @@
 
 use super::basis::{EdgeValues, ElementValues};
 use super::domain::{Point, SideKind};
-use super::linsolve::{SolveError, SparsePattern, SpdSolver};
+use super::linsolve::{Solve, SolveError, SparsePattern, SpdSolver};
 use super::mesh::Mesh;
 use super::quadrature::{self, Rule};
 use super::stokes::PhaseTimes;

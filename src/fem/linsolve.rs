@@ -508,7 +508,7 @@ fn mem(req: faer::dyn_stack::StackReq) -> Result<MemBuffer, SolveError> {
 ///
 /// ```
 /// # use foamgrowth::fem::sparse::SparsePattern;
-/// # use foamgrowth::fem::linsolve::SymmetricIndefiniteSolver;
+/// # use foamgrowth::fem::linsolve::{Solve, SymmetricIndefiniteSolver};
 /// // [2 1; 1 0] x = [3; 1]: a 1+1 saddle point, x = (1, 1)
 /// let pat = SparsePattern::new(2, 2, &[(0, 0), (0, 1), (1, 0)]).unwrap();
 /// let a = pat.matrix(&[2.0, 1.0, 1.0]).unwrap();
@@ -811,27 +811,7 @@ impl SymmetricIndefiniteSolver {
         d
     }
 
-    /// Solves `A x = b` (A the matrix given to the last [`factor`](Self::factor)) with
-    /// iterative refinement; returns x and the achieved residual.
-    pub fn solve(&self, a: &SparseColMat<usize, f64>, b: &[f64]) -> Result<(Vec<f64>, SolveInfo), SolveError> {
-        let (x, infos) = self.solve_mat(a, single_rhs(b))?;
-        Ok((x.col_as_slice(0).to_vec(), infos[0]))
-    }
-
-    /// Solves for several right-hand sides at once (one solve sweep per refinement step for
-    /// all of them). Returns one solution per right-hand side and the worst of their
-    /// [`SolveInfo`]s (largest residual, most steps, converged only if all did).
-    pub fn solve_many(
-        &self,
-        a: &SparseColMat<usize, f64>,
-        b: &[&[f64]],
-    ) -> Result<(Vec<Vec<f64>>, SolveInfo), SolveError> {
-        let bm = rhs_matrix(b, self.n)?;
-        let (x, infos) = self.solve_mat(a, bm.as_ref())?;
-        Ok(split_solutions(&x, &infos))
-    }
-
-    /// As [`solve_many`](Self::solve_many) with the right-hand sides as the columns of an
+    /// As [`Solve::solve_many`] with the right-hand sides as the columns of an
     /// n × k faer matrix; returns the solutions as columns and one [`SolveInfo`] per column.
     pub fn solve_mat(
         &self,
@@ -1028,27 +1008,7 @@ impl SpdSolver {
         Ok(())
     }
 
-    /// Solves `A x = b` (A the matrix given to the last [`factor`](Self::factor)), refining
-    /// if the residual is above the tolerance.
-    pub fn solve(&self, a: &SparseColMat<usize, f64>, b: &[f64]) -> Result<(Vec<f64>, SolveInfo), SolveError> {
-        let (x, infos) = self.solve_mat(a, single_rhs(b))?;
-        Ok((x.col_as_slice(0).to_vec(), infos[0]))
-    }
-
-    /// Solves for several right-hand sides at once (one solve sweep per refinement step for
-    /// all of them). Returns one solution per right-hand side and the worst of their
-    /// [`SolveInfo`]s (largest residual, most steps, converged only if all did).
-    pub fn solve_many(
-        &self,
-        a: &SparseColMat<usize, f64>,
-        b: &[&[f64]],
-    ) -> Result<(Vec<Vec<f64>>, SolveInfo), SolveError> {
-        let bm = rhs_matrix(b, self.n)?;
-        let (x, infos) = self.solve_mat(a, bm.as_ref())?;
-        Ok(split_solutions(&x, &infos))
-    }
-
-    /// As [`solve_many`](Self::solve_many) with the right-hand sides as the columns of an
+    /// As [`Solve::solve_many`] with the right-hand sides as the columns of an
     /// n × k faer matrix; returns the solutions as columns and one [`SolveInfo`] per column.
     pub fn solve_mat(
         &self,
@@ -1235,27 +1195,7 @@ impl LuSolver {
         Ok(())
     }
 
-    /// Solves `A x = b` (A the matrix given to the last [`factor`](Self::factor)), refining
-    /// if the residual is above the tolerance.
-    pub fn solve(&self, a: &SparseColMat<usize, f64>, b: &[f64]) -> Result<(Vec<f64>, SolveInfo), SolveError> {
-        let (x, infos) = self.solve_mat(a, single_rhs(b))?;
-        Ok((x.col_as_slice(0).to_vec(), infos[0]))
-    }
-
-    /// Solves for several right-hand sides at once (one solve sweep per refinement step for
-    /// all of them). Returns one solution per right-hand side and the worst of their
-    /// [`SolveInfo`]s (largest residual, most steps, converged only if all did).
-    pub fn solve_many(
-        &self,
-        a: &SparseColMat<usize, f64>,
-        b: &[&[f64]],
-    ) -> Result<(Vec<Vec<f64>>, SolveInfo), SolveError> {
-        let bm = rhs_matrix(b, self.n)?;
-        let (x, infos) = self.solve_mat(a, bm.as_ref())?;
-        Ok(split_solutions(&x, &infos))
-    }
-
-    /// As [`solve_many`](Self::solve_many) with the right-hand sides as the columns of an
+    /// As [`Solve::solve_many`] with the right-hand sides as the columns of an
     /// n × k faer matrix; returns the solutions as columns and one [`SolveInfo`] per column.
     pub fn solve_mat(
         &self,
@@ -1287,6 +1227,56 @@ impl LuSolver {
         self.factored
     }
 }
+
+/// What every factored solver offers: solve with one or several right-hand sides,
+/// refining against the given matrix. Each solver implements the matrix form
+/// (`solve_mat`); the slice forms are written once here.
+pub trait Solve {
+    /// Number of unknowns.
+    fn unknowns(&self) -> usize;
+
+    /// Solutions as the columns of a matrix, one [`SolveInfo`] per column.
+    fn solve_columns(
+        &self,
+        a: &SparseColMat<usize, f64>,
+        b: MatRef<'_, f64>,
+    ) -> Result<(Mat<f64>, Vec<SolveInfo>), SolveError>;
+
+    /// Solves `A x = b` (A the matrix given to the last factorisation), refining if the
+    /// residual is above the tolerance.
+    fn solve(&self, a: &SparseColMat<usize, f64>, b: &[f64]) -> Result<(Vec<f64>, SolveInfo), SolveError> {
+        let (x, infos) = self.solve_columns(a, single_rhs(b))?;
+        Ok((x.col_as_slice(0).to_vec(), infos[0]))
+    }
+
+    /// Solves for several right-hand sides at once (one solve sweep per refinement step for
+    /// all of them). Returns one solution per right-hand side and the worst of their
+    /// [`SolveInfo`]s (largest residual, most steps, converged only if all did).
+    fn solve_many(&self, a: &SparseColMat<usize, f64>, b: &[&[f64]]) -> Result<(Vec<Vec<f64>>, SolveInfo), SolveError> {
+        let bm = rhs_matrix(b, self.unknowns())?;
+        let (x, infos) = self.solve_columns(a, bm.as_ref())?;
+        Ok(split_solutions(&x, &infos))
+    }
+}
+
+macro_rules! impl_solve {
+    ($($t:ty),*) => {$(
+        impl Solve for $t {
+            fn unknowns(&self) -> usize {
+                self.n()
+            }
+            fn solve_columns(
+                &self,
+                a: &SparseColMat<usize, f64>,
+                b: MatRef<'_, f64>,
+            ) -> Result<(Mat<f64>, Vec<SolveInfo>), SolveError> {
+                self.solve_mat(a, b)
+            }
+        }
+    )*};
+}
+
+impl_solve!(SymmetricIndefiniteSolver, SpdSolver, LuSolver);
 
 #[cfg(test)]
 mod tests {

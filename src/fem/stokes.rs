@@ -42,7 +42,7 @@
 use super::basis::{EdgeValues, ElementValues};
 use super::dofs::VelocityDofs;
 use super::domain::{Point, SideKind};
-use super::linsolve::{SolveError, SparsePattern, SymmetricIndefiniteSolver};
+use super::linsolve::{Solve, SolveError, SparsePattern, SymmetricIndefiniteSolver};
 use super::mesh::Mesh;
 use super::quadrature::{self, Rule};
 use rayon::prelude::*;
