@@ -34,9 +34,10 @@
 
 use super::basis::{EdgeValues, ElementValues};
 use super::domain::{Point, SideKind};
-use super::linsolve::{Solve, SolveError, SparsePattern, SpdSolver};
+use super::linsolve::{Solve, SolveError, SpdSolver};
 use super::mesh::Mesh;
 use super::quadrature::{self, Rule};
+use super::sparse::PatternCache;
 use super::stokes::PhaseTimes;
 
 /// How the values on the bubble arcs are set.
@@ -124,8 +125,7 @@ pub struct DiffusionSystem {
     n_free: usize,
     n_bubbles: usize,
     rule: Rule<2>,
-    pattern: Option<SparsePattern>,
-    pairs: Vec<(usize, usize)>,
+    pattern: PatternCache,
     solver: Option<SpdSolver>,
 }
 
@@ -194,8 +194,7 @@ impl DiffusionSystem {
             n_free,
             n_bubbles: mesh.bubbles.len(),
             rule: quadrature::triangle(4),
-            pattern: None,
-            pairs: Vec::new(),
+            pattern: PatternCache::default(),
             solver: None,
         }
     }
@@ -319,13 +318,10 @@ impl DiffusionSystem {
                 rhs[r] -= phi * step.history_gas[b];
             }
         }
-        let rebuild = self.pattern.is_none() || self.pairs != pairs;
-        if rebuild {
-            self.pattern = Some(SparsePattern::new(n, n, &pairs)?);
-            self.pairs = pairs;
+        let (matrix, rebuilt) = self.pattern.matrix(n, pairs, &values)?;
+        if rebuilt {
             self.solver = None;
         }
-        let matrix = self.pattern.as_ref().expect("pattern just built").matrix(&values)?;
         if self.solver.is_none() {
             self.solver = Some(SpdSolver::new(&matrix)?);
         }

@@ -363,3 +363,30 @@ pub(crate) fn mul_acc(a: SparseColMatRef<'_, usize, f64>, x: &[f64], y: &mut [f6
         }
     }
 }
+/// A pattern kept across assemblies while their sequence of index pairs is unchanged
+/// (the mesh connectivity is the same): only values are refilled, and the caller keeps
+/// its symbolic factorisation.
+#[derive(Debug, Default)]
+pub struct PatternCache {
+    pattern: Option<SparsePattern>,
+    pairs: Vec<(usize, usize)>,
+}
+
+impl PatternCache {
+    /// The `n × n` matrix with `values` at `pairs` (duplicates summed), and whether the
+    /// pattern had to be rebuilt, in which case a factorisation of the old one is stale.
+    pub fn matrix(
+        &mut self,
+        n: usize,
+        pairs: Vec<(usize, usize)>,
+        values: &[f64],
+    ) -> Result<(SparseColMat<usize, f64>, bool), SolveError> {
+        let rebuilt = self.pattern.as_ref().is_none_or(|p| p.nrows() != n) || self.pairs != pairs;
+        if rebuilt {
+            self.pattern = Some(SparsePattern::new(n, n, &pairs)?);
+            self.pairs = pairs;
+        }
+        let matrix = self.pattern.as_ref().expect("pattern just built").matrix(values)?;
+        Ok((matrix, rebuilt))
+    }
+}

@@ -42,9 +42,10 @@
 use super::basis::{EdgeValues, ElementValues};
 use super::dofs::VelocityDofs;
 use super::domain::{Point, SideKind};
-use super::linsolve::{Solve, SolveError, SparsePattern, SymmetricIndefiniteSolver};
+use super::linsolve::{Solve, SolveError, SymmetricIndefiniteSolver};
 use super::mesh::Mesh;
 use super::quadrature::{self, Rule};
+use super::sparse::PatternCache;
 use rayon::prelude::*;
 
 /// The material parameters the momentum balance needs.
@@ -139,8 +140,7 @@ pub struct StokesSystem {
     n_p: usize,
     rule: Rule<2>,
     edge_rule: Rule<1>,
-    pattern: Option<SparsePattern>,
-    pairs: Vec<(usize, usize)>,
+    pattern: PatternCache,
     solver: Option<SymmetricIndefiniteSolver>,
 }
 
@@ -164,8 +164,7 @@ impl StokesSystem {
             n_p: mesh.n_vertices,
             rule: Self::stress_rule(),
             edge_rule: quadrature::interval(Self::EDGE_POINTS),
-            pattern: None,
-            pairs: Vec::new(),
+            pattern: PatternCache::default(),
             solver: None,
         }
     }
@@ -395,14 +394,10 @@ impl StokesSystem {
         }
         f_eps += eps_force;
 
-        let rebuild = self.pattern.is_none() || self.pairs != pairs;
-        if rebuild {
-            self.pattern = Some(SparsePattern::new(n, n, &pairs)?);
-            self.pairs = pairs;
+        let (matrix, rebuilt) = self.pattern.matrix(n, pairs, &values)?;
+        if rebuilt {
             self.solver = None;
         }
-        let pattern = self.pattern.as_ref().expect("pattern just built");
-        let matrix = pattern.matrix(&values)?;
         if self.solver.is_none() {
             let signs: Vec<i8> = (0..n).map(|i| if i < nu { 1 } else { -1 }).collect();
             self.solver = Some(SymmetricIndefiniteSolver::new(&matrix, signs)?);
