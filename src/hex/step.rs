@@ -258,20 +258,33 @@ impl Stepper {
 
     /// Gas on the mesh of `new` (geometry already moved) from `old` over `dt`; BDF2 when
     /// `history` is given.
+    /// What the gas step needs from the start of the step, on its mesh: `M c` and the
+    /// bubble gas contents (computed once per step, for both stages).
+    fn start_of_step(&mut self, state: &HexState) -> (Vec<f64>, Vec<f64>) {
+        state.apply_geometry(&mut self.mesh);
+        let nb = state.pi.len();
+        let gas = (0..nb)
+            .map(|b| self.mesh.bubbles[b].weight * measures::bubble_area(&self.mesh, b) * state.pi[b])
+            .collect();
+        let mc = if self.diffusion.is_some() {
+            mass_action(&self.mesh, &state.c)
+        } else {
+            Vec::new()
+        };
+        (mc, gas)
+    }
+
+    /// Gas on the mesh of `new` (geometry already moved) from the start of the step
+    /// `(mc_old, g_old)` ([`Stepper::start_of_step`]) over `dt`; BDF2 when `bdf2` and
+    /// the history allow.
     fn gas_step(
         &mut self,
-        old: &HexState,
+        (mc_old, g_old): &(Vec<f64>, Vec<f64>),
         new: &mut HexState,
         dt: f64,
         bdf2: bool,
     ) -> Result<Option<History>, StepError> {
-        let nb = old.pi.len();
-        // Old mesh quantities.
-        old.apply_geometry(&mut self.mesh);
-        let old_areas: Vec<f64> = (0..nb).map(|b| measures::bubble_area(&self.mesh, b)).collect();
-        let g_old: Vec<f64> = (0..nb)
-            .map(|b| self.mesh.bubbles[b].weight * old_areas[b] * old.pi[b])
-            .collect();
+        let nb = new.pi.len();
         new.apply_geometry(&mut self.mesh);
         let areas: Vec<f64> = (0..nb).map(|b| measures::bubble_area(&self.mesh, b)).collect();
         let Some(diffusion) = self.diffusion.as_mut() else {
@@ -281,9 +294,6 @@ impl Stepper {
             new.pi = vec![pi; nb];
             return Ok(None);
         };
-        old.apply_geometry(&mut self.mesh);
-        let mc_old = mass_action(&self.mesh, &old.c);
-        new.apply_geometry(&mut self.mesh);
         // Variable-step BDF2 is used for step ratios in [1/5, 5]; outside (after a landing
         // on a sample time, say) its coefficients grow like the ratio and cancel badly,
         // so the step falls back to backward Euler.
@@ -330,8 +340,8 @@ impl Stepper {
         new.c = res.concentration;
         new.pi = res.absolute_pressure;
         Ok(Some(History {
-            mc: mc_old,
-            gas: g_old,
+            mc: mc_old.clone(),
+            gas: g_old.clone(),
             dt,
         }))
     }
@@ -349,6 +359,7 @@ impl Stepper {
         let (s0, d0) = self.stokes(state)?;
         seconds[0] += t.elapsed().as_secs_f64();
         let l0 = velocity_gradients(&self.mesh, &s0.velocity);
+        let start = self.start_of_step(state);
         // 2. Predictor.
         let mut pred = self.moved(state, &s0.velocity, &eps_offsets(&s0, &state.offsets), dt);
         pred.apply_geometry(&mut self.mesh);
@@ -358,7 +369,7 @@ impl Stepper {
         pred.a = advance_all(&state.a, &l0, dt);
         pred.t = state.t + dt;
         let t = std::time::Instant::now();
-        self.gas_step(state, &mut pred, dt, false)?;
+        self.gas_step(&start, &mut pred, dt, false)?;
         seconds[1] += t.elapsed().as_secs_f64();
         // 3. Stokes on the prediction.
         let t = std::time::Instant::now();
@@ -391,7 +402,7 @@ impl Stepper {
         next.a = advance_all(&state.a, &l_avg, dt);
         next.t = state.t + dt;
         let t = std::time::Instant::now();
-        self.pending = self.gas_step(state, &mut next, dt, true)?;
+        self.pending = self.gas_step(&start, &mut next, dt, true)?;
         seconds[1] += t.elapsed().as_secs_f64();
         // Checks.
         if let Some((point, a)) = next
