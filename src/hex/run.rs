@@ -242,6 +242,17 @@ pub fn snapshot(mesh: &Mesh, state: &HexState, flow: Option<&crate::fem::stokes:
         }
     }
     g.cell_data.push(("eigenvalue_difference_A".into(), diff));
+    // Data-set values: the time (ParaView reads `TimeValue`), and what is needed to draw
+    // the foam around the cell: each mirror side as (n_x, n_y, offset) with n·x = offset
+    // on the line, the bubble centres, and the lattice scale L/L0.
+    g.field_data.push(("TimeValue".into(), vec![state.t]));
+    let mirrors = mesh.sides.iter().enumerate().filter_map(|(k, side)| match side {
+        crate::fem::domain::SideKind::Mirror { normal, .. } => Some([normal[0], normal[1], state.offsets[k]]),
+        _ => None,
+    });
+    g.field_data.push(("mirror_lines".into(), mirrors.flatten().collect()));
+    g.field_data.push(("bubble_centres".into(), state.centres.iter().flatten().copied().collect()));
+    g.field_data.push(("lattice_scale".into(), vec![state.scale]));
     for (k, name) in ["A_xx", "A_xy", "A_yy"].iter().enumerate() {
         g.cell_data.push(((*name).into(), std::mem::take(&mut comps[k])));
     }

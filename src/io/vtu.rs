@@ -38,6 +38,9 @@ pub struct UnstructuredGrid {
     pub cell_data: Vec<(String, Vec<f64>)>,
     /// Vector fields with one (x, y, z) value per point.
     pub point_vectors: Vec<(String, Vec<[f64; 3]>)>,
+    /// Values of the whole data set (VTK `FieldData`), any number of tuples each:
+    /// e.g. the time, or the mirror lines of a hex cell.
+    pub field_data: Vec<(String, Vec<f64>)>,
 }
 
 fn data_array(out: &mut String, name: &str, values: &[f64]) {
@@ -99,6 +102,22 @@ impl UnstructuredGrid {
     pub fn to_xml(&self) -> String {
         let mut s = String::new();
         s.push_str("<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n  <UnstructuredGrid>\n");
+        if !self.field_data.is_empty() {
+            s.push_str("    <FieldData>\n");
+            for (name, v) in &self.field_data {
+                let _ = write!(
+                    s,
+                    "      <DataArray type=\"Float64\" Name=\"{}\" NumberOfTuples=\"{}\" format=\"ascii\">",
+                    xml_escape(name),
+                    v.len()
+                );
+                for x in v {
+                    let _ = write!(s, " {}", if x.is_finite() { format!("{x:e}") } else { "NaN".into() });
+                }
+                s.push_str(" </DataArray>\n");
+            }
+            s.push_str("    </FieldData>\n");
+        }
         let _ = writeln!(
             s,
             "    <Piece NumberOfPoints=\"{}\" NumberOfCells=\"{}\">",
