@@ -26,6 +26,7 @@ pub mod hex;
 pub mod io;
 pub mod model;
 pub mod ode;
+pub mod paper;
 pub mod physics;
 pub mod radial;
 pub mod study;
