@@ -251,6 +251,7 @@ mod tests {
             point_data: vec![("u".into(), vec![1.0, 2.0, f64::NAN])],
             cell_data: vec![("area".into(), vec![0.5])],
             point_vectors: vec![("velocity".into(), vec![[1.0, 0.0, 0.0]; 3])],
+            field_data: vec![("TimeValue".into(), vec![2.5])],
         };
         assert!(g.validate().is_ok());
         let x = g.to_xml();
@@ -259,6 +260,7 @@ mod tests {
         assert!(x.contains("Name=\"types\" format=\"ascii\"> 5 </DataArray>"));
         assert!(x.contains(" NaN"));
         assert!(x.contains("Name=\"velocity\" NumberOfComponents=\"3\""));
+        assert!(x.contains("<FieldData>\n      <DataArray type=\"Float64\" Name=\"TimeValue\" NumberOfTuples=\"1\" format=\"ascii\"> 2.5e0 </DataArray>"));
         let short = UnstructuredGrid {
             point_vectors: vec![("velocity".into(), vec![[1.0, 0.0, 0.0]; 2])],
             ..g.clone()

@@ -2,3 +2,4 @@
 //! and the report that holds each statement of the paper against what the code computes.
 
 pub mod fieldmap;
+pub mod plan;
