@@ -443,6 +443,21 @@ fn targets(numerics: &Numerics) -> Vec<Target> {
     v
 }
 
+/// True when the checkpoint at `path` exists and belongs to this input (case and
+/// numerics), so that a run of it with `resume` continues from there instead of
+/// refusing it.
+pub fn checkpoint_matches(case: &HexCase, numerics: &Numerics, path: &std::path::Path) -> bool {
+    #[derive(Deserialize)]
+    struct InputOnly {
+        input: serde_json::Value,
+    }
+    let input = serde_json::json!({ "case": case, "numerics": numerics });
+    std::fs::read(path)
+        .ok()
+        .and_then(|text| serde_json::from_slice::<InputOnly>(&text).ok())
+        .is_some_and(|cp| cp.input == input)
+}
+
 /// Run `case` to `numerics.t_end`, streaming samples to `observer`; field snapshots at
 /// `numerics.profile_times` and at the end; checkpoints where the observer asks.
 pub fn run(case: &HexCase, numerics: &Numerics, observer: &mut dyn Observer) -> Result<RunOutcome, ModelError> {

@@ -3,3 +3,4 @@
 
 pub mod fieldmap;
 pub mod plan;
+pub mod execute;
