@@ -71,6 +71,24 @@ pub struct Series {
     pub label: String,
     /// The points, in drawing order.
     pub points: Vec<(f64, f64)>,
+    /// Solid, dashed or dotted (the paper tells its curves apart this way).
+    pub dash: Dash,
+    /// Index into the palette; `None`: the series' position in the panel.
+    pub colour: Option<usize>,
+    /// Line width in pixels; 0 means the default (2).
+    pub width: u32,
+}
+
+/// How a line is drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Dash {
+    /// A continuous line.
+    #[default]
+    Solid,
+    /// Dashes.
+    Dashed,
+    /// Dots.
+    Dotted,
 }
 
 /// One chart.
@@ -365,21 +383,33 @@ where
         .map_err(|e| err(&e))?;
     let mut legend = false;
     for (i, (series, parts)) in panel.series.iter().zip(segs).enumerate() {
-        let colour = COLOURS[i % COLOURS.len()];
-        let style = ShapeStyle::from(&colour).stroke_width(2);
+        let colour = COLOURS[series.colour.unwrap_or(i) % COLOURS.len()];
+        let width = if series.width == 0 { 2 } else { series.width };
+        let style = ShapeStyle::from(&colour).stroke_width(width);
+        let dash = series.dash;
         for (j, part) in parts.iter().enumerate() {
             if part.len() == 1 {
                 chart
                     .draw_series(std::iter::once(Circle::new(part[0], 3, style.filled())))
                     .map_err(|e| err(&e))?;
             } else {
-                let ann = chart
-                    .draw_series(LineSeries::new(part.iter().copied(), style))
-                    .map_err(|e| err(&e))?;
+                let points = part.iter().copied();
+                let ann = match dash {
+                    Dash::Solid => chart.draw_series(LineSeries::new(points, style)),
+                    Dash::Dashed => chart.draw_series(DashedLineSeries::new(points, 10, 6, style)),
+                    Dash::Dotted => chart.draw_series(DashedLineSeries::new(points, width.max(2), 5, style)),
+                }
+                .map_err(|e| err(&e))?;
                 if j == 0 && !series.label.is_empty() && i < MAX_LEGEND {
                     legend = true;
-                    ann.label(series.label.as_str())
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], style));
+                    ann.label(series.label.as_str()).legend(move |(x, y)| {
+                        let end = (x + 24, y);
+                        match dash {
+                            Dash::Solid => PathElement::new(vec![(x, y), end], style).into_dyn(),
+                            Dash::Dashed => plotters::element::DashedPathElement::new(vec![(x, y), end], 7, 4, style).into_dyn(),
+                            Dash::Dotted => plotters::element::DashedPathElement::new(vec![(x, y), end], width.max(2), 4, style).into_dyn(),
+                        }
+                    });
                 }
             }
         }
@@ -447,6 +477,7 @@ fn column_series(t: &[f64], columns: &[String], rows: &[Vec<f64>], pick: impl Fn
                 .zip(rows)
                 .map(|(&t, r)| (t, r.get(i).copied().unwrap_or(f64::NAN)))
                 .collect(),
+            ..Default::default()
         })
         .collect()
 }
@@ -583,6 +614,7 @@ pub fn sweep_panel(sweep: &Sweep, table: &SweepTable) -> Result<Panel, PlotError
                 series.push(Series {
                     label: label.clone(),
                     points: vec![],
+                    ..Default::default()
                 });
                 series.len() - 1
             }
@@ -640,6 +672,7 @@ pub fn sweep_time_panel(sweep: &Sweep, members: &[(&str, &Collect)]) -> Result<P
                 series.push(Series {
                     label,
                     points: c.t.iter().copied().zip(v).collect(),
+                    ..Default::default()
                 });
             }
         }
@@ -676,6 +709,7 @@ pub fn profile_panels(title: &str, snapshots: &[(f64, Vec<crate::model::Profile>
                     series.push(Series {
                         label: format!("t = {} bubble {}", crate::io::output::format_f64(*t), p.bubble),
                         points: p.r.iter().copied().zip(v.iter().copied()).collect(),
+                        ..Default::default()
                     });
                 }
             }
