@@ -5,6 +5,7 @@
 //! foamgrowth check [CASE.toml]
 //! foamgrowth converge CASE.toml [--quantity COL] [--cells 16,32,..] [--rtols 1e-4,..] [--out FILE]
 //! foamgrowth verify [--out FILE]
+//! foamgrowth paper [--out DIR] [--cases DIR] [--figures 2,5,..] [--quiet]
 //! ```
 //!
 //! * `run` runs a case (the embedded [`DEFAULT_CASE`] without `CASE`) into `DIR`
@@ -21,6 +22,10 @@
 //! * `converge` runs a grid study (cells doubling) and a tolerance study of one
 //!   final value of a case (of every member of a sweep) and prints Markdown
 //!   tables with observed orders ([`crate::study`]).
+//! * `paper` regenerates the paper's figures and the report on its statements
+//!   ([`crate::paper`]): the distinct runs behind them in parallel (finished runs of
+//!   unchanged input are reused, interrupted hex runs resume), each figure as PNG,
+//!   SVG and one CSV per curve, `runs.csv` and `report.md`.
 //! * `verify` runs every known-answer check of SPEC §5–6 ([`crate::verify`])
 //!   and prints them as a Markdown table; exit code 1 if one fails.
 //!
@@ -67,6 +72,8 @@ pub enum Command {
     FemConvergence(FemConvergenceArgs),
     /// Export meshes, data and solutions of the hex cell for the scikit-fem cross-check.
     FemExport(FemExportArgs),
+    /// Regenerate every figure of the paper from cases/paper/ and the report on its statements.
+    Paper(paper::PaperArgs),
 }
 
 /// Arguments of `foamgrowth fem-convergence`.
@@ -175,6 +182,8 @@ macro_rules! err {
 /// Exit code for invalid input.
 const INVALID: u8 = 2;
 
+mod paper;
+
 /// Entry point: parse `std::env::args_os()` and run.
 pub fn main() -> ExitCode {
     run_cli(std::env::args_os())
@@ -202,6 +211,7 @@ where
         Command::Verify(a) => verify(&a),
         Command::FemConvergence(a) => fem_convergence(&a),
         Command::FemExport(a) => fem_export(&a),
+        Command::Paper(a) => paper::paper(&a, &command_line),
     };
     match result {
         Ok(code) => code,

@@ -237,6 +237,16 @@ pub enum ModelError {
 }
 
 impl Case {
+    /// The model's name as in the case file (`model = "hex"`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Case::Spheres(_) => "spheres",
+            Case::Circles(_) => "circles",
+            Case::Shell(_) => "shell",
+            Case::Hex(_) => "hex",
+        }
+    }
+
     /// Validate every input; errors name the case-file field.
     pub fn validate(&self) -> Result<(), ParamError> {
         match self {

@@ -25,6 +25,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// What the caller sees of the runs as they go (progress display).
 pub trait Hooks: Sync {
+    /// The plan has `runs` runs (called once, before any starts).
+    fn planned(&self, _runs: usize) {}
     /// Run `index` starts (not called for reused runs); the observer, if any, receives
     /// its samples.
     fn started(&self, index: usize, run: &PlannedRun) -> Option<Box<dyn Observer + Send>>;
@@ -70,6 +72,7 @@ pub fn execute(
     runner: Runner<'_>,
     hooks: &dyn Hooks,
 ) -> Result<Executed, OutputError> {
+    hooks.planned(plan.runs.len());
     let mut order: Vec<usize> = (0..plan.runs.len()).collect();
     order.sort_by(|&a, &b| plan.runs[b].cost().total_cmp(&plan.runs[a].cost()));
     let next = AtomicUsize::new(0);

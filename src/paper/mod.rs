@@ -1,6 +1,144 @@
 //! Reproduction of the paper: every figure from the case files under `cases/paper/`,
 //! and the report that holds each statement of the paper against what the code computes.
+//!
+//! The pipeline, each step usable alone:
+//!
+//! 1. [`plan`] — which figures, which case files, and the distinct runs behind them
+//!    (equal runs shared between figures are made once);
+//! 2. [`execute`] — the runs, in parallel, longest first; finished runs of unchanged
+//!    input are read back instead of recomputed, interrupted hex runs resume;
+//! 3. [`figures`] and [`maps`] — PNG and SVG of each figure, the data of each curve as
+//!    CSV; the field maps of Figs 11–12 are rasterised by [`fieldmap`];
+//! 4. [`claims`] and [`report`] — each statement the paper makes about its figures,
+//!    evaluated on the computed results, with the numbers and a verdict.
+//!
+//! [`reproduce`] runs them all: `foamgrowth paper --out DIR`.
 
-pub mod fieldmap;
-pub mod plan;
 pub mod execute;
+pub mod fieldmap;
+pub mod figures;
+pub mod maps;
+pub mod plan;
+pub mod results;
+
+use crate::io::output::{OutputError, Runner};
+use execute::{Executed, Hooks};
+use plan::{Figure, Plan, PlanError};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// What [`reproduce`] did.
+#[derive(Debug)]
+pub struct Reproduction {
+    /// The plan.
+    pub plan: Plan,
+    /// The runs.
+    pub executed: Executed,
+    /// Each figure's files, or why it could not be drawn (plan order).
+    pub drawn: Vec<Result<figures::Drawn, String>>,
+    /// Wall-clock time of the runs, and of the whole reproduction, seconds.
+    pub wall_time_s: (f64, f64),
+}
+
+/// A reproduction that could not be made at all (a case file is invalid, or the output
+/// directory cannot be written). A run that fails or a figure that cannot be drawn is
+/// not such an error: it is recorded in [`Reproduction`].
+#[derive(Debug, thiserror::Error)]
+pub enum ReproduceError {
+    /// A case file could not be read or is invalid.
+    #[error(transparent)]
+    Plan(#[from] PlanError),
+    /// Output could not be written.
+    #[error(transparent)]
+    Output(#[from] OutputError),
+}
+
+/// Run the figures `figures` (all of [`plan::FIGURES`] when empty) from the case files
+/// in `cases_dir` into `out`, then draw them.
+pub fn reproduce(
+    cases_dir: &Path,
+    figures: &[&'static Figure],
+    out: &Path,
+    command_line: &[String],
+    runner: Runner<'_>,
+    hooks: &dyn Hooks,
+) -> Result<Reproduction, ReproduceError> {
+    let start = Instant::now();
+    let all: Vec<&'static Figure> = if figures.is_empty() {
+        plan::FIGURES.iter().collect()
+    } else {
+        figures.to_vec()
+    };
+    let plan = Plan::load(cases_dir, &all)?;
+    std::fs::create_dir_all(out).map_err(OutputError::at(out))?;
+    let executed = execute::execute(&plan, out, command_line, runner, hooks)?;
+    let runs_s = start.elapsed().as_secs_f64();
+    write_runs_table(&plan, &executed, &out.join(RUNS_TABLE))?;
+    let results = results::Results {
+        plan: &plan,
+        executed: &executed,
+    };
+    let drawn = plan
+        .figures
+        .iter()
+        .map(|f| figures::draw(&results, f, out).map_err(|e| e.to_string()))
+        .collect();
+    Ok(Reproduction {
+        wall_time_s: (runs_s, start.elapsed().as_secs_f64()),
+        plan,
+        executed,
+        drawn,
+    })
+}
+
+/// The table of runs: `runs.csv` in the output directory.
+pub const RUNS_TABLE: &str = "runs.csv";
+
+/// Write one row per run: its directory, the figures using it, how it was obtained,
+/// its status and wall time.
+fn write_runs_table(plan: &Plan, executed: &Executed, path: &Path) -> Result<(), OutputError> {
+    let io = |e: csv::Error| OutputError {
+        path: path.to_path_buf(),
+        source: std::io::Error::other(e),
+    };
+    let mut w = csv::Writer::from_path(path).map_err(io)?;
+    w.write_record(["run", "used_by", "model", "obtained", "status", "t_final", "wall_time_s", "message"])
+        .map_err(io)?;
+    for (i, run) in plan.runs.iter().enumerate() {
+        let r = &executed.runs[i];
+        let (t_final, wall) = match &r.record {
+            Ok(rec) => (
+                rec.outcome
+                    .as_ref()
+                    .map_or(String::new(), |o| crate::io::output::format_f64(o.t_final)),
+                format!("{:.2}", rec.wall_time_s),
+            ),
+            Err(_) => (String::new(), String::new()),
+        };
+        let obtained = match &executed.provenance[i] {
+            execute::Provenance::Reused => "reused".to_string(),
+            execute::Provenance::Resumed => "resumed from checkpoint".to_string(),
+            execute::Provenance::Ran(why) => format!("ran ({why})"),
+        };
+        w.write_record([
+            run.name.clone(),
+            run.users.join(" "),
+            run.member.case.case.name().to_string(),
+            obtained,
+            r.status().to_string(),
+            t_final,
+            wall,
+            if r.status() == "completed" { String::new() } else { r.message() },
+        ])
+        .map_err(io)?;
+    }
+    w.flush().map_err(|e| OutputError {
+        path: path.to_path_buf(),
+        source: e,
+    })
+}
+
+/// The run directories of a reproduction in `out`.
+pub fn runs_dir(out: &Path) -> PathBuf {
+    out.join(plan::RUNS_DIR)
+}

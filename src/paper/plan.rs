@@ -30,6 +30,9 @@ pub enum FigureKind {
         columns: &'static [&'static str],
         /// The vertical axis label.
         y_label: &'static str,
+        /// Line styles (solid, dashed, dotted) tell the columns apart rather than the
+        /// members (Fig. 7: solid small bubble, dashed large); colours then tell the members.
+        dash_by_column: bool,
     },
     /// Field maps of the snapshots of a single hex run (Figs 11–12).
     FieldMaps,
@@ -57,6 +60,7 @@ pub struct Figure {
 const RATIO: FigureKind = FigureKind::TimeSeries {
     columns: &["area_ratio"],
     y_label: "area ratio (large / small)",
+    dash_by_column: false,
 };
 
 /// The figures, in the paper's order. Figs 1, 6 and 9 are diagrams.
@@ -83,6 +87,7 @@ pub const FIGURES: &[Figure] = &[
         kind: FigureKind::TimeSeries {
             columns: &["area_1", "area_2"],
             y_label: "bubble area / R0²",
+            dash_by_column: false,
         },
     },
     Figure {
@@ -100,6 +105,7 @@ pub const FIGURES: &[Figure] = &[
         kind: FigureKind::TimeSeries {
             columns: &["pg_1", "pg_2"],
             y_label: "P_g",
+            dash_by_column: true,
         },
     },
     Figure {

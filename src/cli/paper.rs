@@ -1,0 +1,179 @@
+//! `foamgrowth paper`: every figure of the paper, and the report.
+
+use super::{Failure, INVALID, show_progress};
+use crate::io::output;
+use crate::io::sweep::MemberRun;
+use crate::model::Observer;
+use crate::paper::execute::Hooks;
+use crate::paper::plan::PlannedRun;
+use crate::paper::plan::{self, Figure};
+use clap::Args;
+use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::collections::HashMap;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Mutex;
+
+/// Arguments of `foamgrowth paper`.
+#[derive(Debug, Args)]
+pub struct PaperArgs {
+    /// Output directory: one directory per figure, `runs/`, `runs.csv`, `report.md`.
+    #[arg(short, long, value_name = "DIR", default_value = "out/paper")]
+    pub out: PathBuf,
+    /// Where the case files are.
+    #[arg(long, value_name = "DIR", default_value = "cases/paper")]
+    pub cases: PathBuf,
+    /// Only these figures (numbers or ids, comma separated) [default: all].
+    #[arg(long, value_delimiter = ',')]
+    pub figures: Vec<String>,
+    /// No progress display.
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+/// Progress: one bar for the runs, and one per hex run while it runs.
+struct Progress {
+    multi: MultiProgress,
+    total: ProgressBar,
+    bars: Mutex<HashMap<usize, ProgressBar>>,
+    visible: bool,
+}
+
+/// Advances a run's bar with each sample.
+struct RunBar(ProgressBar);
+
+impl Observer for RunBar {
+    fn start(&mut self, _columns: &[String]) -> std::io::Result<()> {
+        Ok(())
+    }
+    fn sample(&mut self, t: f64, _values: &[f64]) -> std::io::Result<()> {
+        self.0.inc(1);
+        self.0.set_message(format!("t = {}", output::format_f64(t)));
+        Ok(())
+    }
+}
+
+impl Hooks for Progress {
+    fn planned(&self, runs: usize) {
+        self.total.set_length(runs as u64);
+    }
+
+    fn started(&self, index: usize, run: &PlannedRun) -> Option<Box<dyn Observer + Send>> {
+        if !self.visible || !run.is_hex() {
+            return None;
+        }
+        let n = run.member.case.numerics.sampling.times(run.member.case.numerics.t_end).len() as u64;
+        let pb = self.multi.add(ProgressBar::new(n));
+        pb.set_style(
+            ProgressStyle::with_template("  {prefix:28} [{elapsed_precise}] {bar:30} {pos}/{len} samples, {msg}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        pb.set_prefix(run.name.clone());
+        if let Ok(mut bars) = self.bars.lock() {
+            bars.insert(index, pb.clone());
+        }
+        Some(Box::new(RunBar(pb)))
+    }
+
+    fn finished(&self, index: usize, run: &PlannedRun, result: &MemberRun) {
+        if let Some(pb) = self.bars.lock().ok().and_then(|mut b| b.remove(&index)) {
+            pb.finish_and_clear();
+            self.multi.remove(&pb);
+        }
+        self.total.inc(1);
+        if result.status() != "completed" {
+            let _ = self
+                .multi
+                .println(format!("warning: run {} {}: {}", run.name, result.status(), result.message()));
+        }
+    }
+}
+
+/// `foamgrowth paper`.
+pub fn paper(args: &PaperArgs, command_line: &[String]) -> Result<ExitCode, Failure> {
+    let mut figures: Vec<&'static Figure> = vec![];
+    for name in &args.figures {
+        let f = plan::figure(name).ok_or_else(|| Failure {
+            message: format!(
+                "--figures: `{name}` is not a figure this project draws; allowed: {}",
+                plan::FIGURES.iter().map(|f| f.number.to_string()).collect::<Vec<_>>().join(", ")
+            ),
+            code: INVALID,
+        })?;
+        if !figures.contains(&f) {
+            figures.push(f);
+        }
+    }
+    let visible = show_progress(args.quiet);
+    let multi = MultiProgress::with_draw_target(if visible {
+        ProgressDrawTarget::stderr()
+    } else {
+        ProgressDrawTarget::hidden()
+    });
+    let total = multi.add(ProgressBar::new(0));
+    total.set_style(
+        ProgressStyle::with_template("[{elapsed_precise}] {bar:40} {pos}/{len} runs, eta {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let hooks = Progress {
+        multi,
+        total,
+        bars: Mutex::new(HashMap::new()),
+        visible,
+    };
+    let result = crate::paper::reproduce(
+        &args.cases,
+        &figures,
+        &args.out,
+        command_line,
+        &output::model_runner,
+        &hooks,
+    );
+    hooks.total.finish_and_clear();
+    let rep = result.map_err(|e| match e {
+        crate::paper::ReproduceError::Plan(p) => Failure {
+            message: p.to_string(),
+            code: INVALID,
+        },
+        other => Failure::new(other),
+    })?;
+    let reused = rep
+        .executed
+        .provenance
+        .iter()
+        .filter(|p| matches!(p, crate::paper::execute::Provenance::Reused))
+        .count();
+    let failed: Vec<&MemberRun> = rep.executed.runs.iter().filter(|r| r.status() != "completed").collect();
+    for (f, d) in rep.plan.figures.iter().zip(&rep.drawn) {
+        match d {
+            Ok(d) => out!(
+                "Fig. {:>2}: {} ({} curve files)",
+                f.figure.number,
+                d.images.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "),
+                d.data.len()
+            ),
+            Err(e) => err!("warning: Fig. {} not drawn: {e}", f.figure.number),
+        }
+    }
+    out!(
+        "paper: {} figures from {} runs ({} reused, {} run, {} not completed); runs {:.1} s, total {:.1} s",
+        rep.plan.figures.len(),
+        rep.plan.runs.len(),
+        reused,
+        rep.plan.runs.len() - reused,
+        failed.len(),
+        rep.wall_time_s.0,
+        rep.wall_time_s.1
+    );
+    out!("output: {}", args.out.display());
+    let undrawn = rep.drawn.iter().filter(|d| d.is_err()).count();
+    if failed.is_empty() && undrawn == 0 {
+        Ok(ExitCode::SUCCESS)
+    } else {
+        Err(Failure::new(format!(
+            "{} runs did not complete and {} figures were not drawn (see runs.csv)",
+            failed.len(),
+            undrawn
+        )))
+    }
+}
