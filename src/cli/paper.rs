@@ -26,6 +26,9 @@ pub struct PaperArgs {
     /// Only these figures (numbers or ids, comma separated) [default: all].
     #[arg(long, value_delimiter = ',')]
     pub figures: Vec<String>,
+    /// Also write the report here, with links relative to it (e.g. docs/reproduction.md).
+    #[arg(long, value_name = "FILE")]
+    pub report: Option<PathBuf>,
     /// No progress display.
     #[arg(short, long)]
     pub quiet: bool,
@@ -165,7 +168,11 @@ pub fn paper(args: &PaperArgs, command_line: &[String]) -> Result<ExitCode, Fail
         rep.wall_time_s.0,
         rep.wall_time_s.1
     );
-    out!("output: {}", args.out.display());
+    if let Some(path) = &args.report {
+        crate::paper::write_report(&rep, &args.out, path).map_err(Failure::new)?;
+        out!("report: {}", path.display());
+    }
+    out!("output: {} (report.md, runs.csv, one directory per figure, runs/)", args.out.display());
     let undrawn = rep.drawn.iter().filter(|d| d.is_err()).count();
     if failed.is_empty() && undrawn == 0 {
         Ok(ExitCode::SUCCESS)

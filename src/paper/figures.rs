@@ -298,15 +298,26 @@ fn comparison(results: &Results<'_>, title: &str) -> Result<Vec<Panel>, FigureEr
                 .find(|(p, _)| p == "bubbles.partition")
                 .and_then(|(_, v)| v.as_str().map(str::to_string))
                 .unwrap_or_default();
-            // Split by area the two configurations give the same curves (self-similar): draw one.
-            if partition == "area" && lattice != "1L2S" {
+            // Split by area, configurations of the same gas fraction give the same curves
+            // (self-similar): at √13.5 draw one pair.
+            let same_fraction = (spacing_2l1s - 13.5f64.sqrt()).abs() < 1e-9;
+            if partition == "area" && lattice != "1L2S" && same_fraction {
                 continue;
             }
             for k in ["1", "2"] {
                 let c = results.curve(&circ.stem, &m.label, &format!("size_{k}"))?;
                 let who = bubble_name(results, &circ.stem, &m.label, &format!("size_{k}"))?;
-                let (dash, colour, label) = if partition == "area" {
+                let (dash, colour, label) = if partition == "area" && same_fraction {
                     (Dash::Dashed, 2, format!("circles, split by area, {who}"))
+                } else if partition == "area" {
+                    (
+                        Dash::Dashed,
+                        if lattice == "1L2S" { 0 } else { 1 },
+                        format!(
+                            "circles {}, split by area, {who}",
+                            lattice.replace("2L1S", "2L:1S").replace("1L2S", "1L:2S")
+                        ),
+                    )
                 } else {
                     (
                         Dash::Dotted,

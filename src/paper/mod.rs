@@ -14,11 +14,13 @@
 //!
 //! [`reproduce`] runs them all: `foamgrowth paper --out DIR`.
 
+pub mod claims;
 pub mod execute;
 pub mod fieldmap;
 pub mod figures;
 pub mod maps;
 pub mod plan;
+pub mod report;
 pub mod results;
 
 use crate::io::output::{OutputError, Runner};
@@ -83,12 +85,25 @@ pub fn reproduce(
         .iter()
         .map(|f| figures::draw(&results, f, out).map_err(|e| e.to_string()))
         .collect();
-    Ok(Reproduction {
+    let mut rep = Reproduction {
         wall_time_s: (runs_s, start.elapsed().as_secs_f64()),
         plan,
         executed,
         drawn,
-    })
+    };
+    rep.wall_time_s.1 = start.elapsed().as_secs_f64();
+    write_report(&rep, out, &out.join(REPORT_FILE))?;
+    Ok(rep)
+}
+
+/// The report in the output directory.
+pub const REPORT_FILE: &str = "report.md";
+
+/// Write the report of `rep` (outputs in `out`) to `path`, links relative to it.
+pub fn write_report(rep: &Reproduction, out: &Path, path: &Path) -> Result<(), OutputError> {
+    let base = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    std::fs::create_dir_all(base).map_err(OutputError::at(base))?;
+    std::fs::write(path, report::render(rep, out, base)).map_err(OutputError::at(path))
 }
 
 /// The table of runs: `runs.csv` in the output directory.

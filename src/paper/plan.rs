@@ -69,7 +69,7 @@ pub const FIGURES: &[Figure] = &[
         id: "fig2",
         number: 2,
         caption: "Evolution of bubble area ratio for bubbles in a ratio of one small to two large bubbles for a Newtonian fluid with β = 0, Γ = ∞ and Φ = 0.32. The solid line is for fast diffusion Pe = 0.9, the dashed line a moderate value Pe = 1.8 and the dotted line, Pe = 9. The initial bubble area ratio is a_b2⁽⁰⁾/a_b1⁽⁰⁾ = 4.",
-        cases: &["fig2"],
+        cases: &["fig2", "fig2_peclet"],
         kind: RATIO,
     },
     Figure {

@@ -1,0 +1,865 @@
+//! The paper's statements about its figures, each evaluated on what the code computes.
+//!
+//! Every statement the paper makes about Figs 2–14 (rises, falls, orderings, "lies
+//! between", "very similar") is a [`Claim`]: the paper's words, the precise test that
+//! stands for them, and a function that evaluates the test on the [`Results`] of a
+//! reproduction and returns the numbers it looked at and a [`Verdict`]. Nothing here
+//! knows the answer: the verdict is whatever the numbers say. Where the words are
+//! vague ("very similar", "slight") the test states the threshold used.
+//!
+//! Members are referred to by their order in the case file (the paper's solid,
+//! dashed, dotted curves), and printed with their labels.
+
+use super::results::{Curve, Lookup, Results};
+
+/// The outcome of a test.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Verdict {
+    /// The computation agrees with the statement.
+    Holds,
+    /// It agrees in part (e.g. after a short initial transient, or for some members).
+    Partly,
+    /// It disagrees.
+    Contradicted,
+}
+
+impl Verdict {
+    /// As written in the report.
+    pub fn word(self) -> &'static str {
+        match self {
+            Verdict::Holds => "holds",
+            Verdict::Partly => "partly",
+            Verdict::Contradicted => "contradicted",
+        }
+    }
+
+    fn of(ok: bool) -> Self {
+        if ok { Verdict::Holds } else { Verdict::Contradicted }
+    }
+
+    /// Holds if all, partly if some, contradicted if none.
+    fn of_count(ok: usize, of: usize) -> Self {
+        if ok == of {
+            Verdict::Holds
+        } else if ok > 0 {
+            Verdict::Partly
+        } else {
+            Verdict::Contradicted
+        }
+    }
+}
+
+/// What a test found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Evaluation {
+    /// The verdict.
+    pub verdict: Verdict,
+    /// The numbers behind it, as a sentence.
+    pub computed: String,
+}
+
+fn eval(verdict: Verdict, computed: String) -> Lookup<Evaluation> {
+    Ok(Evaluation { verdict, computed })
+}
+
+/// One statement of the paper and its test.
+#[derive(Debug, Clone, Copy)]
+pub struct Claim {
+    /// `2.1`: figure number, then the statement's order.
+    pub id: &'static str,
+    /// The figure (`fig2`).
+    pub figure: &'static str,
+    /// The paper's words.
+    pub quote: &'static str,
+    /// What is checked, precisely.
+    pub test: &'static str,
+    /// Context for the reader (why a verdict is what it is, where the evidence is); may be empty.
+    pub note: &'static str,
+    /// The evaluation.
+    pub evaluate: fn(&Results<'_>) -> Lookup<Evaluation>,
+}
+
+/// Four significant digits.
+pub fn sig(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        return format!("{x}");
+    }
+    let a = x.abs();
+    if (1e-3..1e5).contains(&a) {
+        let decimals = (3 - a.log10().floor() as i32).max(0) as usize;
+        format!("{x:.decimals$}")
+    } else {
+        format!("{x:.3e}")
+    }
+}
+
+/// The labels of the members of case `stem`, in order.
+fn labels(r: &Results<'_>, stem: &str) -> Lookup<Vec<String>> {
+    Ok(r.case(stem)?.members.iter().map(|m| m.label.clone()).collect())
+}
+
+/// Column `col` of every member of `stem`, with its label.
+fn curves(r: &Results<'_>, stem: &str, col: &str) -> Lookup<Vec<(String, Curve)>> {
+    labels(r, stem)?
+        .into_iter()
+        .map(|l| r.curve(stem, &l, col).map(|c| (l, c)))
+        .collect()
+}
+
+/// `a > b > c ...` strictly.
+fn decreasing(v: &[f64]) -> bool {
+    v.windows(2).all(|w| w[0] > w[1])
+}
+
+fn list(items: &[(String, f64)]) -> String {
+    items
+        .iter()
+        .map(|(l, v)| format!("{l}: {}", sig(*v)))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Final values of `col` for every member, in order.
+fn finals(r: &Results<'_>, stem: &str, col: &str) -> Lookup<Vec<(String, f64)>> {
+    Ok(curves(r, stem, col)?.into_iter().map(|(l, c)| (l, c.last())).collect())
+}
+
+/// The early relative growth rates ȧ_k/a_k of both bubbles, from the first step of
+/// the time series (t = 0 to the first sample).
+fn early_rates(r: &Results<'_>, stem: &str, label: &str) -> Lookup<(f64, f64, f64)> {
+    let a1 = r.curve(stem, label, "area_1")?;
+    let a2 = r.curve(stem, label, "area_2")?;
+    let t1 = *a1.t.get(1).ok_or_else(|| format!("`{stem}/{label}` has fewer than two samples"))?;
+    let rate = |c: &Curve| (c.v[1] / c.v[0]).ln() / t1;
+    Ok((t1, rate(&a1), rate(&a2)))
+}
+
+/// The early ratio behaviour: its value at `t_check`, and its extreme before that.
+fn early_direction(c: &Curve, t_check: f64) -> (f64, (f64, f64), (f64, f64)) {
+    let w = c.window(0.0, t_check);
+    (c.at(t_check), w.max(), w.min())
+}
+
+// ---------------------------------------------------------------------------
+// The claims.
+
+/// Every claim, in figure order.
+pub const CLAIMS: &[Claim] = &[
+    Claim {
+        id: "2.1",
+        figure: "fig2",
+        quote: "in figure 2, which is for the case in which the more frequent bubble, bubble 2, is the larger, we see that at early times the bubble area ratio increases from 4, indicating that the bubble area distribution widens",
+        test: "for every Pe, the ratio at t = 0.1 exceeds 4 and its minimum over 0 < t ≤ 0.1 is not below 4",
+        note: "",
+        evaluate: |r| {
+            let mut ok = 0;
+            let mut parts = vec![];
+            let cs = curves(r, "fig2", "area_ratio")?;
+            for (l, c) in &cs {
+                let (at, _, min) = early_direction(c, 0.1);
+                if at > 4.0 && min.1 >= 4.0 - 1e-12 {
+                    ok += 1;
+                }
+                parts.push(format!("{l}: ratio(0.1) = {}, min over t ≤ 0.1 = {}", sig(at), sig(min.1)));
+            }
+            eval(Verdict::of_count(ok, cs.len()), parts.join("; "))
+        },
+    },
+    Claim {
+        id: "2.2",
+        figure: "fig2",
+        quote: "Higher diffusivity causes the big bubbles to grow larger relative to the little ones ... in both figures 2 and 3, the final bubble area ratio is larger if diffusivity is high than if it is small",
+        test: "final ratio (t = 10): Pe = 0.9 > Pe = 1.8 > Pe = 9 (N = 10 > 5 > 1)",
+        note: "",
+        evaluate: |r| {
+            let f = finals(r, "fig2", "area_ratio")?;
+            let v: Vec<f64> = f.iter().map(|x| x.1).collect();
+            eval(Verdict::of(decreasing(&v)), format!("final ratios {}", list(&f)))
+        },
+    },
+    Claim {
+        id: "2.3",
+        figure: "fig2",
+        quote: "the dynamics are affected not by N and De in this case, but only by the ratio between them, which is the Péclet number",
+        test: "Newtonian 2L:1S runs (De, N) = (9, 10) and (4.5, 5) (same Pe = 0.9): largest difference of the area ratio against De·t",
+        note: "The second run is cases/paper/fig2_peclet.toml, to t = 20 (De·t = 90).",
+        evaluate: |r| {
+            let a = r.curve("fig2", "N=10", "area_ratio")?;
+            let b = r.curve("fig2_peclet", "", "area_ratio")?;
+            // De t: a at t, b at 2t.
+            let diff = a
+                .t
+                .iter()
+                .zip(&a.v)
+                .map(|(&t, &v)| (v - b.at(2.0 * t)).abs())
+                .fold(0.0, f64::max);
+            eval(
+                Verdict::of(diff < 1e-2),
+                format!(
+                    "max |Δ ratio| over De·t ∈ [0, 90] = {} (final ratios {} and {}; threshold 0.01, the time-step tolerance)",
+                    sig(diff),
+                    sig(a.last()),
+                    sig(b.last())
+                ),
+            )
+        },
+    },
+    Claim {
+        id: "3.1",
+        figure: "fig3",
+        quote: "in figure 3, in which the less frequent bubble, bubble 1, is the larger, for early times the bubble area ratio decreases, indicating a narrowing of the area distribution",
+        test: "for every Pe, the ratio at t = 0.1 is below 4; reported: its maximum over 0 < t ≤ 0.1 (does it first rise?)",
+        note: "At t = 0⁺ the hex cell gives the large, less frequent bubble the larger relative growth rate (see 3.3), so the ratio first rises, very slightly, before it falls (the computed maximum is reported). The t = 0⁺ rates are a converged property of the discretisation (docs/hex.md, `hex::early`).",
+        evaluate: |r| {
+            let cs = curves(r, "fig3", "area_ratio")?;
+            let mut falls = 0;
+            let mut rises_first = 0;
+            let mut parts = vec![];
+            for (l, c) in &cs {
+                let (at, max, _) = early_direction(c, 0.1);
+                if at < 4.0 {
+                    falls += 1;
+                }
+                if max.1 > 4.0 {
+                    rises_first += 1;
+                }
+                parts.push(format!(
+                    "{l}: ratio(0.1) = {}, max over t ≤ 0.1 = {} at t = {}",
+                    sig(at),
+                    sig(max.1),
+                    sig(max.0)
+                ));
+            }
+            let v = if falls == cs.len() && rises_first == 0 {
+                Verdict::Holds
+            } else if falls > 0 {
+                Verdict::Partly
+            } else {
+                Verdict::Contradicted
+            };
+            eval(v, parts.join("; "))
+        },
+    },
+    Claim {
+        id: "3.2",
+        figure: "fig3",
+        quote: "in both figures 2 and 3, the final bubble area ratio is larger if diffusivity is high than if it is small",
+        test: "final ratio (t = 10): Pe = 0.9 > Pe = 1.8 > Pe = 9",
+        note: "",
+        evaluate: |r| {
+            let f = finals(r, "fig3", "area_ratio")?;
+            let v: Vec<f64> = f.iter().map(|x| x.1).collect();
+            eval(Verdict::of(decreasing(&v)), format!("final ratios {}", list(&f)))
+        },
+    },
+    Claim {
+        id: "3.3",
+        figure: "fig3",
+        quote: "The more frequent bubble feels a smaller area of liquid, allowing it to have a larger initial growth rate (relative to its size) than the less frequent bubble. Thus the area distribution widens if the more frequent bubble is larger, and narrows if it is smaller.",
+        test: "relative growth rate ȧ/a over the first step (t = 0 to 10⁻³), N = 10: bubble 2 (the more frequent) faster than bubble 1, in both configurations",
+        note: "In 2L:1S the frequent (large) bubble is faster, as stated. In 1L:2S it is not at t = 0⁺: the small bubbles, though frequent, sit in the wide triangular pockets between the large ones, and the large bubble grows slightly faster; hex::early compares these rates with the circles model with the fluid split by area and by circumference (docs/hex.md). The narrowing of Fig. 3 sets in only after the first few hundredths of a time unit.",
+        evaluate: |r| {
+            let (t1, a1, a2) = early_rates(r, "fig2", "N=10")?;
+            let (_, b1, b2) = early_rates(r, "fig3", "N=10")?;
+            let ok = [a2 > a1, b2 > b1];
+            eval(
+                Verdict::of_count(ok.iter().filter(|&&x| x).count(), 2),
+                format!(
+                    "over t ∈ [0, {}]: 2L:1S ȧ/a = {} (bubble 1, small) and {} (bubble 2, large); 1L:2S ȧ/a = {} (bubble 1, large) and {} (bubble 2, small)",
+                    sig(t1),
+                    sig(a1),
+                    sig(a2),
+                    sig(b1),
+                    sig(b2)
+                ),
+            )
+        },
+    },
+    Claim {
+        id: "4.1",
+        figure: "fig4",
+        quote: "The final bubble sizes are very similar for the different cases, indicating that for slow diffusion, the presence of viscoelasticity has little effect on the final bubble size distribution at these volume fractions.",
+        test: "final (t = 100) areas and ratio of β = 0, 1/2, 4/5: their spread, relative to the Newtonian value, below 2 % (\"very similar\")",
+        note: "",
+        evaluate: |r| {
+            let mut worst: f64 = 0.0;
+            let mut parts = vec![];
+            for col in ["area_1", "area_2", "area_ratio"] {
+                let f = finals(r, "fig4", col)?;
+                let v: Vec<f64> = f.iter().map(|x| x.1).collect();
+                let spread = (v.iter().cloned().fold(f64::MIN, f64::max) - v.iter().cloned().fold(f64::MAX, f64::min)) / v[0];
+                worst = worst.max(spread);
+                parts.push(format!("{col}: {} (spread {} %)", list(&f), sig(100.0 * spread)));
+            }
+            eval(Verdict::of(worst < 0.02), parts.join("; "))
+        },
+    },
+    Claim {
+        id: "4.2",
+        figure: "fig4",
+        quote: "In the initial expansion phase, the bubbles respond to their initial gas pressure, resisted by the solvent viscosity. The initial growth is faster for viscoelastic fluids as the solvent viscosity is lower",
+        test: "total gas area at t = 0.05: β = 4/5 > β = 1/2 > β = 0",
+        note: "",
+        evaluate: |r| {
+            let cs = curves(r, "fig4", "gas_area")?;
+            let v: Vec<(String, f64)> = cs.iter().map(|(l, c)| (l.clone(), c.at(0.05))).collect();
+            let x: Vec<f64> = v.iter().rev().map(|p| p.1).collect();
+            eval(Verdict::of(decreasing(&x)), format!("gas area per cell at t = 0.05: {}", list(&v)))
+        },
+    },
+    Claim {
+        id: "4.3",
+        figure: "fig4",
+        quote: "In the second phase, polymer stresses become important, and the bubble growth rate in a viscoelastic fluid is restricted relative to growth in a Newtonian fluid.",
+        test: "for β = 1/2 and 4/5, there is a time after which the viscoelastic gas area falls behind (or further behind) the Newtonian one: the gas-area difference to β = 0 has a maximum before t = 10 and then decreases",
+        note: "",
+        evaluate: |r| {
+            let cs = curves(r, "fig4", "gas_area")?;
+            let newt = &cs[0].1;
+            let mut ok = 0;
+            let mut parts = vec![];
+            for (l, c) in &cs[1..] {
+                let d = c.zip_with(newt, |a, b| a - b);
+                let (tm, dm) = d.window(0.0, 10.0).max();
+                let later = d.at(10.0);
+                if tm < 10.0 && later < dm {
+                    ok += 1;
+                }
+                parts.push(format!(
+                    "{l}: lead over β = 0 peaks at {} (t = {}), {} at t = 10, {} at t = 100",
+                    sig(dm),
+                    sig(tm),
+                    sig(later),
+                    sig(d.last())
+                ));
+            }
+            eval(Verdict::of_count(ok, cs.len() - 1), parts.join("; "))
+        },
+    },
+    Claim {
+        id: "4.4",
+        figure: "fig4",
+        quote: "The final expansion phase is governed by the slow diffusion timescale: growth is slow and the polymer stresses relax.",
+        test: "for β = 1/2 and 4/5, the largest eigenvalue difference of A at t = 100 is below 10 % of its peak over the run",
+        note: "",
+        evaluate: |r| {
+            let cs = curves(r, "fig4", "max_eig_diff")?;
+            let mut ok = 0;
+            let mut parts = vec![];
+            for (l, c) in &cs[1..] {
+                let (tp, peak) = c.max();
+                if c.last() < 0.1 * peak {
+                    ok += 1;
+                }
+                parts.push(format!("{l}: peak {} at t = {}, {} at the end", sig(peak), sig(tp), sig(c.last())));
+            }
+            eval(Verdict::of_count(ok, cs.len() - 1), parts.join("; "))
+        },
+    },
+    Claim {
+        id: "5.1",
+        figure: "fig5",
+        quote: "The effective viscosity at these very early times is ... the solvent viscosity alone, μ, so for the same value of De the viscoelastic fluid responds faster. In this very early stage, just as for the Newtonian fluid, the majority bubble expands faster: in this case, as the majority bubble is the larger, the bubble area ratio initially increases.",
+        test: "at t = 0.02: ratio > 4 for every β, and the ratio is ordered β = 4/5 > 1/2 > 0 (faster response)",
+        note: "",
+        evaluate: |r| {
+            let cs = curves(r, "fig5", "area_ratio")?;
+            let v: Vec<(String, f64)> = cs.iter().map(|(l, c)| (l.clone(), c.at(0.02))).collect();
+            let up = v.iter().all(|p| p.1 > 4.0);
+            let x: Vec<f64> = v.iter().rev().map(|p| p.1).collect();
+            let verdict = match (up, decreasing(&x)) {
+                (true, true) => Verdict::Holds,
+                (false, false) => Verdict::Contradicted,
+                _ => Verdict::Partly,
+            };
+            eval(verdict, format!("ratio at t = 0.02: {}", list(&v)))
+        },
+    },
+    Claim {
+        id: "5.2",
+        figure: "fig5",
+        quote: "In the second phase of the expansion, the polymer stresses become important ... This results in the bubble size distribution narrowing as the expansion continues.",
+        test: "for β = 1/2 and 4/5 the ratio has an interior maximum and then falls by more than 1 %",
+        note: "",
+        evaluate: |r| {
+            let cs = curves(r, "fig5", "area_ratio")?;
+            let mut ok = 0;
+            let mut parts = vec![];
+            for (l, c) in &cs[1..] {
+                let (tm, m) = c.max();
+                let after = c.window(tm, f64::INFINITY).min();
+                if tm < c.t[c.t.len() - 1] && after.1 < 0.99 * m {
+                    ok += 1;
+                }
+                parts.push(format!(
+                    "{l}: maximum {} at t = {}, then down to {} at t = {}",
+                    sig(m),
+                    sig(tm),
+                    sig(after.1),
+                    sig(after.0)
+                ));
+            }
+            eval(Verdict::of_count(ok, cs.len() - 1), parts.join("; "))
+        },
+    },
+    Claim {
+        id: "5.3",
+        figure: "fig5",
+        quote: "In the final phase of growth, the supply of gas is running down, the expansion slows, and the polymer stresses relax. ... the large bubbles grow faster due to their larger surface, leading to a slight increase in the bubble area ratio.",
+        test: "for β = 1/2 and 4/5 the ratio at t = 10 exceeds its minimum after the maximum (an increase of any size; \"slight\": reported)",
+        note: "",
+        evaluate: |r| {
+            let cs = curves(r, "fig5", "area_ratio")?;
+            let mut ok = 0;
+            let mut parts = vec![];
+            for (l, c) in &cs[1..] {
+                let (tm, _) = c.max();
+                let (tn, n) = c.window(tm, f64::INFINITY).min();
+                if c.last() > n {
+                    ok += 1;
+                }
+                parts.push(format!(
+                    "{l}: minimum {} at t = {}, {} at t = 10 (+{} %)",
+                    sig(n),
+                    sig(tn),
+                    sig(c.last()),
+                    sig(100.0 * (c.last() / n - 1.0))
+                ));
+            }
+            eval(Verdict::of_count(ok, cs.len() - 1), parts.join("; "))
+        },
+    },
+    Claim {
+        id: "5.4",
+        figure: "fig5",
+        quote: "the final bubble area ratio is smaller for a viscoelastic liquid than a Newtonian in this geometry",
+        test: "final ratio (t = 10): β = 1/2 and β = 4/5 both below β = 0",
+        note: "",
+        evaluate: |r| {
+            let f = finals(r, "fig5", "area_ratio")?;
+            eval(Verdict::of(f[1].1 < f[0].1 && f[2].1 < f[0].1), format!("final ratios {}", list(&f)))
+        },
+    },
+    Claim {
+        id: "7.1",
+        figure: "fig7",
+        quote: "in the second phase of the expansion, when the polymer stresses build up, the gas pressures in the bubbles in viscoelastic fluids become larger than those in the Newtonian fluid (lower curves: Newtonian; middle: β = 1/2; upper: β = 4/5)",
+        test: "P_g of both bubbles at t = 0.5, 1 and 2: β = 4/5 > β = 1/2 > β = 0",
+        note: "Which phase a given time belongs to differs between the fluids; the test takes fixed times in the range the paper's Fig. 7 shows. Where an ordering fails it is early, while the Newtonian bubbles are still growing fast (see the numbers).",
+        evaluate: |r| {
+            let mut ok = 0;
+            let mut n = 0;
+            let mut parts = vec![];
+            for col in ["pg_1", "pg_2"] {
+                let cs = curves(r, "fig7", col)?;
+                for t in [0.5, 1.0, 2.0] {
+                    let v: Vec<f64> = cs.iter().map(|(_, c)| c.at(t)).collect();
+                    let rev: Vec<f64> = v.iter().rev().copied().collect();
+                    n += 1;
+                    if decreasing(&rev) {
+                        ok += 1;
+                    }
+                    parts.push(format!(
+                        "{col} at t = {t}: {}",
+                        v.iter().map(|x| sig(*x)).collect::<Vec<_>>().join(" < ")
+                    ));
+                }
+            }
+            eval(Verdict::of_count(ok, n), parts.join("; "))
+        },
+    },
+    Claim {
+        id: "7.2",
+        figure: "fig7",
+        quote: "As the gas supply runs down, towards the end of the expansion, Henry's law guarantees that the gas pressure in the two bubbles will be the same.",
+        test: "|P_g1 − P_g2| at t = 10 below 1 % of the peak P_g difference over the run, for every β",
+        note: "",
+        evaluate: |r| {
+            let p1 = curves(r, "fig7", "pg_1")?;
+            let p2 = curves(r, "fig7", "pg_2")?;
+            let mut ok = 0;
+            let mut parts = vec![];
+            for ((l, a), (_, b)) in p1.iter().zip(&p2) {
+                let d = a.zip_with(b, |x, y| (x - y).abs());
+                let (tp, peak) = d.max();
+                if d.last() < 0.01 * peak {
+                    ok += 1;
+                }
+                parts.push(format!(
+                    "{l}: |ΔP_g| = {} at t = 10 (peak {} at t = {})",
+                    sig(d.last()),
+                    sig(peak),
+                    sig(tp)
+                ));
+            }
+            eval(Verdict::of_count(ok, p1.len()), parts.join("; "))
+        },
+    },
+    Claim {
+        id: "8.1",
+        figure: "fig8",
+        quote: "Here, as for the Newtonian case of figure 3, initially the bubble distribution narrows as the smaller bubbles, being more frequent, are resisted by less fluid.",
+        test: "for every β the ratio at t = 0.1 is below 4; reported: the maximum over 0 < t ≤ 0.1",
+        note: "As in Fig. 3 (claim 3.1): see there for the very first instants.",
+        evaluate: |r| {
+            let cs = curves(r, "fig8", "area_ratio")?;
+            let mut falls = 0;
+            let mut rises = 0;
+            let mut parts = vec![];
+            for (l, c) in &cs {
+                let (at, max, _) = early_direction(c, 0.1);
+                falls += usize::from(at < 4.0);
+                rises += usize::from(max.1 > 4.0);
+                parts.push(format!("{l}: ratio(0.1) = {}, max {} at t = {}", sig(at), sig(max.1), sig(max.0)));
+            }
+            let v = if falls == cs.len() && rises == 0 {
+                Verdict::Holds
+            } else if falls > 0 {
+                Verdict::Partly
+            } else {
+                Verdict::Contradicted
+            };
+            eval(v, parts.join("; "))
+        },
+    },
+    Claim {
+        id: "8.2",
+        figure: "fig8",
+        quote: "In this early stage, the effective viscosity is μ rather than the zero-shear-rate viscosity μ + Gτ, so the growth (and the reduction in bubble area ratio) is faster for the viscoelastic fluids",
+        test: "at t = 0.1: ratio β = 4/5 < β = 1/2 < β = 0, and gas area β = 4/5 > 1/2 > 0",
+        note: "",
+        evaluate: |r| {
+            let ratio: Vec<(String, f64)> = curves(r, "fig8", "area_ratio")?
+                .into_iter()
+                .map(|(l, c)| (l, c.at(0.1)))
+                .collect();
+            let gas: Vec<(String, f64)> = curves(r, "fig8", "gas_area")?
+                .into_iter()
+                .map(|(l, c)| (l, c.at(0.1)))
+                .collect();
+            let rv: Vec<f64> = ratio.iter().map(|p| p.1).collect();
+            let gv: Vec<f64> = gas.iter().rev().map(|p| p.1).collect();
+            let ok = usize::from(decreasing(&rv)) + usize::from(decreasing(&gv));
+            eval(
+                Verdict::of_count(ok, 2),
+                format!("at t = 0.1, ratio {}; gas area {}", list(&ratio), list(&gas)),
+            )
+        },
+    },
+    Claim {
+        id: "8.3",
+        figure: "fig8",
+        quote: "each small bubble is now trapped between three large bubbles ..., and the effect of these large stresses is to limit the growth of the small bubble, widening the area distribution",
+        test: "for β = 1/2 and 4/5 the ratio has an interior minimum and is higher at t = 10",
+        note: "",
+        evaluate: |r| {
+            let cs = curves(r, "fig8", "area_ratio")?;
+            let mut ok = 0;
+            let mut parts = vec![];
+            for (l, c) in &cs[1..] {
+                let (tn, n) = c.min();
+                if tn < 10.0 && c.last() > n {
+                    ok += 1;
+                }
+                parts.push(format!("{l}: minimum {} at t = {}, {} at t = 10", sig(n), sig(tn), sig(c.last())));
+            }
+            eval(Verdict::of_count(ok, cs.len() - 1), parts.join("; "))
+        },
+    },
+    Claim {
+        id: "8.4",
+        figure: "fig8",
+        quote: "In figure 8, we see that the initial Newtonian expansion dominates for these parameter values, resulting in an area distribution which is narrower for viscoelastic fluids than for a Newtonian fluid.",
+        test: "final ratio (t = 10): β = 1/2 and β = 4/5 both below β = 0",
+        note: "",
+        evaluate: |r| {
+            let f = finals(r, "fig8", "area_ratio")?;
+            eval(Verdict::of(f[1].1 < f[0].1 && f[2].1 < f[0].1), format!("final ratios {}", list(&f)))
+        },
+    },
+    Claim {
+        id: "10.1",
+        figure: "fig10",
+        quote: "Now the early-time behaviour of the three systems is the same",
+        test: "largest relative difference between the three ratio curves over t ≤ 0.02 below 10⁻³",
+        note: "With the same solvent viscosity, De/(1 − β) = 9 for all three, so the t = 0 flow is identical (SPEC §6: it scales as 1/(1 − β)).",
+        evaluate: |r| {
+            let cs = curves(r, "fig10", "area_ratio")?;
+            let base = &cs[0].1;
+            let mut worst: f64 = 0.0;
+            for (_, c) in &cs[1..] {
+                let d = base.window(0.0, 0.02).zip_with(c, |a, b| ((a - b) / a).abs());
+                worst = worst.max(d.max().1);
+            }
+            let at: Vec<(String, f64)> = cs.iter().map(|(l, c)| (l.clone(), c.at(0.02))).collect();
+            eval(
+                Verdict::of(worst < 1e-3),
+                format!("max relative difference {}; ratio at t = 0.02: {}", sig(worst), list(&at)),
+            )
+        },
+    },
+    Claim {
+        id: "10.2",
+        figure: "fig10",
+        quote: "if the solvent viscosity μ is the same for the three fluids, the rôle of the second phase of the expansion, in which the growth of the small bubble is restricted and the size distribution widens, becomes more apparent ... the effect of viscoelasticity is to widen the bubble size distribution",
+        test: "final ratio (t = 30): (β, De) = (4/5, 1.8) > (1/2, 4.5) > (0, 9)",
+        note: "",
+        evaluate: |r| {
+            let f = finals(r, "fig10", "area_ratio")?;
+            let v: Vec<f64> = f.iter().rev().map(|x| x.1).collect();
+            eval(Verdict::of(decreasing(&v)), format!("final ratios {}", list(&f)))
+        },
+    },
+    Claim {
+        id: "10.3",
+        figure: "fig10",
+        quote: "In both of these configurations, the expansion in the viscous phase is much faster than for low diffusivity, resulting in higher polymer stresses.",
+        test: "peak of the largest eigenvalue difference of A, β = 1/2, De = 9: N = 10 (Figs 5 and 8) above N = 0.1 (Fig. 4)",
+        note: "",
+        evaluate: |r| {
+            let slow = r.curve("fig4", "beta=0.5", "max_eig_diff")?.max().1;
+            let fast_2l1s = r.curve("fig5", "beta=0.5", "max_eig_diff")?.max().1;
+            let fast_1l2s = r.curve("fig8", "beta=0.5", "max_eig_diff")?.max().1;
+            eval(
+                Verdict::of_count(usize::from(fast_2l1s > slow) + usize::from(fast_1l2s > slow), 2),
+                format!(
+                    "peak λ_max − λ_min: N = 0.1 (2L:1S) {}; N = 10: 2L:1S {}, 1L:2S {}",
+                    sig(slow),
+                    sig(fast_2l1s),
+                    sig(fast_1l2s)
+                ),
+            )
+        },
+    },
+    Claim {
+        id: "13.1",
+        figure: "fig13",
+        quote: "Newtonian liquid, β = 0, De = 9 (here the final volume ratio equals the initial volume ratio)",
+        test: "β = 0: |(v2/v1)/(v2⁰/v1⁰) − 1| < 10⁻⁶ for every initial ratio",
+        note: "",
+        evaluate: |r| {
+            let case = r.case("fig13")?;
+            let mut worst: f64 = 0.0;
+            let mut n = 0;
+            for m in case.members.iter().filter(|m| m.label.starts_with("beta=0_")) {
+                worst = worst.max((r.final_value("fig13", &m.label, "rel_ratio_2")? - 1.0).abs());
+                n += 1;
+            }
+            eval(
+                Verdict::of(n > 0 && worst < 1e-6),
+                format!("{n} initial ratios, max |q − 1| = {}", sig(worst)),
+            )
+        },
+    },
+    Claim {
+        id: "13.2",
+        figure: "fig13",
+        quote: "We see that viscoelasticity widens the distribution of bubble sizes compared to a Newtonian liquid, with the widening effect more dramatic for more extreme initial bubble volume ratios.",
+        test: "the model as specified (eqs 26, 33–35, unbounded fluid): for β = 5/6 and 10/11, q = (v2/v1)/(v2⁰/v1⁰) at t = 400 below 1 for every v2⁰/v1⁰ < 1, and smaller for smaller v2⁰/v1⁰",
+        note: "For Γ = ∞ the model of §4 is invariant under scaling of the bubble volumes (the stress integral over the unbounded fluid does not depend on the bubble size), so q = 1 for every fluid: the widening cannot follow from the equations as printed. docs/fig13.md shows it and the study in claim 13.3.",
+        evaluate: |r| fig13_widening(r, "fig13"),
+    },
+    Claim {
+        id: "13.3",
+        figure: "fig13",
+        quote: "(the same statement, for the study) viscoelasticity widens the distribution ..., more dramatic for more extreme initial bubble volume ratios",
+        test: "the study with the polymer stress integral truncated at fluid volume X = 10 around each bubble (fig13_truncated.toml): q < 1 for β = 5/6 and 10/11 and every v2⁰/v1⁰ < 1, smaller for smaller v2⁰/v1⁰",
+        note: "A finite Lagrangian grid of fixed extent computes this; it is the one reading of the paper's numerics under which its Fig. 13 follows (docs/fig13.md).",
+        evaluate: |r| fig13_widening(r, "fig13_truncated"),
+    },
+    Claim {
+        id: "14.1",
+        figure: "fig14",
+        quote: "In the former partitioning [fluid split in proportion to the initial bubble areas], the problem is self-similar and so the bubble area ratio does not change with time.",
+        test: "circles split by area, both configurations: largest relative change of a1/a2 over 0 ≤ t ≤ 4 below 10⁻⁹",
+        note: "",
+        evaluate: |r| {
+            let case = r.case("fig14_circles")?;
+            let mut worst: f64 = 0.0;
+            for m in case.members.iter().filter(|m| m.label.ends_with("partition=area")) {
+                let a = r.curve("fig14_circles", &m.label, "size_1")?;
+                let b = r.curve("fig14_circles", &m.label, "size_2")?;
+                let q = a.zip_with(&b, |x, y| x / y);
+                let q0 = q.first();
+                worst = worst.max(q.v.iter().map(|v| (v / q0 - 1.0).abs()).fold(0.0, f64::max));
+            }
+            eval(Verdict::of(worst < 1e-9), format!("max relative change of the ratio {}", sig(worst)))
+        },
+    },
+    Claim {
+        id: "14.2",
+        figure: "fig14",
+        quote: "partitioning by bubble area gives the nearer prediction",
+        test: "final areas (t = 4) of both bubbles in both configurations (2L:1S at d = √13.5): |hex − circles by area| < |hex − circles by circumference|",
+        note: "Bubble by bubble: where the split by circumference comes nearer it is for the small bubble of the 2L:1S configuration, whose final area the split by area overestimates by more than the split by circumference underestimates it (numbers above).",
+        evaluate: |r| fig14_compare(r, "fig14_circles", 13.5f64.sqrt(), false),
+    },
+    Claim {
+        id: "14.3",
+        figure: "fig14",
+        quote: "the true result for the final bubble areas lies between our two approximations",
+        test: "final areas (t = 4) of both bubbles in both configurations (2L:1S at d = √13.5): the hex value lies between the two circles values",
+        note: "",
+        evaluate: |r| fig14_compare(r, "fig14_circles", 13.5f64.sqrt(), true),
+    },
+    Claim {
+        id: "14.4",
+        figure: "fig14",
+        quote: "(14.2 and 14.3 at the caption's spacing √15 for the 2L:1S configuration)",
+        test: "as 14.2 and 14.3 with 2L:1S at d = √15 (the gas fraction is then π/(10√3), not π/(9√3))",
+        note: "The caption's √15 does not keep the gas fraction (SPEC §2); both spacings are run, √13.5 is the one drawn first.",
+        evaluate: |r| {
+            let a = fig14_compare(r, "fig14_circles_sqrt15", 15f64.sqrt(), false)?;
+            let b = fig14_compare(r, "fig14_circles_sqrt15", 15f64.sqrt(), true)?;
+            let v = match (a.verdict, b.verdict) {
+                (Verdict::Holds, Verdict::Holds) => Verdict::Holds,
+                (Verdict::Contradicted, Verdict::Contradicted) => Verdict::Contradicted,
+                _ => Verdict::Partly,
+            };
+            eval(v, format!("nearer: {}; between: {}", a.computed, b.computed))
+        },
+    },
+];
+
+/// Claims 13.2 and 13.3: q < 1 for the viscoelastic fluids, decreasing towards small ratios.
+fn fig13_widening(r: &Results<'_>, stem: &str) -> Lookup<Evaluation> {
+    let case = r.case(stem)?;
+    let mut parts = vec![];
+    let mut ok = 0;
+    let mut fluids = 0;
+    for prefix in ["beta=0.8333", "beta=0.9091"] {
+        let mut pts: Vec<(f64, f64)> = vec![];
+        for m in case.members.iter().filter(|m| m.label.starts_with(prefix)) {
+            let x = m
+                .params
+                .iter()
+                .find(|(p, _)| p == "bubbles.volumes[1]")
+                .and_then(|(_, v)| v.as_float())
+                .unwrap_or(f64::NAN);
+            pts.push((x, r.final_value(stem, &m.label, "rel_ratio_2")?));
+        }
+        if pts.is_empty() {
+            return Err(format!("`{stem}` has no member `{prefix}...`"));
+        }
+        pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+        fluids += 1;
+        // Equal bubbles (v2⁰/v1⁰ = 1) keep q = 1 by symmetry: the test is on the others.
+        let below = pts.iter().filter(|p| p.0 < 1.0 - 1e-9).all(|p| p.1 < 1.0 - 1e-6);
+        let monotone = pts.windows(2).all(|w| w[0].1 < w[1].1 + 1e-12);
+        if below && monotone {
+            ok += 1;
+        }
+        let (first, last) = (pts[0], pts[pts.len() - 1]);
+        parts.push(format!(
+            "{prefix}: q = {} at v2⁰/v1⁰ = {}, q = {} at {}",
+            sig(first.1),
+            sig(first.0),
+            sig(last.1),
+            sig(last.0)
+        ));
+    }
+    eval(Verdict::of_count(ok, fluids), parts.join("; "))
+}
+
+/// Claims 14.2 (`between = false`) and 14.3 (`between = true`).
+fn fig14_compare(r: &Results<'_>, circles: &str, spacing: f64, between: bool) -> Lookup<Evaluation> {
+    let hex = r.case("fig14_hex")?;
+    let circ = r.case(circles)?;
+    let spacing_of = |params: &[(String, toml::Value)]| {
+        params
+            .iter()
+            .find(|(p, _)| p == "bubbles.spacing")
+            .and_then(|(_, v)| v.as_float())
+            .unwrap_or(f64::NAN)
+    };
+    let lattice_of = |params: &[(String, toml::Value)]| {
+        params
+            .iter()
+            .find(|(p, _)| p == "bubbles.lattice")
+            .and_then(|(_, v)| v.as_str().map(str::to_string))
+            .unwrap_or_default()
+    };
+    let mut ok = 0;
+    let mut n = 0;
+    let mut parts = vec![];
+    for lattice in ["1L2S", "2L1S"] {
+        let d = if lattice == "1L2S" { 3.0 } else { spacing };
+        let hm = hex
+            .members
+            .iter()
+            .find(|m| lattice_of(&m.params) == lattice && (spacing_of(&m.params) - d).abs() < 1e-9)
+            .ok_or_else(|| format!("fig14_hex has no {lattice} member at d = {d}"))?;
+        let find = |partition: &str| {
+            circ.members
+                .iter()
+                .find(|m| {
+                    m.label.ends_with(&format!("partition={partition}"))
+                        && lattice_of(&m.params) == lattice
+                        && (spacing_of(&m.params) - d).abs() < 1e-9
+                })
+                .ok_or_else(|| format!("{circles} has no {lattice} {partition} member"))
+        };
+        let (ma, mc) = (find("area")?, find("circumference")?);
+        for k in ["1", "2"] {
+            let h = r.final_value("fig14_hex", &hm.label, &format!("area_{k}"))?;
+            let a = r.final_value(circles, &ma.label, &format!("size_{k}"))?;
+            let c = r.final_value(circles, &mc.label, &format!("size_{k}"))?;
+            n += 1;
+            let pass = if between {
+                h >= a.min(c) && h <= a.max(c)
+            } else {
+                (h - a).abs() < (h - c).abs()
+            };
+            ok += usize::from(pass);
+            parts.push(format!(
+                "{lattice} bubble {k}: hex {}, by area {}, by circumference {}",
+                sig(h),
+                sig(a),
+                sig(c)
+            ));
+        }
+    }
+    eval(Verdict::of_count(ok, n), parts.join("; "))
+}
+
+/// Each claim of the figures in `figures` (ids), with its evaluation or why it could not be made.
+pub fn evaluate<'a>(results: &Results<'_>, figures: &[&str]) -> Vec<(&'a Claim, Lookup<Evaluation>)> {
+    CLAIMS
+        .iter()
+        .filter(|c| figures.contains(&c.figure))
+        .map(|c| (c, (c.evaluate)(results)))
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ids_are_unique_and_figures_exist() {
+        let mut ids: Vec<&str> = CLAIMS.iter().map(|c| c.id).collect();
+        ids.sort();
+        ids.dedup();
+        assert_eq!(ids.len(), CLAIMS.len());
+        for c in CLAIMS {
+            assert!(super::super::plan::figure(c.figure).is_some(), "{}", c.id);
+            assert!(c.id.starts_with(&c.figure[3..]), "{} is not numbered by its figure", c.id);
+        }
+    }
+
+    #[test]
+    fn four_significant_digits() {
+        assert_eq!(sig(3.99201), "3.992");
+        assert_eq!(sig(12.3771), "12.38");
+        assert_eq!(sig(0.0123456), "0.01235");
+        assert_eq!(sig(1.5e-12), "1.500e-12");
+        assert_eq!(sig(-2.0), "-2.000");
+    }
+
+    #[test]
+    fn verdicts_count() {
+        assert_eq!(Verdict::of_count(3, 3), Verdict::Holds);
+        assert_eq!(Verdict::of_count(1, 3), Verdict::Partly);
+        assert_eq!(Verdict::of_count(0, 3), Verdict::Contradicted);
+    }
+}
