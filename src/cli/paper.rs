@@ -65,7 +65,13 @@ impl Hooks for Progress {
         if !self.visible || !run.is_hex() {
             return None;
         }
-        let n = run.member.case.numerics.sampling.times(run.member.case.numerics.t_end).len() as u64;
+        let n = run
+            .member
+            .case
+            .numerics
+            .sampling
+            .times(run.member.case.numerics.t_end)
+            .len() as u64;
         let pb = self.multi.add(ProgressBar::new(n));
         pb.set_style(
             ProgressStyle::with_template("  {prefix:28} [{elapsed_precise}] {bar:30} {pos}/{len} samples, {msg}")
@@ -85,9 +91,12 @@ impl Hooks for Progress {
         }
         self.total.inc(1);
         if result.status() != "completed" {
-            let _ = self
-                .multi
-                .println(format!("warning: run {} {}: {}", run.name, result.status(), result.message()));
+            let _ = self.multi.println(format!(
+                "warning: run {} {}: {}",
+                run.name,
+                result.status(),
+                result.message()
+            ));
         }
     }
 }
@@ -99,7 +108,11 @@ pub fn paper(args: &PaperArgs, command_line: &[String]) -> Result<ExitCode, Fail
         let f = plan::figure(name).ok_or_else(|| Failure {
             message: format!(
                 "--figures: `{name}` is not a figure this project draws; allowed: {}",
-                plan::FIGURES.iter().map(|f| f.number.to_string()).collect::<Vec<_>>().join(", ")
+                plan::FIGURES
+                    .iter()
+                    .map(|f| f.number.to_string())
+                    .collect::<Vec<_>>()
+                    .join(", ")
             ),
             code: INVALID,
         })?;
@@ -152,7 +165,11 @@ pub fn paper(args: &PaperArgs, command_line: &[String]) -> Result<ExitCode, Fail
             Ok(d) => out!(
                 "Fig. {:>2}: {} ({} curve files)",
                 f.figure.number,
-                d.images.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", "),
+                d.images
+                    .iter()
+                    .map(|p| p.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(", "),
                 d.data.len()
             ),
             Err(e) => err!("warning: Fig. {} not drawn: {e}", f.figure.number),
@@ -172,7 +189,10 @@ pub fn paper(args: &PaperArgs, command_line: &[String]) -> Result<ExitCode, Fail
         crate::paper::write_report(&rep, &args.out, path).map_err(Failure::new)?;
         out!("report: {}", path.display());
     }
-    out!("output: {} (report.md, runs.csv, one directory per figure, runs/)", args.out.display());
+    out!(
+        "output: {} (report.md, runs.csv, one directory per figure, runs/)",
+        args.out.display()
+    );
     let undrawn = rep.drawn.iter().filter(|d| d.is_err()).count();
     if failed.is_empty() && undrawn == 0 {
         Ok(ExitCode::SUCCESS)

@@ -251,7 +251,10 @@ pub fn snapshot(mesh: &Mesh, state: &HexState, flow: Option<&crate::fem::stokes:
         _ => None,
     });
     g.field_data.push(("mirror_lines".into(), mirrors.flatten().collect()));
-    g.field_data.push(("bubble_centres".into(), state.centres.iter().flatten().copied().collect()));
+    g.field_data.push((
+        "bubble_centres".into(),
+        state.centres.iter().flatten().copied().collect(),
+    ));
     g.field_data.push(("lattice_scale".into(), vec![state.scale]));
     for (k, name) in ["A_xx", "A_xy", "A_yy"].iter().enumerate() {
         g.cell_data.push(((*name).into(), std::mem::take(&mut comps[k])));

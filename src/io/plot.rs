@@ -406,8 +406,13 @@ where
                         let end = (x + 24, y);
                         match dash {
                             Dash::Solid => PathElement::new(vec![(x, y), end], style).into_dyn(),
-                            Dash::Dashed => plotters::element::DashedPathElement::new(vec![(x, y), end], 7, 4, style).into_dyn(),
-                            Dash::Dotted => plotters::element::DashedPathElement::new(vec![(x, y), end], width.max(2), 4, style).into_dyn(),
+                            Dash::Dashed => {
+                                plotters::element::DashedPathElement::new(vec![(x, y), end], 7, 4, style).into_dyn()
+                            }
+                            Dash::Dotted => {
+                                plotters::element::DashedPathElement::new(vec![(x, y), end], width.max(2), 4, style)
+                                    .into_dyn()
+                            }
                         }
                     });
                 }
@@ -814,26 +819,47 @@ mod tests {
             vec![Series {
                 label: "nan".into(),
                 points: vec![(f64::NAN, 1.0), (1.0, f64::INFINITY)],
+                ..Default::default()
             }],
             vec![Series {
                 label: "one".into(),
                 points: vec![(1.0, 1.0)],
+                ..Default::default()
             }],
             vec![Series {
                 label: "flat".into(),
                 points: vec![(0.0, 0.0), (1.0, 0.0)],
+                ..Default::default()
             }],
             vec![Series {
                 label: "huge".into(),
                 points: vec![(-1e308, -1e308), (1e308, 1e308)],
+                ..Default::default()
             }],
             vec![Series {
                 label: "big".into(),
                 points: vec![(-1e300, -1e300), (1e300, 1e300), (5e-324, 5e-324)],
+                ..Default::default()
             }],
+            vec![
+                Series {
+                    label: "dashed".into(),
+                    points: vec![(0.0, 0.0), (1.0, 1.0)],
+                    dash: Dash::Dashed,
+                    ..Default::default()
+                },
+                Series {
+                    label: "dotted".into(),
+                    points: vec![(0.0, 1.0), (1.0, 0.0)],
+                    dash: Dash::Dotted,
+                    colour: Some(3),
+                    width: 3,
+                },
+            ],
             vec![Series {
                 label: "tiny".into(),
                 points: vec![(1e-300, 1e-300), (2e-300, 3e-300)],
+                ..Default::default()
             }],
         ];
         for (i, series) in cases.into_iter().enumerate() {

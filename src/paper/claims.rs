@@ -129,7 +129,10 @@ fn finals(r: &Results<'_>, stem: &str, col: &str) -> Lookup<Vec<(String, f64)>> 
 fn early_rates(r: &Results<'_>, stem: &str, label: &str) -> Lookup<(f64, f64, f64)> {
     let a1 = r.curve(stem, label, "area_1")?;
     let a2 = r.curve(stem, label, "area_2")?;
-    let t1 = *a1.t.get(1).ok_or_else(|| format!("`{stem}/{label}` has fewer than two samples"))?;
+    let t1 = *a1
+        .t
+        .get(1)
+        .ok_or_else(|| format!("`{stem}/{label}` has fewer than two samples"))?;
     let rate = |c: &Curve| (c.v[1] / c.v[0]).ln() / t1;
     Ok((t1, rate(&a1), rate(&a2)))
 }
@@ -160,7 +163,11 @@ pub const CLAIMS: &[Claim] = &[
                 if at > 4.0 && min.1 >= 4.0 - 1e-12 {
                     ok += 1;
                 }
-                parts.push(format!("{l}: ratio(0.1) = {}, min over t ≤ 0.1 = {}", sig(at), sig(min.1)));
+                parts.push(format!(
+                    "{l}: ratio(0.1) = {}, min over t ≤ 0.1 = {}",
+                    sig(at),
+                    sig(min.1)
+                ));
             }
             eval(Verdict::of_count(ok, cs.len()), parts.join("; "))
         },
@@ -187,12 +194,11 @@ pub const CLAIMS: &[Claim] = &[
             let a = r.curve("fig2", "N=10", "area_ratio")?;
             let b = r.curve("fig2_peclet", "", "area_ratio")?;
             // De t: a at t, b at 2t.
-            let diff = a
-                .t
-                .iter()
-                .zip(&a.v)
-                .map(|(&t, &v)| (v - b.at(2.0 * t)).abs())
-                .fold(0.0, f64::max);
+            let diff =
+                a.t.iter()
+                    .zip(&a.v)
+                    .map(|(&t, &v)| (v - b.at(2.0 * t)).abs())
+                    .fold(0.0, f64::max);
             eval(
                 Verdict::of(diff < 1e-2),
                 format!(
@@ -287,7 +293,8 @@ pub const CLAIMS: &[Claim] = &[
             for col in ["area_1", "area_2", "area_ratio"] {
                 let f = finals(r, "fig4", col)?;
                 let v: Vec<f64> = f.iter().map(|x| x.1).collect();
-                let spread = (v.iter().cloned().fold(f64::MIN, f64::max) - v.iter().cloned().fold(f64::MAX, f64::min)) / v[0];
+                let spread =
+                    (v.iter().cloned().fold(f64::MIN, f64::max) - v.iter().cloned().fold(f64::MAX, f64::min)) / v[0];
                 worst = worst.max(spread);
                 parts.push(format!("{col}: {} (spread {} %)", list(&f), sig(100.0 * spread)));
             }
@@ -304,7 +311,10 @@ pub const CLAIMS: &[Claim] = &[
             let cs = curves(r, "fig4", "gas_area")?;
             let v: Vec<(String, f64)> = cs.iter().map(|(l, c)| (l.clone(), c.at(0.05))).collect();
             let x: Vec<f64> = v.iter().rev().map(|p| p.1).collect();
-            eval(Verdict::of(decreasing(&x)), format!("gas area per cell at t = 0.05: {}", list(&v)))
+            eval(
+                Verdict::of(decreasing(&x)),
+                format!("gas area per cell at t = 0.05: {}", list(&v)),
+            )
         },
     },
     Claim {
@@ -351,7 +361,12 @@ pub const CLAIMS: &[Claim] = &[
                 if c.last() < 0.1 * peak {
                     ok += 1;
                 }
-                parts.push(format!("{l}: peak {} at t = {}, {} at the end", sig(peak), sig(tp), sig(c.last())));
+                parts.push(format!(
+                    "{l}: peak {} at t = {}, {} at the end",
+                    sig(peak),
+                    sig(tp),
+                    sig(c.last())
+                ));
             }
             eval(Verdict::of_count(ok, cs.len() - 1), parts.join("; "))
         },
@@ -437,7 +452,10 @@ pub const CLAIMS: &[Claim] = &[
         note: "",
         evaluate: |r| {
             let f = finals(r, "fig5", "area_ratio")?;
-            eval(Verdict::of(f[1].1 < f[0].1 && f[2].1 < f[0].1), format!("final ratios {}", list(&f)))
+            eval(
+                Verdict::of(f[1].1 < f[0].1 && f[2].1 < f[0].1),
+                format!("final ratios {}", list(&f)),
+            )
         },
     },
     Claim {
@@ -510,7 +528,12 @@ pub const CLAIMS: &[Claim] = &[
                 let (at, max, _) = early_direction(c, 0.1);
                 falls += usize::from(at < 4.0);
                 rises += usize::from(max.1 > 4.0);
-                parts.push(format!("{l}: ratio(0.1) = {}, max {} at t = {}", sig(at), sig(max.1), sig(max.0)));
+                parts.push(format!(
+                    "{l}: ratio(0.1) = {}, max {} at t = {}",
+                    sig(at),
+                    sig(max.1),
+                    sig(max.0)
+                ));
             }
             let v = if falls == cs.len() && rises == 0 {
                 Verdict::Holds
@@ -561,7 +584,12 @@ pub const CLAIMS: &[Claim] = &[
                 if tn < 10.0 && c.last() > n {
                     ok += 1;
                 }
-                parts.push(format!("{l}: minimum {} at t = {}, {} at t = 10", sig(n), sig(tn), sig(c.last())));
+                parts.push(format!(
+                    "{l}: minimum {} at t = {}, {} at t = 10",
+                    sig(n),
+                    sig(tn),
+                    sig(c.last())
+                ));
             }
             eval(Verdict::of_count(ok, cs.len() - 1), parts.join("; "))
         },
@@ -574,7 +602,10 @@ pub const CLAIMS: &[Claim] = &[
         note: "",
         evaluate: |r| {
             let f = finals(r, "fig8", "area_ratio")?;
-            eval(Verdict::of(f[1].1 < f[0].1 && f[2].1 < f[0].1), format!("final ratios {}", list(&f)))
+            eval(
+                Verdict::of(f[1].1 < f[0].1 && f[2].1 < f[0].1),
+                format!("final ratios {}", list(&f)),
+            )
         },
     },
     Claim {
@@ -594,7 +625,11 @@ pub const CLAIMS: &[Claim] = &[
             let at: Vec<(String, f64)> = cs.iter().map(|(l, c)| (l.clone(), c.at(0.02))).collect();
             eval(
                 Verdict::of(worst < 1e-3),
-                format!("max relative difference {}; ratio at t = 0.02: {}", sig(worst), list(&at)),
+                format!(
+                    "max relative difference {}; ratio at t = 0.02: {}",
+                    sig(worst),
+                    list(&at)
+                ),
             )
         },
     },
@@ -683,7 +718,10 @@ pub const CLAIMS: &[Claim] = &[
                 let q0 = q.first();
                 worst = worst.max(q.v.iter().map(|v| (v / q0 - 1.0).abs()).fold(0.0, f64::max));
             }
-            eval(Verdict::of(worst < 1e-9), format!("max relative change of the ratio {}", sig(worst)))
+            eval(
+                Verdict::of(worst < 1e-9),
+                format!("max relative change of the ratio {}", sig(worst)),
+            )
         },
     },
     Claim {
@@ -834,6 +872,10 @@ pub fn evaluate<'a>(results: &Results<'_>, figures: &[&str]) -> Vec<(&'a Claim, 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::io::case::CaseFile;
+    use crate::model::{ModelError, Observer, RunOutcome, RunStatus};
+    use crate::paper::execute::{Silent, execute};
+    use crate::paper::plan::Plan;
 
     #[test]
     fn ids_are_unique_and_figures_exist() {
@@ -843,7 +885,11 @@ mod tests {
         assert_eq!(ids.len(), CLAIMS.len());
         for c in CLAIMS {
             assert!(super::super::plan::figure(c.figure).is_some(), "{}", c.id);
-            assert!(c.id.starts_with(&c.figure[3..]), "{} is not numbered by its figure", c.id);
+            assert!(
+                c.id.starts_with(&c.figure[3..]),
+                "{} is not numbered by its figure",
+                c.id
+            );
         }
     }
 
@@ -854,6 +900,55 @@ mod tests {
         assert_eq!(sig(0.0123456), "0.01235");
         assert_eq!(sig(1.5e-12), "1.500e-12");
         assert_eq!(sig(-2.0), "-2.000");
+    }
+
+    /// A stand-in for the hex model: the area ratio is 4 (1 + s (N/10) t/(1 + t)), so it
+    /// rises (s > 0) or falls (s < 0) from 4, more for larger N.
+    fn fake_ratio(s: f64) -> impl Fn(&CaseFile, &mut dyn Observer) -> Result<RunOutcome, ModelError> + Sync {
+        move |case: &CaseFile, o: &mut dyn Observer| {
+            let columns = vec!["area_ratio".to_string()];
+            o.start(&columns)?;
+            let n = case.groups.n;
+            let times = case.numerics.sampling.times(case.numerics.t_end);
+            let ratio = |t: f64| 4.0 * (1.0 + s * (n / 10.0) * t / (1.0 + t));
+            for &t in &times {
+                o.sample(t, &[ratio(t)])?;
+            }
+            let t_final = *times.last().unwrap_or(&0.0);
+            Ok(RunOutcome {
+                size_label: "area".into(),
+                columns,
+                t_final,
+                final_values: vec![ratio(t_final)],
+                invariants: vec![],
+                events: vec![],
+                solver: Default::default(),
+                status: RunStatus::Completed,
+            })
+        }
+    }
+
+    /// Claims 2.1 and 2.2 on a made-up fig. 2: they hold when the ratio rises with N,
+    /// and are contradicted when it falls: the verdict comes from the numbers.
+    #[test]
+    fn a_claim_follows_the_numbers_both_ways() {
+        let cases = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/paper");
+        let fig2 = crate::paper::plan::figure("fig2").unwrap();
+        let plan = Plan::load(&cases, &[fig2]).unwrap();
+        for (s, expected) in [(0.1, Verdict::Holds), (-0.1, Verdict::Contradicted)] {
+            let out = crate::io::output::tests::temp_dir("claims-fake");
+            let runner = fake_ratio(s);
+            let executed = execute(&plan, &out, &[], &runner, &Silent).unwrap();
+            let results = Results {
+                plan: &plan,
+                executed: &executed,
+            };
+            for (claim, e) in evaluate(&results, &["fig2"]).iter().filter(|(c, _)| c.id != "2.3") {
+                let e = e.as_ref().unwrap_or_else(|why| panic!("{}: {why}", claim.id));
+                assert_eq!(e.verdict, expected, "{} with s = {s}: {}", claim.id, e.computed);
+            }
+            let _ = std::fs::remove_dir_all(&out);
+        }
     }
 
     #[test]

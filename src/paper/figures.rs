@@ -76,9 +76,15 @@ pub fn draw(results: &Results<'_>, figure: &PlannedFigure, out: &Path) -> Result
         .filter(|p| p.series.iter().any(|s| !s.label.is_empty()))
         .collect();
     for (k, p) in labelled.iter().enumerate() {
-        let prefix = if labelled.len() > 1 { format!("panel{}_", k + 1) } else { String::new() };
+        let prefix = if labelled.len() > 1 {
+            format!("panel{}_", k + 1)
+        } else {
+            String::new()
+        };
         for s in p.series.iter().filter(|s| !s.label.is_empty()) {
-            drawn.data.push(write_curve(&data_dir, &prefix, &p.x_label, &p.y_label, s)?);
+            drawn
+                .data
+                .push(write_curve(&data_dir, &prefix, &p.x_label, &p.y_label, s)?);
         }
     }
     drawn.images = plot::write_plots(&dir, figure.figure.id, &panels)?;
@@ -120,8 +126,12 @@ fn bubble_name(results: &Results<'_>, stem: &str, label: &str, column: &str) -> 
     let Some(k) = column.rsplit('_').next().filter(|k| *k == "1" || *k == "2") else {
         return Ok(column.to_string());
     };
-    let a1 = results.curve(stem, label, &size_column(results, stem, label, "1")?)?.first();
-    let a2 = results.curve(stem, label, &size_column(results, stem, label, "2")?)?.first();
+    let a1 = results
+        .curve(stem, label, &size_column(results, stem, label, "1")?)?
+        .first();
+    let a2 = results
+        .curve(stem, label, &size_column(results, stem, label, "2")?)?
+        .first();
     let large = if a1 > a2 { "1" } else { "2" };
     Ok(format!("{} bubble ({k})", if k == large { "large" } else { "small" }))
 }
@@ -211,7 +221,12 @@ fn final_values(results: &Results<'_>, figure: &PlannedFigure, title: &str) -> R
                 .and_then(|(_, v)| v.as_float())
                 .ok_or_else(|| format!("`{}/{}` does not sweep bubbles.volumes[1]", case.stem, m.label))?;
             let fluid = CaseMember {
-                params: m.params.iter().filter(|(p, _)| p != "bubbles.volumes[1]").cloned().collect(),
+                params: m
+                    .params
+                    .iter()
+                    .filter(|(p, _)| p != "bubbles.volumes[1]")
+                    .cloned()
+                    .collect(),
                 ..m.clone()
             };
             let key = member_legend(results, &fluid);
@@ -253,8 +268,16 @@ fn comparison(results: &Results<'_>, title: &str) -> Result<Vec<Panel>, FigureEr
     let hex = results.case("fig14_hex")?;
     let mut panels = vec![];
     for (circles, spacing_2l1s, name) in [
-        ("fig14_circles", 13.5f64.sqrt(), "2L:1S at d = √13.5 (gas fraction kept)"),
-        ("fig14_circles_sqrt15", 15f64.sqrt(), "2L:1S at d = √15 (the caption's spacing)"),
+        (
+            "fig14_circles",
+            13.5f64.sqrt(),
+            "2L:1S at d = √13.5 (gas fraction kept)",
+        ),
+        (
+            "fig14_circles_sqrt15",
+            15f64.sqrt(),
+            "2L:1S at d = √15 (the caption's spacing)",
+        ),
     ] {
         let mut series = vec![];
         let spacing_of = |m: &CaseMember| {
@@ -281,7 +304,10 @@ fn comparison(results: &Results<'_>, title: &str) -> Result<Vec<Panel>, FigureEr
                 let c = results.curve(&hex.stem, &m.label, &format!("area_{k}"))?;
                 let who = bubble_name(results, &hex.stem, &m.label, &format!("area_{k}"))?;
                 series.push(Series {
-                    label: format!("hex {}, {who}", lattice.replace("2L1S", "2L:1S").replace("1L2S", "1L:2S")),
+                    label: format!(
+                        "hex {}, {who}",
+                        lattice.replace("2L1S", "2L:1S").replace("1L2S", "1L:2S")
+                    ),
                     points: points(&c),
                     dash: Dash::Solid,
                     colour: Some(if lattice == "1L2S" { 0 } else { 1 }),

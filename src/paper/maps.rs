@@ -7,5 +7,8 @@ use std::path::Path;
 
 /// Draw the field maps of `figure` into `dir`.
 pub fn draw(_results: &Results<'_>, figure: &PlannedFigure, _dir: &Path) -> Result<Drawn, FigureError> {
-    Err(FigureError::Missing(format!("{}: field maps are not drawn yet", figure.figure.id)))
+    Err(FigureError::Missing(format!(
+        "{}: field maps are not drawn yet",
+        figure.figure.id
+    )))
 }

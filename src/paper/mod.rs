@@ -101,7 +101,10 @@ pub const REPORT_FILE: &str = "report.md";
 
 /// Write the report of `rep` (outputs in `out`) to `path`, links relative to it.
 pub fn write_report(rep: &Reproduction, out: &Path, path: &Path) -> Result<(), OutputError> {
-    let base = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let base = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     std::fs::create_dir_all(base).map_err(OutputError::at(base))?;
     std::fs::write(path, report::render(rep, out, base)).map_err(OutputError::at(path))
 }
@@ -117,8 +120,17 @@ fn write_runs_table(plan: &Plan, executed: &Executed, path: &Path) -> Result<(),
         source: std::io::Error::other(e),
     };
     let mut w = csv::Writer::from_path(path).map_err(io)?;
-    w.write_record(["run", "used_by", "model", "obtained", "status", "t_final", "wall_time_s", "message"])
-        .map_err(io)?;
+    w.write_record([
+        "run",
+        "used_by",
+        "model",
+        "obtained",
+        "status",
+        "t_final",
+        "wall_time_s",
+        "message",
+    ])
+    .map_err(io)?;
     for (i, run) in plan.runs.iter().enumerate() {
         let r = &executed.runs[i];
         let (t_final, wall) = match &r.record {
@@ -143,7 +155,11 @@ fn write_runs_table(plan: &Plan, executed: &Executed, path: &Path) -> Result<(),
             r.status().to_string(),
             t_final,
             wall,
-            if r.status() == "completed" { String::new() } else { r.message() },
+            if r.status() == "completed" {
+                String::new()
+            } else {
+                r.message()
+            },
         ])
         .map_err(io)?;
     }

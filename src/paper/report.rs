@@ -58,7 +58,10 @@ pub fn render(rep: &Reproduction, out: &Path, link_base: &Path) -> String {
     );
     // Summary.
     let _ = writeln!(s, "## Summary\n");
-    let _ = writeln!(s, "| figure | statements | holds | partly | contradicted | not evaluated |");
+    let _ = writeln!(
+        s,
+        "| figure | statements | holds | partly | contradicted | not evaluated |"
+    );
     let _ = writeln!(s, "|---|---|---|---|---|---|");
     for f in &rep.plan.figures {
         let mine: Vec<&(&Claim, Lookup<Evaluation>)> =
@@ -82,7 +85,15 @@ pub fn render(rep: &Reproduction, out: &Path, link_base: &Path) -> String {
     let _ = writeln!(s);
     let disagreements: Vec<&(&Claim, Lookup<Evaluation>)> = evaluated
         .iter()
-        .filter(|(_, e)| !matches!(e, Ok(Evaluation { verdict: Verdict::Holds, .. })))
+        .filter(|(_, e)| {
+            !matches!(
+                e,
+                Ok(Evaluation {
+                    verdict: Verdict::Holds,
+                    ..
+                })
+            )
+        })
         .collect();
     if !disagreements.is_empty() {
         let _ = writeln!(s, "Where the computation and the paper do not agree:\n");
@@ -171,7 +182,10 @@ fn figure_section(
                     .and_then(|o| o.invariants.iter().find(|i| i.name.contains(name)))
                     .map_or("–".to_string(), |i| claims::sig(i.max_abs))
             };
-            let wall = rec.record.as_ref().map_or("–".to_string(), |r| format!("{:.1}", r.wall_time_s));
+            let wall = rec
+                .record
+                .as_ref()
+                .map_or("–".to_string(), |r| format!("{:.1}", r.wall_time_s));
             let _ = writeln!(
                 s,
                 "| {} | {} | `{}` | {} | {} | {} | {} | {} | {} |",
@@ -222,7 +236,9 @@ fn relative_prefix(base: &Path, out: &Path) -> String {
 }
 
 fn link(prefix: &str, out: &Path, file: &Path) -> String {
-    let rel: PathBuf = file.strip_prefix(out).map_or_else(|_| file.to_path_buf(), Path::to_path_buf);
+    let rel: PathBuf = file
+        .strip_prefix(out)
+        .map_or_else(|_| file.to_path_buf(), Path::to_path_buf);
     format!("{prefix}{}", rel.display())
 }
 
@@ -237,7 +253,10 @@ mod tests {
         std::fs::create_dir_all(&out).unwrap();
         assert_eq!(relative_prefix(&d, &out), "results/paper/");
         assert_eq!(relative_prefix(&out, &out), "");
-        assert_eq!(link("results/paper/", &out, &out.join("fig2/fig2.png")), "results/paper/fig2/fig2.png");
+        assert_eq!(
+            link("results/paper/", &out, &out.join("fig2/fig2.png")),
+            "results/paper/fig2/fig2.png"
+        );
         let _ = std::fs::remove_dir_all(&d);
     }
 }
