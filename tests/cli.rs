@@ -517,3 +517,66 @@ fn verify_holds_every_check() {
     assert!(o.status.success(), "{}", stdout(&o));
     assert!(stdout(&o).contains(" 0 fail."), "{}", stdout(&o));
 }
+
+/// `foamgrowth paper` end to end on Fig. 14 (hex and circles), with the case files of
+/// `cases/paper/` shortened to t = 0.05 at a coarse mesh so it takes seconds: the figure,
+/// its curve data, the claims and the report are written, and a second run reuses every run.
+#[test]
+fn paper_draws_a_figure_writes_the_report_and_reuses_runs() {
+    let dir = temp_dir("paper-fig14");
+    let cases = dir.join("cases");
+    std::fs::create_dir_all(&cases).unwrap();
+    let paper = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/paper");
+    for stem in ["fig14_hex", "fig14_circles", "fig14_circles_sqrt15"] {
+        let text = std::fs::read_to_string(paper.join(format!("{stem}.toml"))).unwrap();
+        let text = text
+            .replace("t_end = 4.0", "t_end = 0.05")
+            .replace("h = 0.08", "h = 0.25")
+            .replace("n = 400", "n = 20")
+            .replace("n = 120", "n = 20");
+        std::fs::write(cases.join(format!("{stem}.toml")), text).unwrap();
+    }
+    let args = [
+        "paper",
+        "--cases",
+        "cases",
+        "--out",
+        "out",
+        "--figures",
+        "14",
+        "--quiet",
+    ];
+    let o = foamgrowth(&dir, &args);
+    assert!(o.status.success(), "{}{}", stdout(&o), stderr(&o));
+    let out = dir.join("out");
+    for f in [
+        "fig14/fig14.png",
+        "fig14/fig14.svg",
+        "report.md",
+        "claims.json",
+        "runs.csv",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let data: Vec<_> = std::fs::read_dir(out.join("fig14/data")).unwrap().collect();
+    assert!(data.len() >= 10, "one CSV per curve: {}", data.len());
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("## Fig. 14") && report.contains("**14.3**"), "{report}");
+    // 3 hex runs and 6 circles runs (the 1L:2S circles members of the two circles files are equal).
+    assert!(stdout(&o).contains("from 9 runs (0 reused, 9 run"), "{}", stdout(&o));
+    let again = foamgrowth(&dir, &args);
+    assert!(again.status.success(), "{}", stderr(&again));
+    assert!(stdout(&again).contains("9 reused, 0 run"), "{}", stdout(&again));
+}
+
+#[test]
+fn paper_refuses_unknown_figures_and_bad_resolutions() {
+    let dir = temp_dir("paper-bad");
+    let o = foamgrowth(&dir, &["paper", "--figures", "6", "--quiet"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("`6` is not a figure"), "{}", stderr(&o));
+    let o = foamgrowth(&dir, &["paper", "--hex-h=-0.1", "--quiet"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--hex-h = -0.1"), "{}", stderr(&o));
+    assert!(!dir.join("out").exists(), "nothing is written for bad input");
+}

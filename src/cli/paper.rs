@@ -6,7 +6,7 @@ use crate::io::sweep::MemberRun;
 use crate::model::Observer;
 use crate::paper::execute::Hooks;
 use crate::paper::plan::PlannedRun;
-use crate::paper::plan::{self, Figure};
+use crate::paper::plan::{self, Figure, HexResolution};
 use clap::Args;
 use indicatif::{MultiProgress, ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::collections::HashMap;
@@ -26,6 +26,16 @@ pub struct PaperArgs {
     /// Only these figures (numbers or ids, comma separated) [default: all].
     #[arg(long, value_delimiter = ',')]
     pub figures: Vec<String>,
+    /// Resolution study: the element size of every hex run (instead of the case files' `numerics.h`).
+    #[arg(long, value_name = "H")]
+    pub hex_h: Option<f64>,
+    /// Resolution study: the step tolerance of every hex run (instead of the case files' `numerics.rtol`).
+    #[arg(long, value_name = "RTOL")]
+    pub hex_rtol: Option<f64>,
+    /// Compare each statement's numbers and verdict with another reproduction (its DIR/claims.json),
+    /// e.g. one made with --hex-h 0.16 --hex-rtol 3e-3.
+    #[arg(long, value_name = "DIR")]
+    pub compare: Option<PathBuf>,
     /// Also write the report here, with links relative to it (e.g. docs/reproduction.md).
     #[arg(long, value_name = "FILE")]
     pub report: Option<PathBuf>,
@@ -137,18 +147,25 @@ pub fn paper(args: &PaperArgs, command_line: &[String]) -> Result<ExitCode, Fail
         bars: Mutex::new(HashMap::new()),
         visible,
     };
-    let result = crate::paper::reproduce(
-        &args.cases,
-        &figures,
-        &args.out,
-        command_line,
-        &output::model_runner,
-        &hooks,
-    );
+    let options = crate::paper::Options {
+        cases_dir: args.cases.clone(),
+        figures,
+        out: args.out.clone(),
+        resolution: HexResolution {
+            h: args.hex_h,
+            rtol: args.hex_rtol,
+        },
+        compare: args.compare.clone(),
+    };
+    let result = crate::paper::reproduce(&options, command_line, &output::model_runner, &hooks);
     hooks.total.finish_and_clear();
     let rep = result.map_err(|e| match e {
         crate::paper::ReproduceError::Plan(p) => Failure {
             message: p.to_string(),
+            code: INVALID,
+        },
+        crate::paper::ReproduceError::Compare(c) => Failure {
+            message: format!("--compare: {c}"),
             code: INVALID,
         },
         other => Failure::new(other),

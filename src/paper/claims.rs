@@ -860,6 +860,69 @@ fn fig14_compare(r: &Results<'_>, circles: &str, spacing: f64, between: bool) ->
     eval(Verdict::of_count(ok, n), parts.join("; "))
 }
 
+/// The evaluated claims of a reproduction as stored in its `claims.json`, so that
+/// another reproduction (another resolution) can be compared with it.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Stored {
+    /// The resolution overrides the reproduction was made with.
+    pub resolution: super::plan::HexResolution,
+    /// One entry per evaluated claim.
+    pub claims: Vec<StoredClaim>,
+}
+
+/// One claim's evaluation in `claims.json`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct StoredClaim {
+    /// The claim's id.
+    pub id: String,
+    /// `holds`, `partly`, `contradicted` or `not evaluated`.
+    pub verdict: String,
+    /// The numbers, or why it could not be evaluated.
+    pub computed: String,
+}
+
+/// The file name of [`Stored`] in an output directory.
+pub const CLAIMS_FILE: &str = "claims.json";
+
+impl Stored {
+    /// From evaluations.
+    pub fn new(resolution: super::plan::HexResolution, evaluated: &[(&Claim, Lookup<Evaluation>)]) -> Self {
+        let claims = evaluated
+            .iter()
+            .map(|(c, e)| {
+                let (verdict, computed) = match e {
+                    Ok(e) => (e.verdict.word().to_string(), e.computed.clone()),
+                    Err(why) => ("not evaluated".to_string(), why.clone()),
+                };
+                StoredClaim {
+                    id: c.id.to_string(),
+                    verdict,
+                    computed,
+                }
+            })
+            .collect();
+        Self { resolution, claims }
+    }
+
+    /// Write `dir/claims.json`.
+    pub fn write(&self, dir: &std::path::Path) -> Result<(), crate::io::output::OutputError> {
+        let path = dir.join(CLAIMS_FILE);
+        crate::io::output::write_json(&path, self).map_err(crate::io::output::OutputError::at(&path))
+    }
+
+    /// Read `dir/claims.json`.
+    pub fn read(dir: &std::path::Path) -> Result<Self, String> {
+        let path = dir.join(CLAIMS_FILE);
+        let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
+    }
+
+    /// The entry of claim `id`.
+    pub fn get(&self, id: &str) -> Option<&StoredClaim> {
+        self.claims.iter().find(|c| c.id == id)
+    }
+}
+
 /// Each claim of the figures in `figures` (ids), with its evaluation or why it could not be made.
 pub fn evaluate<'a>(results: &Results<'_>, figures: &[&str]) -> Vec<(&'a Claim, Lookup<Evaluation>)> {
     CLAIMS

@@ -25,7 +25,7 @@ pub mod results;
 
 use crate::io::output::{OutputError, Runner};
 use execute::{Executed, Hooks};
-use plan::{Figure, Plan, PlanError};
+use plan::{Figure, HexResolution, Plan, PlanError};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -34,10 +34,16 @@ use std::time::Instant;
 pub struct Reproduction {
     /// The plan.
     pub plan: Plan,
+    /// The resolution overrides applied to the hex runs.
+    pub resolution: HexResolution,
     /// The runs.
     pub executed: Executed,
     /// Each figure's files, or why it could not be drawn (plan order).
     pub drawn: Vec<Result<figures::Drawn, String>>,
+    /// Each claim's evaluation, as written to `claims.json`.
+    pub claims: claims::Stored,
+    /// Another reproduction to compare with (its `claims.json`), e.g. at a coarser resolution.
+    pub compare: Option<(PathBuf, claims::Stored)>,
     /// Wall-clock time of the runs, and of the whole reproduction, seconds.
     pub wall_time_s: (f64, f64),
 }
@@ -53,25 +59,51 @@ pub enum ReproduceError {
     /// Output could not be written.
     #[error(transparent)]
     Output(#[from] OutputError),
+    /// The reproduction to compare with cannot be read.
+    #[error("--compare: {0}")]
+    Compare(String),
 }
 
-/// Run the figures `figures` (all of [`plan::FIGURES`] when empty) from the case files
-/// in `cases_dir` into `out`, then draw them.
+/// What to reproduce, and how.
+#[derive(Debug, Clone, Default)]
+pub struct Options {
+    /// Where the case files are (`cases/paper`).
+    pub cases_dir: PathBuf,
+    /// The figures; all of [`plan::FIGURES`] when empty.
+    pub figures: Vec<&'static Figure>,
+    /// The output directory.
+    pub out: PathBuf,
+    /// Resolution overrides of the hex runs.
+    pub resolution: HexResolution,
+    /// Another reproduction's output directory, whose `claims.json` the report compares with.
+    pub compare: Option<PathBuf>,
+}
+
+/// Run the figures of `options` from their case files into `options.out`, draw them,
+/// evaluate the claims and write `runs.csv`, `claims.json` and `report.md`.
 pub fn reproduce(
-    cases_dir: &Path,
-    figures: &[&'static Figure],
-    out: &Path,
+    options: &Options,
     command_line: &[String],
     runner: Runner<'_>,
     hooks: &dyn Hooks,
 ) -> Result<Reproduction, ReproduceError> {
     let start = Instant::now();
-    let all: Vec<&'static Figure> = if figures.is_empty() {
+    let out = options.out.as_path();
+    let all: Vec<&'static Figure> = if options.figures.is_empty() {
         plan::FIGURES.iter().collect()
     } else {
-        figures.to_vec()
+        options.figures.clone()
     };
-    let plan = Plan::load(cases_dir, &all)?;
+    options.resolution.validate().map_err(|message| PlanError {
+        path: options.cases_dir.clone(),
+        message,
+    })?;
+    let compare = match &options.compare {
+        Some(dir) => Some((dir.clone(), claims::Stored::read(dir).map_err(ReproduceError::Compare)?)),
+        None => None,
+    };
+    let mut plan = Plan::load(&options.cases_dir, &all)?;
+    plan.override_hex(&options.resolution);
     std::fs::create_dir_all(out).map_err(OutputError::at(out))?;
     let executed = execute::execute(&plan, out, command_line, runner, hooks)?;
     let runs_s = start.elapsed().as_secs_f64();
@@ -85,13 +117,18 @@ pub fn reproduce(
         .iter()
         .map(|f| figures::draw(&results, f, out).map_err(|e| e.to_string()))
         .collect();
-    let mut rep = Reproduction {
+    let ids: Vec<&str> = plan.figures.iter().map(|f| f.figure.id).collect();
+    let stored = claims::Stored::new(options.resolution, &claims::evaluate(&results, &ids));
+    stored.write(out)?;
+    let rep = Reproduction {
         wall_time_s: (runs_s, start.elapsed().as_secs_f64()),
+        resolution: options.resolution,
+        claims: stored,
+        compare,
         plan,
         executed,
         drawn,
     };
-    rep.wall_time_s.1 = start.elapsed().as_secs_f64();
     write_report(&rep, out, &out.join(REPORT_FILE))?;
     Ok(rep)
 }

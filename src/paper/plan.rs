@@ -293,6 +293,23 @@ impl Plan {
         Ok(plan)
     }
 
+    /// Set the element size and the time-step tolerance of every hex run (a resolution
+    /// study of the whole reproduction: `foamgrowth paper --hex-h 0.16 --hex-rtol 3e-3`).
+    /// Runs that were equal stay equal, so the plan keeps its shape and names.
+    pub fn override_hex(&mut self, resolution: &HexResolution) {
+        for run in &mut self.runs {
+            if let crate::model::Case::Hex(h) = &mut run.member.case.case {
+                if let Some(v) = resolution.h {
+                    h.mesh.h = v;
+                }
+                if let Some(v) = resolution.rtol {
+                    run.member.case.numerics.rtol = v;
+                }
+            }
+            run.key = run_key(&run.member.case);
+        }
+    }
+
     /// Add `member` of case `stem`, or record `user` on the equal run already planned.
     fn add_run(&mut self, stem: &str, member: Member, user: String) -> usize {
         let key = run_key(&member.case);
@@ -327,6 +344,57 @@ impl Plan {
     /// The directory of run `i` under the output directory `out`.
     pub fn run_dir(&self, out: &Path, i: usize) -> PathBuf {
         out.join(RUNS_DIR).join(&self.runs[i].name)
+    }
+}
+
+/// Resolution overrides of the hex runs (`None`: as in the case files).
+#[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct HexResolution {
+    /// Element size `numerics.h`.
+    pub h: Option<f64>,
+    /// Step tolerance `numerics.rtol`.
+    pub rtol: Option<f64>,
+}
+
+impl HexResolution {
+    /// Check the values (positive, finite); the error names the option.
+    pub fn validate(&self) -> Result<(), String> {
+        for (name, v) in [("--hex-h", self.h), ("--hex-rtol", self.rtol)] {
+            if let Some(v) = v
+                && !(v.is_finite() && v > 0.0)
+            {
+                return Err(format!("{name} = {v}: must be a positive number"));
+            }
+        }
+        if let Some(h) = self.h
+            && h > 0.5
+        {
+            return Err(format!(
+                "--hex-h = {h}: must be at most 0.5 (the small bubble has radius 0.5)"
+            ));
+        }
+        if let Some(r) = self.rtol
+            && r >= 0.1
+        {
+            return Err(format!("--hex-rtol = {r}: must be below 0.1"));
+        }
+        Ok(())
+    }
+
+    /// `h = 0.16, rtol = 0.003`, or `as in the case files`.
+    pub fn describe(&self) -> String {
+        let mut parts = vec![];
+        if let Some(h) = self.h {
+            parts.push(format!("h = {h}"));
+        }
+        if let Some(r) = self.rtol {
+            parts.push(format!("rtol = {r}"));
+        }
+        if parts.is_empty() {
+            "as in the case files".into()
+        } else {
+            parts.join(", ")
+        }
     }
 }
 
@@ -375,6 +443,45 @@ mod tests {
         names.sort();
         names.dedup();
         assert_eq!(names.len(), plan.runs.len());
+    }
+
+    #[test]
+    fn resolution_overrides_reach_every_hex_run_and_keep_the_sharing() {
+        let all: Vec<&Figure> = FIGURES.iter().collect();
+        let mut plan = Plan::load(&cases_dir(), &all).unwrap();
+        let n = plan.runs.len();
+        plan.override_hex(&HexResolution {
+            h: Some(0.16),
+            rtol: Some(3e-3),
+        });
+        assert_eq!(plan.runs.len(), n);
+        for r in &plan.runs {
+            match &r.member.case.case {
+                crate::model::Case::Hex(h) => {
+                    assert_eq!(h.mesh.h, 0.16);
+                    assert_eq!(r.member.case.numerics.rtol, 3e-3);
+                }
+                _ => assert_ne!(r.member.case.numerics.rtol, 3e-3),
+            }
+        }
+        assert!(
+            HexResolution {
+                h: Some(-1.0),
+                rtol: None
+            }
+            .validate()
+            .unwrap_err()
+            .contains("--hex-h")
+        );
+        assert!(
+            HexResolution {
+                h: None,
+                rtol: Some(f64::NAN)
+            }
+            .validate()
+            .unwrap_err()
+            .contains("--hex-rtol")
+        );
     }
 
     #[test]

@@ -23,6 +23,7 @@ pub fn render(rep: &Reproduction, out: &Path, link_base: &Path) -> String {
     let prefix = relative_prefix(link_base, out);
     let ids: Vec<&str> = rep.plan.figures.iter().map(|f| f.figure.id).collect();
     let evaluated = claims::evaluate(&results, &ids);
+    let compare = rep.compare.as_ref().map(|(dir, stored)| (dir.as_path(), stored));
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -107,8 +108,30 @@ pub fn render(rep: &Reproduction, out: &Path, link_base: &Path) -> String {
         let _ = writeln!(s);
     }
     let _ = writeln!(s, "{RESOLUTION}\n");
+    let _ = writeln!(
+        s,
+        "This reproduction's hex resolution: {}.\n",
+        rep.resolution.describe()
+    );
+    if let Some((dir, other)) = compare {
+        let same = evaluated
+            .iter()
+            .filter(|(c, e)| {
+                let mine = e.as_ref().map_or("not evaluated", |e| e.verdict.word());
+                other.get(c.id).is_some_and(|o| o.verdict == mine)
+            })
+            .count();
+        let _ = writeln!(
+            s,
+            "Compared with the reproduction in `{}` (hex resolution {}): {same} of {} verdicts are the same there; \
+             each statement below gives that reproduction's numbers too.\n",
+            dir.display(),
+            other.resolution.describe(),
+            evaluated.len()
+        );
+    }
     for f in &rep.plan.figures {
-        figure_section(&mut s, &results, f, &evaluated, rep, out, &prefix);
+        figure_section(&mut s, &results, f, &evaluated, rep, out, &prefix, compare);
     }
     s
 }
@@ -134,6 +157,7 @@ fn figure_section(
     rep: &Reproduction,
     out: &Path,
     prefix: &str,
+    compare: Option<(&Path, &claims::Stored)>,
 ) {
     let n = f.figure.number;
     let id = f.figure.id;
@@ -217,6 +241,27 @@ fn figure_section(
         let _ = writeln!(s, "  - Test: {}.", c.test);
         let _ = writeln!(s, "  - Computed: {computed}.");
         let _ = writeln!(s, "  - Verdict: **{verdict}**.");
+        if let Some((_, other)) = compare {
+            match other.get(c.id) {
+                Some(o) => {
+                    let _ = writeln!(
+                        s,
+                        "  - At {}: **{}**{} ({}).",
+                        other.resolution.describe(),
+                        o.verdict,
+                        if o.verdict == verdict {
+                            ", the same"
+                        } else {
+                            ", different"
+                        },
+                        o.computed
+                    );
+                }
+                None => {
+                    let _ = writeln!(s, "  - At {}: not evaluated there.", other.resolution.describe());
+                }
+            }
+        }
         if !c.note.is_empty() {
             let _ = writeln!(s, "  - Note: {}", c.note);
         }
