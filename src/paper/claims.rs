@@ -11,6 +11,7 @@
 //! dashed, dotted curves), and printed with their labels.
 
 use super::results::{Curve, Lookup, Results};
+use super::snapshots::SnapshotMeasures;
 
 /// The outcome of a test.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -141,6 +142,65 @@ fn early_rates(r: &Results<'_>, stem: &str, label: &str) -> Lookup<(f64, f64, f6
 fn early_direction(c: &Curve, t_check: f64) -> (f64, (f64, f64), (f64, f64)) {
     let w = c.window(0.0, t_check);
     (c.at(t_check), w.max(), w.min())
+}
+
+/// The measures of every field snapshot of member `label` of `stem`.
+fn snapshots(r: &Results<'_>, stem: &str, label: &str) -> Lookup<Vec<SnapshotMeasures>> {
+    let m = r.member(stem, label)?;
+    r.run_series(m.run)?;
+    let dir = r.run_dir(stem, label)?;
+    let s = super::snapshots::measure_run(&dir).map_err(|e| format!("`{stem}/{label}` snapshots: {e}"))?;
+    if s.is_empty() {
+        return Err(format!("`{stem}/{label}` has no field snapshots"));
+    }
+    Ok(s)
+}
+
+/// The snapshot with the largest stress.
+fn peak(s: &[SnapshotMeasures]) -> &SnapshotMeasures {
+    s.iter()
+        .max_by(|a, b| a.max_value.total_cmp(&b.max_value))
+        .unwrap_or(&s[0])
+}
+
+/// Claims 5.5 and 8.5: the window of the stress maximum is between the two `wanted` bubbles.
+fn stress_window(r: &Results<'_>, stem: &str, wanted: [&str; 2]) -> Lookup<Evaluation> {
+    let mut ok = 0;
+    let mut parts = vec![];
+    for label in ["beta=0.5", "beta=0.8"] {
+        let s = snapshots(r, stem, label)?;
+        let p = peak(&s);
+        let mut w = p.window;
+        w.sort();
+        let mut want = wanted;
+        want.sort();
+        ok += usize::from(w == want);
+        parts.push(format!(
+            "{label}: largest λ_max − λ_min of the snapshots {} at t = {}, at ({}, {}), between bubbles {} and {}",
+            sig(p.max_value),
+            sig(p.time),
+            sig(p.argmax[0]),
+            sig(p.argmax[1]),
+            p.window[0],
+            p.window[1]
+        ));
+    }
+    eval(Verdict::of_count(ok, 2), parts.join("; "))
+}
+
+/// Claims 11.1 and 12.1: the majority bubble (bubble 2) is triangular at the end.
+fn triangular(r: &Results<'_>, stem: &str) -> Lookup<Evaluation> {
+    let s = snapshots(r, stem, "")?;
+    let last = &s[s.len() - 1];
+    let history = s
+        .iter()
+        .map(|m| format!("t = {}: ε₃ = {}, ε₆ = {}", sig(m.time), sig(m.eps3_bubble2), sig(m.eps6_bubble1)))
+        .collect::<Vec<_>>()
+        .join("; ");
+    eval(
+        Verdict::of(last.eps3_bubble2.abs() > 0.05),
+        format!("bubble 2 (ε₃, triangular) and bubble 1 (ε₆, hexagonal): {history}"),
+    )
 }
 
 // ---------------------------------------------------------------------------
@@ -372,6 +432,36 @@ pub const CLAIMS: &[Claim] = &[
         },
     },
     Claim {
+        id: "4.5",
+        figure: "fig4",
+        quote: "(Conclusions) At low rates of diffusion the interfaces between the bubbles remained relatively thick and the bubbles themselves remained approximately circular for much of the expansion process.",
+        test: "β = 1/2, final state: the shape modes |ε₆| of bubble 1 and |ε₃| of bubble 2, and the thinnest film, at N = 0.1 (Fig. 4) against N = 10 (Fig. 5): rounder bubbles and a thicker thinnest film at N = 0.1",
+        note: "The final states are compared: both hold the same gas (P_g → 0), so the same bubble area.",
+        evaluate: |r| {
+            let slow = snapshots(r, "fig4", "beta=0.5")?;
+            let fast = snapshots(r, "fig5", "beta=0.5")?;
+            let (a, b) = (&slow[slow.len() - 1], &fast[fast.len() - 1]);
+            let thinnest = |m: &SnapshotMeasures| m.film_12.min(m.film_22).min(m.film_11);
+            let ok = usize::from(a.eps6_bubble1.abs() < b.eps6_bubble1.abs())
+                + usize::from(a.eps3_bubble2.abs() < b.eps3_bubble2.abs())
+                + usize::from(thinnest(a) > thinnest(b));
+            eval(
+                Verdict::of_count(ok, 3),
+                format!(
+                    "N = 0.1 (t = {}): ε₆ = {}, ε₃ = {}, thinnest film {}; N = 10 (t = {}): ε₆ = {}, ε₃ = {}, thinnest film {}",
+                    sig(a.time),
+                    sig(a.eps6_bubble1),
+                    sig(a.eps3_bubble2),
+                    sig(thinnest(a)),
+                    sig(b.time),
+                    sig(b.eps6_bubble1),
+                    sig(b.eps3_bubble2),
+                    sig(thinnest(b))
+                ),
+            )
+        },
+    },
+    Claim {
         id: "5.1",
         figure: "fig5",
         quote: "The effective viscosity at these very early times is ... the solvent viscosity alone, μ, so for the same value of De the viscoelastic fluid responds faster. In this very early stage, just as for the Newtonian fluid, the majority bubble expands faster: in this case, as the majority bubble is the larger, the bubble area ratio initially increases.",
@@ -457,6 +547,14 @@ pub const CLAIMS: &[Claim] = &[
                 format!("final ratios {}", list(&f)),
             )
         },
+    },
+    Claim {
+        id: "5.5",
+        figure: "fig5",
+        quote: "The highest stresses are in the thinnest window between different bubbles, which is the window between two large bubbles.",
+        test: "β = 1/2 and 4/5: at the snapshot (t = 0.1, 0.25, 0.5, 1, 10) of largest stress, the two interfaces nearest the maximum of λ_max − λ_min are those of two large bubbles (2 and its neighbour 2′)",
+        note: "",
+        evaluate: |r| stress_window(r, "fig5", ["2", "2′"]),
     },
     Claim {
         id: "7.1",
@@ -609,6 +707,14 @@ pub const CLAIMS: &[Claim] = &[
         },
     },
     Claim {
+        id: "8.5",
+        figure: "fig8",
+        quote: "Once elastic stresses become important at later times, the highest stresses are again between the large bubbles.",
+        test: "β = 1/2 and 4/5: at the snapshot of largest stress, the two interfaces nearest the maximum are those of two large bubbles (1 and its neighbour 1′)",
+        note: "In 1L:2S the two large bubbles 1 and 1′ face each other across the corner A, where the two small bubbles 2 and 2′ also meet.",
+        evaluate: |r| stress_window(r, "fig8", ["1", "1′"]),
+    },
+    Claim {
         id: "10.1",
         figure: "fig10",
         quote: "Now the early-time behaviour of the three systems is the same",
@@ -665,6 +771,45 @@ pub const CLAIMS: &[Claim] = &[
                 ),
             )
         },
+    },
+    Claim {
+        id: "10.4",
+        figure: "fig10",
+        quote: "The windows between neighbouring large bubbles are thinner, and those between large and small bubbles are thicker, than in the low-diffusion case.",
+        test: "2L:1S, β = 1/2, final state (the only configuration with a low-diffusion run, Fig. 4): the film between the large bubbles 2 and 2′ thinner, and the film between bubbles 1 and 2 thicker, at N = 10 (Fig. 5) than at N = 0.1 (Fig. 4)",
+        note: "",
+        evaluate: |r| {
+            let slow = snapshots(r, "fig4", "beta=0.5")?;
+            let fast = snapshots(r, "fig5", "beta=0.5")?;
+            let (a, b) = (&slow[slow.len() - 1], &fast[fast.len() - 1]);
+            let ok = usize::from(b.film_22 < a.film_22) + usize::from(b.film_12 > a.film_12);
+            eval(
+                Verdict::of_count(ok, 2),
+                format!(
+                    "film 2–2′: {} at N = 10, {} at N = 0.1; film 1–2: {} at N = 10, {} at N = 0.1",
+                    sig(b.film_22),
+                    sig(a.film_22),
+                    sig(b.film_12),
+                    sig(a.film_12)
+                ),
+            )
+        },
+    },
+    Claim {
+        id: "11.1",
+        figure: "fig11",
+        quote: "In either configuration the majority bubble is pulled into a triangular shape.",
+        test: "2L:1S (the large bubble 2 is the majority): the triangular mode of bubble 2 at the final snapshot, |ε₃| > 0.05",
+        note: "ε₃ > 0 points the corners at the bubble-1 neighbours, ε₃ < 0 at the bubble-2 neighbours (src/paper/snapshots.rs).",
+        evaluate: |r| triangular(r, "fig11"),
+    },
+    Claim {
+        id: "12.1",
+        figure: "fig12",
+        quote: "In either configuration the majority bubble is pulled into a triangular shape.",
+        test: "1L:2S (the small bubble 2 is the majority): the triangular mode of bubble 2 at the final snapshot, |ε₃| > 0.05",
+        note: "",
+        evaluate: |r| triangular(r, "fig12"),
     },
     Claim {
         id: "13.1",

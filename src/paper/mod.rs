@@ -22,6 +22,7 @@ pub mod maps;
 pub mod plan;
 pub mod report;
 pub mod results;
+pub mod snapshots;
 
 use crate::io::output::{OutputError, Runner};
 use execute::{Executed, Hooks};
