@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""One table of every hex run of the paper's figures (docs/results/*_hex/members/*).
+"""One table of every hex run of the paper's figures (docs/results/paper/runs/*, written by
+`foamgrowth paper --out docs/results/paper`).
 
 For each member: status, final time, final P_g, final areas, the gas area per domain
 against the Γ = ∞ limit of SPEC §5 (10 a0 + 9 Φ A_f), the run-time invariants, the
@@ -16,11 +17,17 @@ def limit(lattice_note, spacing, r1, r2):
 
 print("| figure | member | status | t_end | P_g (1, 2) | a1 | a2 | ratio | gas area | limit | deviation | gas invariant | identities | remeshes | wall s |")
 print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
-paths = glob.glob("docs/results/*_hex/members/*/summary.json") + glob.glob("docs/results/*_hex/summary.json")
-for d in sorted(paths, key=lambda p: (int(p.split("/")[2][3:].split("_")[0]), p)):
+paths = glob.glob("docs/results/paper/runs/*/summary.json")
+def fig_number(p):
+    name = p.split("/")[4]
+    return int(name[3:].split("-")[0].split("_")[0])
+for d in sorted(paths, key=lambda p: (fig_number(p), p)):
     s = json.load(open(d))
-    fig = d.split("/")[2].replace("_hex", "")
-    member = os.path.basename(os.path.dirname(d)).split("_", 1)[1] if "/members/" in d else "–"
+    if s["input"]["case"].get("model") != "hex" and "cell" not in s["input"]["case"]:
+        continue
+    name = d.split("/")[4]
+    fig, _, member = name.partition("-")
+    member = member or "–"
     o = s.get("outcome") or {}
     cols = o.get("columns", [])
     v = dict(zip(cols, o.get("final_values", [])))

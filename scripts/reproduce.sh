@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Regenerate everything under docs/results/ (the outputs behind docs/*.md).
-# Takes about 25 minutes on the 2-core machine (the hex figure runs; the 1-D ones take a minute).
+# Takes about 25 minutes on the 2-core machine.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --quiet
@@ -15,9 +15,10 @@ $fg run --out docs/results/default --quiet
 cp docs/results/default/plot.png docs/images/default.png
 $fg run cases/examples/two_spheres.toml --out docs/results/two_spheres --quiet
 cp docs/results/two_spheres/profiles.png docs/images/default_profiles.png
-for c in fig2 fig3 fig4 fig5 fig7 fig8 fig10 fig11 fig12 fig14_hex; do
-  $fg run cases/paper/$c.toml --out docs/results/${c%_hex}_hex --quiet || true
-done
+# Every figure of the paper and docs/reproduction.md (about 6 minutes; the coarse
+# reproduction it is compared with, about 3).
+$fg paper --out docs/results/paper_coarse --hex-h 0.16 --hex-rtol 3e-3 --quiet
+$fg paper --out docs/results/paper --compare docs/results/paper_coarse --report docs/reproduction.md --quiet
 for k in h rtol; do
   $fg run cases/studies/fig5_beta05_refine_$k.toml --out docs/results/fig5_refine_$k --quiet
 done

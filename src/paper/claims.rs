@@ -711,7 +711,7 @@ pub const CLAIMS: &[Claim] = &[
         figure: "fig8",
         quote: "Once elastic stresses become important at later times, the highest stresses are again between the large bubbles.",
         test: "β = 1/2 and 4/5: at the snapshot of largest stress, the two interfaces nearest the maximum are those of two large bubbles (1 and its neighbour 1′)",
-        note: "In 1L:2S the two large bubbles 1 and 1′ face each other across the corner A, where the two small bubbles 2 and 2′ also meet.",
+        note: "In 1L:2S no two large bubbles share a film: the centres of 1 and 1′ are d√3 apart and the small bubbles 2 and 2′ sit between them, at the corner A. Each large bubble's nearest neighbours are six small ones, so the thinnest, most stretched films are those between the large bubble and the small ones (see the Fig. 12 maps, and `data/snapshots.csv` of Figs 11 and 12). The statement can only hold if \"between the large bubbles\" means the films around them.",
         evaluate: |r| stress_window(r, "fig8", ["1", "1′"]),
     },
     Claim {

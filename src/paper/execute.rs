@@ -3,7 +3,8 @@
 //! Each run goes to its own directory under `runs/`. Before a run starts, its
 //! directory is looked at ([`sweep::load_finished`]): a `summary.json` of a completed
 //! run of the same input (model and numerics equal as JSON) is read back with its time
-//! series, and the run is not made again. A hex run that was interrupted continues
+//! series, and the run is not made again (a hex run also needs its field snapshots). A
+//! hex run that was interrupted continues
 //! from its `checkpoint.json` when that belongs to the same input; a checkpoint of
 //! another input (the case file changed) is removed and the run starts afresh. So a
 //! second `foamgrowth paper` recomputes only what changed, and one stopped half way
@@ -127,7 +128,10 @@ fn one(
     let run = &plan.runs[i];
     let dir = plan.run_dir(out, i);
     let why = match sweep::load_finished(&run.member, &dir, true) {
-        Ok(reused) => return Ok((reused, Provenance::Reused)),
+        Ok(reused) if snapshots_present(run, &dir) => return Ok((reused, Provenance::Reused)),
+        Ok(_) => NotReusable::Missing {
+            path: dir.join(crate::io::fields::FIELDS_PVD),
+        },
         Err(why) => why,
     };
     let checkpoint = dir.join(CHECKPOINT_FILE);
@@ -169,6 +173,16 @@ fn one(
         },
         provenance,
     ))
+}
+
+/// A finished hex run is reusable only with its field snapshots (the field maps and the
+/// statements on shapes and films read them): `fields.pvd` and every file it lists.
+fn snapshots_present(run: &PlannedRun, dir: &Path) -> bool {
+    if !run.is_hex() {
+        return true;
+    }
+    crate::io::vtu::read_pvd(&dir.join(crate::io::fields::FIELDS_PVD))
+        .is_ok_and(|files| !files.is_empty() && files.iter().all(|(_, f)| f.is_file()))
 }
 
 fn reason(why: &NotReusable) -> String {

@@ -121,6 +121,15 @@ fn beta_fraction(b: f64) -> String {
     format_f64(b)
 }
 
+/// A case file's title without its leading `Fig. N:` (the figure title carries it).
+pub fn case_title(case: &super::plan::CaseRuns) -> String {
+    let t = case.title.as_deref().unwrap_or(&case.stem);
+    match t.strip_prefix("Fig. ").and_then(|r| r.split_once(": ")) {
+        Some((n, rest)) if n.chars().all(|c| c.is_ascii_digit()) => rest.to_string(),
+        _ => t.to_string(),
+    }
+}
+
 /// The bubble a column is about, as the paper names it: `small bubble (1)`.
 fn bubble_name(results: &Results<'_>, stem: &str, label: &str, column: &str) -> Lookup<String> {
     let Some(k) = column.rsplit('_').next().filter(|k| *k == "1" || *k == "2") else {
@@ -186,7 +195,7 @@ fn time_series(
         }
     }
     let linear = Panel {
-        title: format!("{title}: {}", case.title.as_deref().unwrap_or(&case.stem)),
+        title: format!("{title}: {}", case_title(case)),
         x_label: "t / τ".into(),
         y_label: y_label.into(),
         series: series.clone(),
@@ -251,7 +260,7 @@ fn final_values(results: &Results<'_>, figure: &PlannedFigure, title: &str) -> R
             })
             .collect();
         panels.push(Panel {
-            title: format!("{title}: {}", case.title.as_deref().unwrap_or(&case.stem)),
+            title: format!("{title}: {}", case_title(case)),
             x_label: "v2⁰ / v1⁰".into(),
             y_label: "(v2/v1) / (v2⁰/v1⁰) at t_end".into(),
             series,

@@ -20,11 +20,7 @@ pub fn draw(results: &Results<'_>, figure: &PlannedFigure, dir: &Path) -> Result
     results.run_series(member.run)?; // the run must have completed
     let run_dir = results.run_dir(&case.stem, &member.label)?;
     let frames = fieldmap::frames_from_run(&run_dir, fieldmap::DEFAULT_FIELD)?;
-    let title = format!(
-        "Fig. {}: {}",
-        figure.figure.number,
-        case.title.as_deref().unwrap_or(&case.stem)
-    );
+    let title = format!("Fig. {}: {}", figure.figure.number, super::figures::case_title(case));
     let images = fieldmap::write_field_maps(dir, figure.figure.id, &title, &frames, &FieldMapStyle::default())?;
     let path = dir.join("data").join("snapshots.csv");
     let io = |e: csv::Error| FigureError::Io {
