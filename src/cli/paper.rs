@@ -34,8 +34,9 @@ pub struct PaperArgs {
     pub hex_rtol: Option<f64>,
     /// Compare each statement's numbers and verdict with another reproduction (its DIR/claims.json),
     /// e.g. one made with --hex-h 0.16 --hex-rtol 3e-3.
+    /// (May be given several times.)
     #[arg(long, value_name = "DIR")]
-    pub compare: Option<PathBuf>,
+    pub compare: Vec<PathBuf>,
     /// Also write the report here, with links relative to it (e.g. docs/reproduction.md).
     #[arg(long, value_name = "FILE")]
     pub report: Option<PathBuf>,

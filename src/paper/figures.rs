@@ -7,7 +7,8 @@
 //! solid for the small bubble and dashed for the large; in Fig. 14 solid for the
 //! full simulation, dashed for the circles with the fluid split by area and dotted
 //! for the split by circumference. Time-series figures get a second panel against
-//! log t, where the early stage that the text discusses can be seen.
+//! log t, where the early stage that the text discusses can be seen (for the gas
+//! pressures of Fig. 7, log P_g in the late stage the paper's figure shows).
 
 use super::plan::{CaseMember, FigureKind, PlannedFigure};
 use super::results::{Curve, Lookup, Results};
@@ -201,20 +202,28 @@ fn time_series(
         series: series.clone(),
         ..Default::default()
     };
-    let log = Panel {
-        title: format!("{title}, early times (log t)"),
-        logx: true,
+    // Pressures: the paper shows the late stage, where they differ by orders of
+    // magnitude (log P_g from t = 0.3); everything else: the early stage (log t).
+    let late = columns.iter().all(|c| c.starts_with("pg_"));
+    let second = Panel {
+        title: if late {
+            format!("{title}, late stage (log P_g, t ≥ 0.3)")
+        } else {
+            format!("{title}, early times (log t)")
+        },
+        logx: !late,
+        logy: late,
         series: series
             .into_iter()
             .map(|mut s| {
-                s.points.retain(|p| p.0 > 0.0);
+                s.points.retain(|p| if late { p.0 >= 0.3 && p.1 > 0.0 } else { p.0 > 0.0 });
                 s.label = String::new();
                 s
             })
             .collect(),
         ..linear.clone()
     };
-    Ok(vec![linear, log])
+    Ok(vec![linear, second])
 }
 
 fn final_values(results: &Results<'_>, figure: &PlannedFigure, title: &str) -> Result<Vec<Panel>, FigureError> {
@@ -410,4 +419,25 @@ fn write_curve(dir: &Path, prefix: &str, x: &str, y: &str, s: &Series) -> Result
     }
     w.flush().map_err(io)?;
     Ok(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn case_titles_lose_their_figure_prefix_and_betas_are_fractions() {
+        let case = |t: &str| super::super::plan::CaseRuns {
+            stem: "fig5".into(),
+            path: PathBuf::new(),
+            title: Some(t.into()),
+            members: vec![],
+        };
+        assert_eq!(case_title(&case("Fig. 5: area ratio")), "area ratio");
+        assert_eq!(case_title(&case("Fig. 14 study: x")), "Fig. 14 study: x");
+        assert_eq!(case_title(&case("no prefix")), "no prefix");
+        assert_eq!(beta_fraction(0.8), "4/5");
+        assert_eq!(beta_fraction(0.9090909090909091), "10/11");
+        assert_eq!(beta_fraction(0.3), "0.3");
+    }
 }

@@ -43,8 +43,8 @@ pub struct Reproduction {
     pub drawn: Vec<Result<figures::Drawn, String>>,
     /// Each claim's evaluation, as written to `claims.json`.
     pub claims: claims::Stored,
-    /// Another reproduction to compare with (its `claims.json`), e.g. at a coarser resolution.
-    pub compare: Option<(PathBuf, claims::Stored)>,
+    /// Other reproductions to compare with (their `claims.json`), e.g. at coarser and finer resolutions.
+    pub compare: Vec<(PathBuf, claims::Stored)>,
     /// Wall-clock time of the runs, and of the whole reproduction, seconds.
     pub wall_time_s: (f64, f64),
 }
@@ -76,8 +76,8 @@ pub struct Options {
     pub out: PathBuf,
     /// Resolution overrides of the hex runs.
     pub resolution: HexResolution,
-    /// Another reproduction's output directory, whose `claims.json` the report compares with.
-    pub compare: Option<PathBuf>,
+    /// Other reproductions' output directories, whose `claims.json` the report compares with.
+    pub compare: Vec<PathBuf>,
 }
 
 /// Run the figures of `options` from their case files into `options.out`, draw them,
@@ -99,10 +99,12 @@ pub fn reproduce(
         path: options.cases_dir.clone(),
         message,
     })?;
-    let compare = match &options.compare {
-        Some(dir) => Some((dir.clone(), claims::Stored::read(dir).map_err(ReproduceError::Compare)?)),
-        None => None,
-    };
+    let compare = options
+        .compare
+        .iter()
+        .map(|dir| claims::Stored::read(dir).map(|c| (dir.clone(), c)))
+        .collect::<Result<Vec<_>, String>>()
+        .map_err(ReproduceError::Compare)?;
     let mut plan = Plan::load(&options.cases_dir, &all)?;
     plan.override_hex(&options.resolution);
     std::fs::create_dir_all(out).map_err(OutputError::at(out))?;

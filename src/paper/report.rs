@@ -23,7 +23,7 @@ pub fn render(rep: &Reproduction, out: &Path, link_base: &Path) -> String {
     let prefix = relative_prefix(link_base, out);
     let ids: Vec<&str> = rep.plan.figures.iter().map(|f| f.figure.id).collect();
     let evaluated = claims::evaluate(&results, &ids);
-    let compare = rep.compare.as_ref().map(|(dir, stored)| (dir.as_path(), stored));
+    let compare: Vec<(&Path, &claims::Stored)> = rep.compare.iter().map(|(d, c)| (d.as_path(), c)).collect();
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -113,7 +113,7 @@ pub fn render(rep: &Reproduction, out: &Path, link_base: &Path) -> String {
         "This reproduction's hex resolution: {}.\n",
         rep.resolution.describe()
     );
-    if let Some((dir, other)) = compare {
+    for &(dir, other) in &compare {
         let same = evaluated
             .iter()
             .filter(|(c, e)| {
@@ -131,7 +131,15 @@ pub fn render(rep: &Reproduction, out: &Path, link_base: &Path) -> String {
         );
     }
     for f in &rep.plan.figures {
-        figure_section(&mut s, &results, f, &evaluated, rep, out, &prefix, compare);
+        let ctx = Section {
+            results: &results,
+            evaluated: &evaluated,
+            rep,
+            out,
+            prefix: &prefix,
+            compare: &compare,
+        };
+        figure_section(&mut s, &ctx, f);
     }
     s
 }
@@ -149,16 +157,25 @@ difference of the same size, which is said there. The run-time invariants of eve
 conserved, the trace identity and eq. 22, A positive definite) are in the run tables. 1-D runs: \
 their own grid and tolerance studies are in `docs/results/fig13_refine.md` and `docs/crosscheck.md`.";
 
-fn figure_section(
-    s: &mut String,
-    results: &Results<'_>,
-    f: &PlannedFigure,
-    evaluated: &[(&Claim, Lookup<Evaluation>)],
-    rep: &Reproduction,
-    out: &Path,
-    prefix: &str,
-    compare: Option<(&Path, &claims::Stored)>,
-) {
+/// What every figure section needs.
+struct Section<'a> {
+    results: &'a Results<'a>,
+    evaluated: &'a [(&'a Claim, Lookup<Evaluation>)],
+    rep: &'a Reproduction,
+    out: &'a Path,
+    prefix: &'a str,
+    compare: &'a [(&'a Path, &'a claims::Stored)],
+}
+
+fn figure_section(s: &mut String, ctx: &Section<'_>, f: &PlannedFigure) {
+    let Section {
+        results,
+        evaluated,
+        rep,
+        out,
+        prefix,
+        compare,
+    } = *ctx;
     let n = f.figure.number;
     let id = f.figure.id;
     let _ = writeln!(s, "<a id=\"fig-{n}\"></a>\n## Fig. {n}\n");
@@ -241,7 +258,7 @@ fn figure_section(
         let _ = writeln!(s, "  - Test: {}.", c.test);
         let _ = writeln!(s, "  - Computed: {computed}.");
         let _ = writeln!(s, "  - Verdict: **{verdict}**.");
-        if let Some((_, other)) = compare {
+        for &(_, other) in compare {
             match other.get(c.id) {
                 Some(o) => {
                     let _ = writeln!(
