@@ -194,7 +194,14 @@ fn triangular(r: &Results<'_>, stem: &str) -> Lookup<Evaluation> {
     let last = &s[s.len() - 1];
     let history = s
         .iter()
-        .map(|m| format!("t = {}: ε₃ = {}, ε₆ = {}", sig(m.time), sig(m.eps3_bubble2), sig(m.eps6_bubble1)))
+        .map(|m| {
+            format!(
+                "t = {}: ε₃ = {}, ε₆ = {}",
+                sig(m.time),
+                sig(m.eps3_bubble2),
+                sig(m.eps6_bubble1)
+            )
+        })
         .collect::<Vec<_>>()
         .join("; ");
     eval(

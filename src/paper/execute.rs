@@ -77,8 +77,7 @@ pub fn execute(
     let mut order: Vec<usize> = (0..plan.runs.len()).collect();
     order.sort_by(|&a, &b| plan.runs[b].cost().total_cmp(&plan.runs[a].cost()));
     let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<Option<Result<(MemberRun, Provenance), OutputError>>>> =
-        Mutex::new((0..plan.runs.len()).map(|_| None).collect());
+    let results: Mutex<Vec<Option<RunResult>>> = Mutex::new((0..plan.runs.len()).map(|_| None).collect());
     let workers = rayon::current_num_threads().max(1);
     rayon::scope(|s| {
         for _ in 0..workers {
@@ -116,6 +115,9 @@ pub fn execute(
     Ok(Executed { runs, provenance })
 }
 
+/// One run's result, or the output error that stopped it.
+type RunResult = Result<(MemberRun, Provenance), OutputError>;
+
 /// Run (or reuse) run `i`.
 fn one(
     plan: &Plan,
@@ -124,7 +126,7 @@ fn one(
     command_line: &[String],
     runner: Runner<'_>,
     hooks: &dyn Hooks,
-) -> Result<(MemberRun, Provenance), OutputError> {
+) -> RunResult {
     let run = &plan.runs[i];
     let dir = plan.run_dir(out, i);
     let why = match sweep::load_finished(&run.member, &dir, true) {

@@ -216,7 +216,8 @@ fn time_series(
         series: series
             .into_iter()
             .map(|mut s| {
-                s.points.retain(|p| if late { p.0 >= 0.3 && p.1 > 0.0 } else { p.0 > 0.0 });
+                s.points
+                    .retain(|p| if late { p.0 >= 0.3 && p.1 > 0.0 } else { p.0 > 0.0 });
                 s.label = String::new();
                 s
             })

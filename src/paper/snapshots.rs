@@ -103,8 +103,11 @@ pub fn shape_mode(outline: &[[f64; 2]], centre: [f64; 2], m: f64) -> f64 {
     (2.0 / span) * mode / mean
 }
 
+/// A line n·x = c as (n_x, n_y, c).
+type Line = [f64; 3];
+
 /// The mirror lines of the frame: (O1O2, the other line through O1, AB).
-fn mirror_lines(frame: &FieldFrame) -> Result<([f64; 3], [f64; 3], [f64; 3]), String> {
+fn mirror_lines(frame: &FieldFrame) -> Result<(Line, Line, Line), String> {
     let tol = 1e-9 * frame.lattice_length().max(1.0);
     let through_o1: Vec<[f64; 3]> = frame.mirrors.iter().copied().filter(|l| l[2].abs() < tol).collect();
     let ab = frame
@@ -150,8 +153,18 @@ pub fn measure(frame: &FieldFrame) -> Result<SnapshotMeasures, String> {
     };
     // Bubble 1 and 2 in full near the cell (their images across the mirrors through their
     // own centres), and the neighbours 1′ and 2′.
-    let one: Vec<[f64; 2]> = [outlines[0].clone(), reflect(x_axis, &outlines[0]), reflect(o1a, &outlines[0])].concat();
-    let two: Vec<[f64; 2]> = [outlines[1].clone(), reflect(x_axis, &outlines[1]), reflect(ab, &outlines[1])].concat();
+    let one: Vec<[f64; 2]> = [
+        outlines[0].clone(),
+        reflect(x_axis, &outlines[0]),
+        reflect(o1a, &outlines[0]),
+    ]
+    .concat();
+    let two: Vec<[f64; 2]> = [
+        outlines[1].clone(),
+        reflect(x_axis, &outlines[1]),
+        reflect(ab, &outlines[1]),
+    ]
+    .concat();
     let one_prime = reflect(ab, &outlines[0]);
     let two_prime = reflect(o1a, &outlines[1]);
     let p = stats.argmax;
@@ -166,8 +179,16 @@ pub fn measure(frame: &FieldFrame) -> Result<SnapshotMeasures, String> {
         .iter()
         .map(|q| dist_to_polyline(*q, &outlines[1]))
         .fold(f64::INFINITY, f64::min);
-    let film_22 = 2.0 * outlines[1].iter().map(|q| line_dist(*q, o1a)).fold(f64::INFINITY, f64::min);
-    let film_11 = 2.0 * outlines[0].iter().map(|q| line_dist(*q, ab)).fold(f64::INFINITY, f64::min);
+    let film_22 = 2.0
+        * outlines[1]
+            .iter()
+            .map(|q| line_dist(*q, o1a))
+            .fold(f64::INFINITY, f64::min);
+    let film_11 = 2.0
+        * outlines[0]
+            .iter()
+            .map(|q| line_dist(*q, ab))
+            .fold(f64::INFINITY, f64::min);
     Ok(SnapshotMeasures {
         time: frame.time,
         max_value: stats.max_value,
@@ -211,7 +232,11 @@ mod tests {
         let circle = arc(c, PI, 2.0 * PI / 3.0, |_| 0.5);
         assert!(shape_mode(&circle, c, 3.0).abs() < 1e-12);
         let tri = arc(c, PI, 2.0 * PI / 3.0, |phi| 0.5 * (1.0 + 0.1 * (3.0 * phi).cos()));
-        assert!((shape_mode(&tri, c, 3.0) - 0.1).abs() < 1e-3, "{}", shape_mode(&tri, c, 3.0));
+        assert!(
+            (shape_mode(&tri, c, 3.0) - 0.1).abs() < 1e-3,
+            "{}",
+            shape_mode(&tri, c, 3.0)
+        );
         // Either orientation of the points along the arc gives the same answer.
         let rev: Vec<[f64; 2]> = tri.iter().rev().copied().collect();
         assert!((shape_mode(&rev, c, 3.0) - 0.1).abs() < 1e-3);
