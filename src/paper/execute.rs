@@ -119,14 +119,7 @@ pub fn execute(
 type RunResult = Result<(MemberRun, Provenance), OutputError>;
 
 /// Run (or reuse) run `i`.
-fn one(
-    plan: &Plan,
-    i: usize,
-    out: &Path,
-    command_line: &[String],
-    runner: Runner<'_>,
-    hooks: &dyn Hooks,
-) -> RunResult {
+fn one(plan: &Plan, i: usize, out: &Path, command_line: &[String], runner: Runner<'_>, hooks: &dyn Hooks) -> RunResult {
     let run = &plan.runs[i];
     let dir = plan.run_dir(out, i);
     let why = match sweep::load_finished(&run.member, &dir, true) {
