@@ -134,7 +134,7 @@ fn digits(n: usize) -> usize {
 }
 
 /// A label made safe as a directory name (at most 100 bytes).
-fn dir_safe(label: &str) -> String {
+pub fn dir_safe(label: &str) -> String {
     let mut s: String = label
         .chars()
         .map(|c| {

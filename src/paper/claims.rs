@@ -10,6 +10,7 @@
 //! Members are referred to by their order in the case file (the paper's solid,
 //! dashed, dotted curves), and printed with their labels.
 
+use super::plan::CaseMember;
 use super::results::{Curve, Lookup, Results};
 use super::snapshots::SnapshotMeasures;
 
@@ -163,6 +164,53 @@ fn peak(s: &[SnapshotMeasures]) -> &SnapshotMeasures {
         .unwrap_or(&s[0])
 }
 
+/// `test` on column `col` of each viscoelastic member of `stem` (all but the first, the
+/// Newtonian one): holds if it passes for all, partly for some.
+fn each_viscoelastic(
+    r: &Results<'_>,
+    stem: &str,
+    col: &str,
+    test: impl Fn(&Curve) -> (bool, String),
+) -> Lookup<Evaluation> {
+    let cs = curves(r, stem, col)?;
+    let mut ok = 0;
+    let mut parts = vec![];
+    for (l, c) in cs.iter().skip(1) {
+        let (pass, text) = test(c);
+        ok += usize::from(pass);
+        parts.push(format!("{l}: {text}"));
+    }
+    eval(Verdict::of_count(ok, cs.len().saturating_sub(1)), parts.join("; "))
+}
+
+/// Claims 3.1 and 8.1: the ratio is below 4 at t = 0.1 for every member (holds), and
+/// did not first rise above 4 (else partly); its early maximum is reported.
+fn early_fall(r: &Results<'_>, stem: &str) -> Lookup<Evaluation> {
+    let cs = curves(r, stem, "area_ratio")?;
+    let mut falls = 0;
+    let mut rises = 0;
+    let mut parts = vec![];
+    for (l, c) in &cs {
+        let (at, max, _) = early_direction(c, 0.1);
+        falls += usize::from(at < 4.0);
+        rises += usize::from(max.1 > 4.0);
+        parts.push(format!(
+            "{l}: ratio(0.1) = {}, max over t ≤ 0.1 = {} at t = {}",
+            sig(at),
+            sig(max.1),
+            sig(max.0)
+        ));
+    }
+    let v = if falls == cs.len() && rises == 0 {
+        Verdict::Holds
+    } else if falls > 0 {
+        Verdict::Partly
+    } else {
+        Verdict::Contradicted
+    };
+    eval(v, parts.join("; "))
+}
+
 /// Claims 5.5 and 8.5: the window of the stress maximum is between the two `wanted` bubbles.
 fn stress_window(r: &Results<'_>, stem: &str, wanted: [&str; 2]) -> Lookup<Evaluation> {
     let mut ok = 0;
@@ -283,35 +331,7 @@ pub const CLAIMS: &[Claim] = &[
         quote: "in figure 3, in which the less frequent bubble, bubble 1, is the larger, for early times the bubble area ratio decreases, indicating a narrowing of the area distribution",
         test: "for every Pe, the ratio at t = 0.1 is below 4; reported: its maximum over 0 < t ≤ 0.1 (does it first rise?)",
         note: "At t = 0⁺ the hex cell gives the large, less frequent bubble the larger relative growth rate (see 3.3), so the ratio first rises, very slightly, before it falls (the computed maximum is reported). The t = 0⁺ rates are a converged property of the discretisation (docs/hex.md, `hex::early`).",
-        evaluate: |r| {
-            let cs = curves(r, "fig3", "area_ratio")?;
-            let mut falls = 0;
-            let mut rises_first = 0;
-            let mut parts = vec![];
-            for (l, c) in &cs {
-                let (at, max, _) = early_direction(c, 0.1);
-                if at < 4.0 {
-                    falls += 1;
-                }
-                if max.1 > 4.0 {
-                    rises_first += 1;
-                }
-                parts.push(format!(
-                    "{l}: ratio(0.1) = {}, max over t ≤ 0.1 = {} at t = {}",
-                    sig(at),
-                    sig(max.1),
-                    sig(max.0)
-                ));
-            }
-            let v = if falls == cs.len() && rises_first == 0 {
-                Verdict::Holds
-            } else if falls > 0 {
-                Verdict::Partly
-            } else {
-                Verdict::Contradicted
-            };
-            eval(v, parts.join("; "))
-        },
+        evaluate: |r| early_fall(r, "fig3"),
     },
     Claim {
         id: "3.2",
@@ -420,22 +440,13 @@ pub const CLAIMS: &[Claim] = &[
         test: "for β = 1/2 and 4/5, the largest eigenvalue difference of A at t = 100 is below 10 % of its peak over the run",
         note: "",
         evaluate: |r| {
-            let cs = curves(r, "fig4", "max_eig_diff")?;
-            let mut ok = 0;
-            let mut parts = vec![];
-            for (l, c) in &cs[1..] {
+            each_viscoelastic(r, "fig4", "max_eig_diff", |c| {
                 let (tp, peak) = c.max();
-                if c.last() < 0.1 * peak {
-                    ok += 1;
-                }
-                parts.push(format!(
-                    "{l}: peak {} at t = {}, {} at the end",
-                    sig(peak),
-                    sig(tp),
-                    sig(c.last())
-                ));
-            }
-            eval(Verdict::of_count(ok, cs.len() - 1), parts.join("; "))
+                (
+                    c.last() < 0.1 * peak,
+                    format!("peak {} at t = {}, {} at the end", sig(peak), sig(tp), sig(c.last())),
+                )
+            })
         },
     },
     Claim {
@@ -494,24 +505,20 @@ pub const CLAIMS: &[Claim] = &[
         test: "for β = 1/2 and 4/5 the ratio has an interior maximum and then falls by more than 1 %",
         note: "",
         evaluate: |r| {
-            let cs = curves(r, "fig5", "area_ratio")?;
-            let mut ok = 0;
-            let mut parts = vec![];
-            for (l, c) in &cs[1..] {
+            each_viscoelastic(r, "fig5", "area_ratio", |c| {
                 let (tm, m) = c.max();
                 let after = c.window(tm, f64::INFINITY).min();
-                if tm < c.t[c.t.len() - 1] && after.1 < 0.99 * m {
-                    ok += 1;
-                }
-                parts.push(format!(
-                    "{l}: maximum {} at t = {}, then down to {} at t = {}",
-                    sig(m),
-                    sig(tm),
-                    sig(after.1),
-                    sig(after.0)
-                ));
-            }
-            eval(Verdict::of_count(ok, cs.len() - 1), parts.join("; "))
+                (
+                    tm < c.t[c.t.len() - 1] && after.1 < 0.99 * m,
+                    format!(
+                        "maximum {} at t = {}, then down to {} at t = {}",
+                        sig(m),
+                        sig(tm),
+                        sig(after.1),
+                        sig(after.0)
+                    ),
+                )
+            })
         },
     },
     Claim {
@@ -521,24 +528,20 @@ pub const CLAIMS: &[Claim] = &[
         test: "for β = 1/2 and 4/5 the ratio at t = 10 exceeds its minimum after the maximum (an increase of any size; \"slight\": reported)",
         note: "",
         evaluate: |r| {
-            let cs = curves(r, "fig5", "area_ratio")?;
-            let mut ok = 0;
-            let mut parts = vec![];
-            for (l, c) in &cs[1..] {
+            each_viscoelastic(r, "fig5", "area_ratio", |c| {
                 let (tm, _) = c.max();
                 let (tn, n) = c.window(tm, f64::INFINITY).min();
-                if c.last() > n {
-                    ok += 1;
-                }
-                parts.push(format!(
-                    "{l}: minimum {} at t = {}, {} at t = 10 (+{} %)",
-                    sig(n),
-                    sig(tn),
-                    sig(c.last()),
-                    sig(100.0 * (c.last() / n - 1.0))
-                ));
-            }
-            eval(Verdict::of_count(ok, cs.len() - 1), parts.join("; "))
+                (
+                    c.last() > n,
+                    format!(
+                        "minimum {} at t = {}, {} at t = 10 (+{} %)",
+                        sig(n),
+                        sig(tn),
+                        sig(c.last()),
+                        sig(100.0 * (c.last() / n - 1.0))
+                    ),
+                )
+            })
         },
     },
     Claim {
@@ -624,31 +627,7 @@ pub const CLAIMS: &[Claim] = &[
         quote: "Here, as for the Newtonian case of figure 3, initially the bubble distribution narrows as the smaller bubbles, being more frequent, are resisted by less fluid.",
         test: "for every β the ratio at t = 0.1 is below 4; reported: the maximum over 0 < t ≤ 0.1",
         note: "As in Fig. 3 (claim 3.1): see there for the very first instants.",
-        evaluate: |r| {
-            let cs = curves(r, "fig8", "area_ratio")?;
-            let mut falls = 0;
-            let mut rises = 0;
-            let mut parts = vec![];
-            for (l, c) in &cs {
-                let (at, max, _) = early_direction(c, 0.1);
-                falls += usize::from(at < 4.0);
-                rises += usize::from(max.1 > 4.0);
-                parts.push(format!(
-                    "{l}: ratio(0.1) = {}, max {} at t = {}",
-                    sig(at),
-                    sig(max.1),
-                    sig(max.0)
-                ));
-            }
-            let v = if falls == cs.len() && rises == 0 {
-                Verdict::Holds
-            } else if falls > 0 {
-                Verdict::Partly
-            } else {
-                Verdict::Contradicted
-            };
-            eval(v, parts.join("; "))
-        },
+        evaluate: |r| early_fall(r, "fig8"),
     },
     Claim {
         id: "8.2",
@@ -681,22 +660,13 @@ pub const CLAIMS: &[Claim] = &[
         test: "for β = 1/2 and 4/5 the ratio has an interior minimum and is higher at t = 10",
         note: "",
         evaluate: |r| {
-            let cs = curves(r, "fig8", "area_ratio")?;
-            let mut ok = 0;
-            let mut parts = vec![];
-            for (l, c) in &cs[1..] {
+            each_viscoelastic(r, "fig8", "area_ratio", |c| {
                 let (tn, n) = c.min();
-                if tn < 10.0 && c.last() > n {
-                    ok += 1;
-                }
-                parts.push(format!(
-                    "{l}: minimum {} at t = {}, {} at t = 10",
-                    sig(n),
-                    sig(tn),
-                    sig(c.last())
-                ));
-            }
-            eval(Verdict::of_count(ok, cs.len() - 1), parts.join("; "))
+                (
+                    tn < 10.0 && c.last() > n,
+                    format!("minimum {} at t = {}, {} at t = 10", sig(n), sig(tn), sig(c.last())),
+                )
+            })
         },
     },
     Claim {
@@ -920,12 +890,7 @@ fn fig13_widening(r: &Results<'_>, stem: &str) -> Lookup<Evaluation> {
     for prefix in ["beta=0.8333", "beta=0.9091"] {
         let mut pts: Vec<(f64, f64)> = vec![];
         for m in case.members.iter().filter(|m| m.label.starts_with(prefix)) {
-            let x = m
-                .params
-                .iter()
-                .find(|(p, _)| p == "bubbles.volumes[1]")
-                .and_then(|(_, v)| v.as_float())
-                .unwrap_or(f64::NAN);
+            let x = m.number("bubbles.volumes[1]");
             pts.push((x, r.final_value(stem, &m.label, "rel_ratio_2")?));
         }
         if pts.is_empty() {
@@ -955,20 +920,8 @@ fn fig13_widening(r: &Results<'_>, stem: &str) -> Lookup<Evaluation> {
 fn fig14_compare(r: &Results<'_>, circles: &str, spacing: f64, between: bool) -> Lookup<Evaluation> {
     let hex = r.case("fig14_hex")?;
     let circ = r.case(circles)?;
-    let spacing_of = |params: &[(String, toml::Value)]| {
-        params
-            .iter()
-            .find(|(p, _)| p == "bubbles.spacing")
-            .and_then(|(_, v)| v.as_float())
-            .unwrap_or(f64::NAN)
-    };
-    let lattice_of = |params: &[(String, toml::Value)]| {
-        params
-            .iter()
-            .find(|(p, _)| p == "bubbles.lattice")
-            .and_then(|(_, v)| v.as_str().map(str::to_string))
-            .unwrap_or_default()
-    };
+    let spacing_of = |m: &CaseMember| m.number("bubbles.spacing");
+    let lattice_of = |m: &CaseMember| m.text("bubbles.lattice");
     let mut ok = 0;
     let mut n = 0;
     let mut parts = vec![];
@@ -977,15 +930,15 @@ fn fig14_compare(r: &Results<'_>, circles: &str, spacing: f64, between: bool) ->
         let hm = hex
             .members
             .iter()
-            .find(|m| lattice_of(&m.params) == lattice && (spacing_of(&m.params) - d).abs() < 1e-9)
+            .find(|m| lattice_of(m) == lattice && (spacing_of(m) - d).abs() < 1e-9)
             .ok_or_else(|| format!("fig14_hex has no {lattice} member at d = {d}"))?;
         let find = |partition: &str| {
             circ.members
                 .iter()
                 .find(|m| {
                     m.label.ends_with(&format!("partition={partition}"))
-                        && lattice_of(&m.params) == lattice
-                        && (spacing_of(&m.params) - d).abs() < 1e-9
+                        && lattice_of(m) == lattice
+                        && (spacing_of(m) - d).abs() < 1e-9
                 })
                 .ok_or_else(|| format!("{circles} has no {lattice} {partition} member"))
         };

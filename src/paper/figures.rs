@@ -233,12 +233,10 @@ fn final_values(results: &Results<'_>, figure: &PlannedFigure, title: &str) -> R
         // Group members by the fluid (every swept parameter but the volume).
         let mut groups: Vec<(String, Vec<(f64, f64)>)> = vec![];
         for m in &case.members {
-            let x = m
-                .params
-                .iter()
-                .find(|(p, _)| p == "bubbles.volumes[1]")
-                .and_then(|(_, v)| v.as_float())
-                .ok_or_else(|| format!("`{}/{}` does not sweep bubbles.volumes[1]", case.stem, m.label))?;
+            let x = m.number("bubbles.volumes[1]");
+            if x.is_nan() {
+                return Err(format!("`{}/{}` does not sweep bubbles.volumes[1]", case.stem, m.label).into());
+            }
             let fluid = CaseMember {
                 params: m
                     .params
@@ -299,20 +297,8 @@ fn comparison(results: &Results<'_>, title: &str) -> Result<Vec<Panel>, FigureEr
         ),
     ] {
         let mut series = vec![];
-        let spacing_of = |m: &CaseMember| {
-            m.params
-                .iter()
-                .find(|(p, _)| p == "bubbles.spacing")
-                .and_then(|(_, v)| v.as_float())
-                .unwrap_or(f64::NAN)
-        };
-        let lattice_of = |m: &CaseMember| {
-            m.params
-                .iter()
-                .find(|(p, _)| p == "bubbles.lattice")
-                .and_then(|(_, v)| v.as_str().map(str::to_string))
-                .unwrap_or_default()
-        };
+        let spacing_of = |m: &CaseMember| m.number("bubbles.spacing");
+        let lattice_of = |m: &CaseMember| m.text("bubbles.lattice");
         let wanted = |m: &CaseMember| {
             let d = spacing_of(m);
             (d - 3.0).abs() < 1e-9 || (d - spacing_2l1s).abs() < 1e-9
@@ -337,12 +323,7 @@ fn comparison(results: &Results<'_>, title: &str) -> Result<Vec<Panel>, FigureEr
         let circ = results.case(circles)?;
         for m in circ.members.iter().filter(|m| wanted(m)) {
             let lattice = lattice_of(m);
-            let partition = m
-                .params
-                .iter()
-                .find(|(p, _)| p == "bubbles.partition")
-                .and_then(|(_, v)| v.as_str().map(str::to_string))
-                .unwrap_or_default();
+            let partition = m.text("bubbles.partition");
             // Split by area, configurations of the same gas fraction give the same curves
             // (self-similar): at √13.5 draw one pair.
             let same_fraction = (spacing_2l1s - 13.5f64.sqrt()).abs() < 1e-9;

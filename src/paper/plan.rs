@@ -200,6 +200,26 @@ pub struct CaseMember {
     pub run: usize,
 }
 
+impl CaseMember {
+    /// The swept value of `path` as a number (NaN if not swept or not a number).
+    pub fn number(&self, path: &str) -> f64 {
+        self.params
+            .iter()
+            .find(|(p, _)| p == path)
+            .and_then(|(_, v)| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
+            .unwrap_or(f64::NAN)
+    }
+
+    /// The swept value of `path` as text (empty if not swept or not a string).
+    pub fn text(&self, path: &str) -> String {
+        self.params
+            .iter()
+            .find(|(p, _)| p == path)
+            .and_then(|(_, v)| v.as_str().map(str::to_string))
+            .unwrap_or_default()
+    }
+}
+
 /// One case file of a figure, expanded.
 #[derive(Debug, Clone)]
 pub struct CaseRuns {
@@ -322,16 +342,7 @@ impl Plan {
         } else {
             format!("{stem}-{}", member.info.label)
         };
-        let name: String = name
-            .chars()
-            .map(|c| {
-                if c.is_ascii_alphanumeric() || "._=+-,".contains(c) {
-                    c
-                } else {
-                    '_'
-                }
-            })
-            .collect();
+        let name = crate::io::sweep::dir_safe(&name);
         self.runs.push(PlannedRun {
             name,
             member,
