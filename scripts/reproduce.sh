@@ -15,10 +15,12 @@ $fg run --out docs/results/default --quiet
 cp docs/results/default/plot.png docs/images/default.png
 $fg run cases/examples/two_spheres.toml --out docs/results/two_spheres --quiet
 cp docs/results/two_spheres/profiles.png docs/images/default_profiles.png
-# Every figure of the paper and docs/reproduction.md (about 6 minutes; the coarse
-# reproduction it is compared with, about 3).
+# Every figure of the paper and docs/reproduction.md (4.5 minutes), compared with the same
+# at a coarser (2.5 minutes) and a finer (8.5 minutes) resolution.
 $fg paper --out docs/results/paper_coarse --hex-h 0.16 --hex-rtol 3e-3 --quiet
-$fg paper --out docs/results/paper --compare docs/results/paper_coarse --report docs/reproduction.md --quiet
+$fg paper --out docs/results/paper_fine --hex-rtol 3e-4 --quiet
+$fg paper --out docs/results/paper --compare docs/results/paper_coarse --compare docs/results/paper_fine \
+  --report docs/reproduction.md --quiet
 for k in h rtol; do
   $fg run cases/studies/fig5_beta05_refine_$k.toml --out docs/results/fig5_refine_$k --quiet
 done

@@ -195,9 +195,9 @@ fn early_fall(r: &Results<'_>, stem: &str) -> Lookup<Evaluation> {
         falls += usize::from(at < 4.0);
         rises += usize::from(max.1 > 4.0);
         parts.push(format!(
-            "{l}: ratio(0.1) = {}, max over t ≤ 0.1 = {} at t = {}",
+            "{l}: ratio(0.1) = {}, max over t ≤ 0.1 = 4 + {} at t = {}",
             sig(at),
-            sig(max.1),
+            sig(max.1 - 4.0),
             sig(max.0)
         ));
     }

@@ -55,7 +55,7 @@ pub fn render(rep: &Reproduction, out: &Path, link_base: &Path) -> String {
         s,
         "This reproduction: {} figures, {} distinct runs ({} hex, {} one-dimensional; {} reused from an earlier \
          reproduction, {} run now). The runs' own wall times add up to {:.0} s (two run at a time; the whole \
-         reproduction from nothing takes about five minutes on the 2-core machine, docs/benchmarks.md); this \
+         reproduction from nothing takes under five minutes on the 2-core machine, docs/benchmarks.md); this \
          command took {:.0} s.\n",
         rep.plan.figures.len(),
         rep.plan.runs.len(),
