@@ -200,6 +200,64 @@ mod tests {
         fn finished(&self, _: usize, _: &PlannedRun, _: &MemberRun) {}
     }
 
+    /// A hex run whose summary is gone but whose checkpoint is of the same input is
+    /// resumed, not rerun; a checkpoint of another input is removed and the run starts afresh.
+    #[test]
+    fn interrupted_hex_runs_resume_from_their_checkpoint() {
+        let cases = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/paper");
+        let fig11 = FIGURES.iter().find(|f| f.id == "fig11").unwrap();
+        let mut plan = Plan::load(&cases, &[fig11]).unwrap();
+        plan.override_hex(&crate::paper::plan::HexResolution {
+            h: Some(0.25),
+            rtol: None,
+        });
+        let numerics = &mut plan.runs[0].member.case.numerics;
+        numerics.t_end = 0.02;
+        numerics.profile_times = vec![0.01];
+        let out = temp_dir("paper-resume");
+        let runner = &crate::io::output::model_runner;
+        let first = execute(&plan, &out, &[], runner, &Silent).unwrap();
+        assert!(matches!(first.provenance[0], Provenance::Ran(_)));
+        let dir = plan.run_dir(&out, 0);
+        let Case::Hex(h) = &plan.runs[0].member.case.case else {
+            panic!("fig11 is a hex case")
+        };
+        let checkpoint = dir.join(CHECKPOINT_FILE);
+        assert!(crate::hex::run::checkpoint_matches(
+            h,
+            &plan.runs[0].member.case.numerics,
+            &checkpoint
+        ));
+        // Interrupted: no summary. The checkpoint is used.
+        std::fs::remove_file(dir.join(output::SUMMARY_FILE)).unwrap();
+        let second = execute(&plan, &out, &[], runner, &Silent).unwrap();
+        assert_eq!(second.provenance[0], Provenance::Resumed);
+        let final_of = |e: &Executed| {
+            e.runs[0]
+                .record
+                .as_ref()
+                .unwrap()
+                .outcome
+                .as_ref()
+                .unwrap()
+                .final_values
+                .clone()
+        };
+        assert_eq!(final_of(&first), final_of(&second));
+        // Another input: the old checkpoint does not match, is removed, and the run starts afresh.
+        let mut other = plan.clone();
+        other.runs[0].member.case.numerics.t_end = 0.015;
+        assert!(!crate::hex::run::checkpoint_matches(
+            h,
+            &other.runs[0].member.case.numerics,
+            &checkpoint
+        ));
+        let third = execute(&other, &out, &[], runner, &Silent).unwrap();
+        assert_eq!(third.provenance[0], Provenance::Ran("input changed".into()));
+        assert_eq!(third.runs[0].status(), "completed");
+        let _ = std::fs::remove_dir_all(&out);
+    }
+
     #[test]
     fn a_second_execution_reuses_every_run_and_a_changed_input_runs_again() {
         let cases = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/paper");
