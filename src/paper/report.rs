@@ -222,9 +222,16 @@ fn figure_section(s: &mut String, ctx: &Section<'_>, f: &PlannedFigure) {
             let resolution = match &run.member.case.case {
                 Case::Hex(h) => format!(
                     "h = {}, {} across films, rtol = {}, Δt ≤ {}",
-                    h.mesh.h, h.mesh.elements_across, numerics.rtol, h.mesh.dt_max
+                    h.mesh.h,
+                    h.mesh.elements_across,
+                    crate::io::output::format_f64(numerics.rtol),
+                    h.mesh.dt_max
                 ),
-                _ => format!("{} cells, rtol = {}", numerics.cells, numerics.rtol),
+                _ => format!(
+                    "{} cells, rtol = {}",
+                    numerics.cells,
+                    crate::io::output::format_f64(numerics.rtol)
+                ),
             };
             let inv = |name: &str| {
                 results
