@@ -350,7 +350,7 @@ pub const CLAIMS: &[Claim] = &[
         figure: "fig3",
         quote: "The more frequent bubble feels a smaller area of liquid, allowing it to have a larger initial growth rate (relative to its size) than the less frequent bubble. Thus the area distribution widens if the more frequent bubble is larger, and narrows if it is smaller.",
         test: "relative growth rate ȧ/a over the first step (t = 0 to 10⁻³), N = 10: bubble 2 (the more frequent) faster than bubble 1, in both configurations",
-        note: "In 2L:1S the frequent (large) bubble is faster, as stated. In 1L:2S it is not at t = 0⁺: the small bubbles, though frequent, sit in the wide triangular pockets between the large ones, and the large bubble grows slightly faster; hex::early compares these rates with the circles model with the fluid split by area and by circumference (docs/hex.md). The narrowing of Fig. 3 sets in only after the first few hundredths of a time unit.",
+        note: "In 2L:1S the frequent (large) bubble is faster, as stated. In 1L:2S it is not at t = 0⁺. The t = 0⁺ rates of the hex cell lie between those of the circles model with the fluid split by initial area (equal rates: the ratio would not move) and by initial circumference (the large bubble faster) in both configurations (`hex::early`, table in docs/hex.md): the frequency effect the paper describes and the size effect of the circumference split add in 2L:1S and oppose in 1L:2S, where the size effect wins, narrowly. The narrowing of Fig. 3 sets in after the first hundredths of τ.",
         evaluate: |r| {
             let (t1, a1, a2) = early_rates(r, "fig2", "N=10")?;
             let (_, b1, b2) = early_rates(r, "fig3", "N=10")?;
