@@ -480,6 +480,20 @@ pub const CLAIMS: &[Claim] = &[
         },
     },
     Claim {
+        id: "4.6",
+        figure: "fig4",
+        quote: "(Summary of §3) In summary, when diffusivity is low, we find that the presence of viscoelasticity results in a wider distribution of bubble sizes than would be found with an equivalent Newtonian fluid",
+        test: "final ratio (t = 100) of Fig. 4: β = 1/2 and β = 4/5 both above β = 0",
+        note: "Read together with 4.1: wider, but by about 1 %.",
+        evaluate: |r| {
+            let f = finals(r, "fig4", "area_ratio")?;
+            eval(
+                Verdict::of(f[1].1 > f[0].1 && f[2].1 > f[0].1),
+                format!("final ratios {}", list(&f)),
+            )
+        },
+    },
+    Claim {
         id: "5.1",
         figure: "fig5",
         quote: "The effective viscosity at these very early times is ... the solvent viscosity alone, μ, so for the same value of De the viscoelastic fluid responds faster. In this very early stage, just as for the Newtonian fluid, the majority bubble expands faster: in this case, as the majority bubble is the larger, the bubble area ratio initially increases.",
@@ -773,6 +787,29 @@ pub const CLAIMS: &[Claim] = &[
         },
     },
     Claim {
+        id: "10.5",
+        figure: "fig10",
+        quote: "(Conclusions) If the small bubble is more frequent than the large, each small bubble becomes \"trapped\" in a triangular region between three large bubbles and its growth is inhibited; on the other hand if the large bubble is the more frequent, the large bubbles inhibit one another's growth and the stresses in the borders between them draw fluid away from the small bubble, enhancing its growth.",
+        test: "final area of the small bubble against the Newtonian run: smaller for β = 1/2 and 4/5 in 1L:2S with the same solvent viscosity (Fig. 10), larger for β = 1/2 and 4/5 in 2L:1S (Fig. 5)",
+        note: "At the same De (Fig. 8) the small bubble of 1L:2S ends larger in the viscoelastic fluids: the faster early growth of the lower solvent viscosity outweighs the trapping (statement 8.4); the numbers are given for comparison.",
+        evaluate: |r| {
+            let small_1l2s = finals(r, "fig10", "area_2")?;
+            let small_2l1s = finals(r, "fig5", "area_1")?;
+            let small_fig8 = finals(r, "fig8", "area_2")?;
+            let ok = usize::from(small_1l2s[1].1 < small_1l2s[0].1 && small_1l2s[2].1 < small_1l2s[0].1)
+                + usize::from(small_2l1s[1].1 > small_2l1s[0].1 && small_2l1s[2].1 > small_2l1s[0].1);
+            eval(
+                Verdict::of_count(ok, 2),
+                format!(
+                    "small bubble at the end, 1L:2S same μ (Fig. 10): {}; 2L:1S (Fig. 5): {}; 1L:2S same De (Fig. 8): {}",
+                    list(&small_1l2s),
+                    list(&small_2l1s),
+                    list(&small_fig8)
+                ),
+            )
+        },
+    },
+    Claim {
         id: "11.1",
         figure: "fig11",
         quote: "In either configuration the majority bubble is pulled into a triangular shape.",
@@ -806,6 +843,41 @@ pub const CLAIMS: &[Claim] = &[
                 Verdict::of(n > 0 && worst < 1e-6),
                 format!("{n} initial ratios, max |q − 1| = {}", sig(worst)),
             )
+        },
+    },
+    Claim {
+        id: "13.4",
+        figure: "fig13",
+        quote: "In a viscoelastic liquid the increasing polymer stretch difference reduces the growth rate from that of a Newtonian fluid of equal solvent viscosity.",
+        test: "v2⁰/v1⁰ = 1/2, the model as specified: the volume of bubble 1 at t = 0.5 and t = 2 is smaller for β = 5/6 and 10/11 than for β = 0 (all three have the same solvent viscosity, so the same rate at t = 0⁺)",
+        note: "",
+        evaluate: |r| {
+            let case = r.case("fig13")?;
+            let mut parts = vec![];
+            let mut sizes: Vec<Vec<f64>> = vec![];
+            for beta in [0.0, 5.0 / 6.0, 10.0 / 11.0] {
+                let m = case
+                    .members
+                    .iter()
+                    .find(|m| {
+                        (m.number("fluid.beta") - beta).abs() < 1e-9
+                            && (m.number("bubbles.volumes[1]") - 0.5).abs() < 1e-9
+                    })
+                    .ok_or_else(|| format!("fig13 has no member with beta = {beta} and volumes[1] = 0.5"))?;
+                let c = r.curve("fig13", &m.label, "size_1")?;
+                let v = vec![c.at(0.5), c.at(2.0)];
+                parts.push(format!(
+                    "{}: v1 = {} at t = 0.5, {} at t = 2",
+                    m.label,
+                    sig(v[0]),
+                    sig(v[1])
+                ));
+                sizes.push(v);
+            }
+            let ok = (1..3)
+                .filter(|&k| sizes[k][0] < sizes[0][0] && sizes[k][1] < sizes[0][1])
+                .count();
+            eval(Verdict::of_count(ok, 2), parts.join("; "))
         },
     },
     Claim {
