@@ -178,6 +178,9 @@ pub fn paper(args: &PaperArgs, command_line: &[String]) -> Result<ExitCode, Fail
         .filter(|p| matches!(p, crate::paper::execute::Provenance::Reused))
         .count();
     let failed: Vec<&MemberRun> = rep.executed.runs.iter().filter(|r| r.status() != "completed").collect();
+    for r in &failed {
+        err!("warning: {}: {}: {}", r.dir.display(), r.status(), r.message());
+    }
     for (f, d) in rep.plan.figures.iter().zip(&rep.drawn) {
         match d {
             Ok(d) => out!(

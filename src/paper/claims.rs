@@ -1191,6 +1191,37 @@ mod tests {
         }
     }
 
+    /// A run that fails leaves its statements "not evaluated", naming the run, instead
+    /// of a verdict on partial data.
+    #[test]
+    fn failed_runs_leave_their_statements_unevaluated() {
+        let cases = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/paper");
+        let fig2 = crate::paper::plan::figure("fig2").unwrap();
+        let plan = Plan::load(&cases, &[fig2]).unwrap();
+        let out = crate::io::output::tests::temp_dir("claims-failed");
+        let failing = |case: &CaseFile, o: &mut dyn Observer| {
+            let mut outcome = fake_ratio(0.1)(case, o)?;
+            outcome.status = RunStatus::Failed {
+                t: outcome.t_final,
+                message: "A is not positive definite".into(),
+            };
+            Ok(outcome)
+        };
+        let executed = execute(&plan, &out, &[], &failing, &Silent).unwrap();
+        let results = Results {
+            plan: &plan,
+            executed: &executed,
+        };
+        for (claim, e) in evaluate(&results, &["fig2"]) {
+            let why = e.expect_err(claim.id);
+            assert!(
+                why.contains("did not complete") && why.contains("positive definite"),
+                "{why}"
+            );
+        }
+        let _ = std::fs::remove_dir_all(&out);
+    }
+
     #[test]
     fn verdicts_count() {
         assert_eq!(Verdict::of_count(3, 3), Verdict::Holds);
