@@ -571,24 +571,8 @@ fn side_parameters(curve: &Curve, sizer: &Sizer, budget: usize) -> Result<Vec<f6
         Curve::Chain(chain) => return chain_parameters(chain, sizer, budget),
         Curve::Arc { from, to, .. } => (to - from).abs(),
     };
-    // March with steps of a tenth of the local h, integrating 1/h by the trapezoidal rule.
-    let mut table = vec![(0.0, 0.0)];
-    let (mut s, mut acc) = (0.0, 0.0);
-    let mut h0 = sizer.at(curve.point(0.0))?;
-    while s < 1.0 {
-        let s1 = (s + (SAMPLING_STEP * h0 / length).min(1.0 / 16.0)).min(1.0);
-        let h1 = sizer.at(curve.point(s1))?;
-        acc += 0.5 * (1.0 / h0 + 1.0 / h1) * (s1 - s) * length;
-        table.push((s1, acc));
-        if acc > budget as f64 {
-            return Err(MeshError::BudgetExceeded {
-                stage: "boundary discretisation",
-                max_vertices: budget,
-                reached: acc as usize,
-            });
-        }
-        (s, h0) = (s1, h1);
-    }
+    let table = boundary_measure(&|s| curve.point(s), length, sizer, budget, false)?;
+    let acc = table[table.len() - 1].1;
     let n = ((acc - 1e-9).ceil() as usize)
         .max(2)
         .max((angle / MAX_ARC_PIECE_ANGLE - 1e-9).ceil() as usize);
@@ -625,21 +609,39 @@ fn equidistribute(table: &[(f64, f64)], n: usize) -> Vec<f64> {
 /// shorter than a step (such as the hairpin a quadratic piece makes near an end when its
 /// midpoint sits close to a quarter of the way along it) are ignored.
 fn chain_parameters(chain: &Chain, sizer: &Sizer, budget: usize) -> Result<Vec<f64>, MeshError> {
-    let length = chain.length();
+    let table = boundary_measure(&|s| chain.point(s), chain.length(), sizer, budget, true)?;
+    let n = ((table[table.len() - 1].1 - 1e-9).ceil() as usize).max(2);
+    Ok(merge_collinear(chain, equidistribute(&table, n)))
+}
+
+/// The cumulative measure `[(s, ∫_0^s ρ)]` along the side `point(s)`, `s ∈ [0, 1]`, of
+/// length `length`, for [`equidistribute`]: ρ = 1/h integrated by the trapezoidal rule,
+/// with `count_turns` the larger of that and the turn of the chord direction over 15°
+/// (for chains, whose kinks must count). The march steps by a tenth of the local h, at
+/// most 1/16 of the side; a measure beyond `budget` points is an error.
+fn boundary_measure(
+    point: &dyn Fn(f64) -> Point,
+    length: f64,
+    sizer: &Sizer,
+    budget: usize,
+    count_turns: bool,
+) -> Result<Vec<(f64, f64)>, MeshError> {
     let turn = |a: Point, b: Point| (a[0] * b[1] - a[1] * b[0]).atan2(a[0] * b[0] + a[1] * b[1]).abs();
     let mut table = vec![(0.0, 0.0)];
     let (mut s, mut acc) = (0.0, 0.0);
-    let mut x0 = chain.point(0.0);
+    let mut x0 = point(0.0);
     let mut h0 = sizer.at(x0)?;
     let mut previous: Option<Point> = None;
     while s < 1.0 {
         let s1 = (s + (SAMPLING_STEP * h0 / length).min(1.0 / 16.0)).min(1.0);
-        let x1 = chain.point(s1);
+        let x1 = point(s1);
         let h1 = sizer.at(x1)?;
         let chord = [x1[0] - x0[0], x1[1] - x0[1]];
         let by_size = 0.5 * (1.0 / h0 + 1.0 / h1) * (s1 - s) * length;
-        let by_turn = previous.map_or(0.0, |p| turn(p, chord) / MAX_ARC_PIECE_ANGLE);
-        acc += by_size.max(by_turn);
+        acc += match previous {
+            Some(p) if count_turns => by_size.max(turn(p, chord) / MAX_ARC_PIECE_ANGLE),
+            _ => by_size,
+        };
         table.push((s1, acc));
         if acc > budget as f64 {
             return Err(MeshError::BudgetExceeded {
@@ -650,8 +652,7 @@ fn chain_parameters(chain: &Chain, sizer: &Sizer, budget: usize) -> Result<Vec<f
         }
         (s, x0, h0, previous) = (s1, x1, h1, Some(chord));
     }
-    let n = ((acc - 1e-9).ceil() as usize).max(2);
-    Ok(merge_collinear(chain, equidistribute(&table, n)))
+    Ok(table)
 }
 
 /// Relative distance from a chord below which boundary points count as collinear.
