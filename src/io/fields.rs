@@ -70,20 +70,13 @@ impl Observer for FieldWriter {
     }
 }
 
-/// The `(time, file)` entries of a `.pvd` written by [`write_pvd`] (empty if absent).
+/// The `(time, file)` entries of a `.pvd` written by [`write_pvd`] (empty if absent or
+/// unreadable: a resumed run then starts a new collection).
 fn read_pvd(path: &Path) -> Vec<(f64, String)> {
-    let Ok(text) = std::fs::read_to_string(path) else {
-        return vec![];
-    };
-    let attr = |line: &str, key: &str| -> Option<String> {
-        let start = line.find(&format!("{key}=\""))? + key.len() + 2;
-        let end = start + line[start..].find('"')?;
-        Some(line[start..end].to_string())
-    };
-    text.lines()
-        .filter(|l| l.contains("<DataSet"))
-        .filter_map(|l| Some((attr(l, "timestep")?.parse().ok()?, attr(l, "file")?)))
-        .collect()
+    std::fs::read_to_string(path)
+        .ok()
+        .and_then(|text| super::vtu::parse_pvd(&text).ok())
+        .unwrap_or_default()
 }
 
 #[cfg(test)]
