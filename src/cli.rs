@@ -36,8 +36,9 @@
 //! when `CI` is set, or with `--quiet`.
 
 use crate::io::case::{CaseError, CaseFile};
-use crate::io::output::{self, RunContext, RunRecord, format_f64};
+use crate::io::output::{self, Origin, OutputError, RunContext, RunRecord, format_f64};
 use crate::io::plot::{self, RunPlot};
+use crate::io::rundir::WriteMode;
 use crate::io::sweep::{self, MemberRun, Sweep};
 use crate::io::{DEFAULT_CASE, Input, load_input, parse_input};
 use crate::model::{Collect, Observer};
@@ -142,10 +143,32 @@ pub struct RunArgs {
     /// No progress bar.
     #[arg(short, long)]
     pub quiet: bool,
-    /// Sweeps: do not run again the members already completed in DIR with the same input (their summary.json).
-    /// Hex runs: continue from DIR/checkpoint.json if it belongs to the same input.
-    #[arg(long)]
+    /// Continue what DIR holds: a finished run of the same input is reused, a hex run
+    /// continues from DIR/checkpoint.json (after checking it), a sweep reuses its finished
+    /// members and resumes the others. Refused, with nothing written, if DIR holds results
+    /// that cannot be continued.
+    #[arg(long, conflicts_with = "force")]
     pub resume: bool,
+    /// Replace the results already in DIR (only the files a run writes are removed).
+    /// Without it, a run refuses a DIR that holds results.
+    #[arg(long)]
+    pub force: bool,
+    /// Seconds of wall time between checkpoints of long (hex) runs; one is also written
+    /// at the end and on SIGINT/SIGTERM.
+    #[arg(long, value_name = "SECONDS", default_value_t = crate::model::DEFAULT_CHECKPOINT_SECONDS)]
+    pub checkpoint_every: f64,
+}
+
+impl RunArgs {
+    fn mode(&self) -> WriteMode {
+        if self.resume {
+            WriteMode::Resume { or_replace: false }
+        } else if self.force {
+            WriteMode::Replace
+        } else {
+            WriteMode::Fresh
+        }
+    }
 }
 
 /// Arguments of `foamgrowth check`.
@@ -184,8 +207,13 @@ const INVALID: u8 = 2;
 
 mod paper;
 
-/// Entry point: parse `std::env::args_os()` and run.
+/// Exit code of a run stopped by SIGINT or SIGTERM (after writing its checkpoint).
+const INTERRUPTED: u8 = 130;
+
+/// Entry point: parse `std::env::args_os()` and run. SIGINT and SIGTERM ask running
+/// loops to stop at their next step, writing their checkpoints ([`crate::model::interrupt`]).
 pub fn main() -> ExitCode {
+    let _ = ctrlc::set_handler(crate::model::interrupt::request);
     run_cli(std::env::args_os())
 }
 
@@ -491,17 +519,28 @@ fn short(x: f64) -> String {
 
 fn run(args: &RunArgs, command_line: &[String]) -> Result<ExitCode, Failure> {
     let (input, stem) = read_input(args.case.as_deref())?;
+    if !(args.checkpoint_every.is_finite() && args.checkpoint_every > 0.0) {
+        return Err(Failure {
+            message: format!(
+                "invalid `--checkpoint-every` = {}: a finite number of seconds > 0",
+                args.checkpoint_every
+            ),
+            code: INVALID,
+        });
+    }
     let out = args.out.clone().unwrap_or_else(|| Path::new("out").join(&stem));
-    std::fs::create_dir_all(&out).map_err(|e| Failure::new(format!("creating `{}`: {e}", out.display())))?;
     let visible = show_progress(args.quiet);
     match input {
-        Input::Single(case) => {
-            if args.resume && !matches!(case.case, crate::model::Case::Hex(_)) {
-                err!("warning: --resume applies to sweeps and hex runs only; running the case");
-            }
-            run_single(&case, &out, command_line, visible, args.resume)
-        }
-        Input::Sweep(s) => run_many(&s, &out, command_line, visible, args.resume),
+        Input::Single(case) => run_single(&case, &out, command_line, visible, args),
+        Input::Sweep(s) => run_many(&s, &out, command_line, visible, args),
+    }
+}
+
+/// A failure to write, or a refusal (exit code 2: nothing was written).
+fn output_failure(e: OutputError) -> Failure {
+    Failure {
+        code: if e.is_refusal() { INVALID } else { 1 },
+        message: e.to_string(),
     }
 }
 
@@ -510,7 +549,7 @@ fn run_single(
     out: &Path,
     command_line: &[String],
     visible: bool,
-    resume: bool,
+    args: &RunArgs,
 ) -> Result<ExitCode, Failure> {
     let samples = case.numerics.sampling.times(case.numerics.t_end).len() as u64;
     let pb = progress_bar(
@@ -521,11 +560,30 @@ fn run_single(
     let ctx = RunContext {
         command_line,
         member: None,
-        resume,
+        mode: args.mode(),
+        checkpoint_every: args.checkpoint_every,
     };
     let record = output::run_to_dir(case, out, &ctx, &output::model_runner, Some(&mut Progress(&pb)));
     pb.finish_and_clear();
-    let record = record.map_err(Failure::new)?;
+    let record = record.map_err(output_failure)?;
+    match record.origin {
+        Origin::Reused => {
+            out!(
+                "resume: `{}` already holds a finished run of this input; nothing to do",
+                out.display()
+            );
+            out!("{}", result_line(&record));
+            return Ok(ExitCode::SUCCESS);
+        }
+        Origin::Resumed { t } => out!("resume: continued from the checkpoint at t = {}", format_f64(t)),
+        Origin::Ran if args.resume => {
+            out!(
+                "resume: `{}` held nothing to continue; the run started from t = 0",
+                out.display()
+            )
+        }
+        Origin::Ran => {}
+    }
     let mut files = vec![output::TIMESERIES_FILE.to_string(), output::SUMMARY_FILE.to_string()];
     let profiles_csv = out.join(crate::io::profiles::PROFILES_CSV);
     if profiles_csv.exists() {
@@ -557,8 +615,17 @@ fn run_single(
     }
     out!("{}", result_line(&record));
     out!("output: {} ({})", out.display(), files.join(", "));
-    if record.completed() {
+    if record.finished() {
         Ok(ExitCode::SUCCESS)
+    } else if record.status() == "interrupted" {
+        Err(Failure {
+            message: format!(
+                "{}; `foamgrowth run ... --out {} --resume` continues it",
+                record.message(),
+                out.display()
+            ),
+            code: INTERRUPTED,
+        })
     } else {
         Err(Failure::new(format!("the run did not complete: {}", record.message())))
     }
@@ -587,7 +654,14 @@ fn result_line(record: &RunRecord) -> String {
     }
 }
 
-fn run_many(s: &Sweep, out: &Path, command_line: &[String], visible: bool, resume: bool) -> Result<ExitCode, Failure> {
+fn run_many(
+    s: &Sweep,
+    out: &Path,
+    command_line: &[String],
+    visible: bool,
+    args: &RunArgs,
+) -> Result<ExitCode, Failure> {
+    let resume = args.resume;
     let pb = progress_bar(
         s.members.len() as u64,
         visible,
@@ -596,12 +670,13 @@ fn run_many(s: &Sweep, out: &Path, command_line: &[String], visible: bool, resum
     let on_done = |_: &MemberRun| pb.inc(1);
     let time_plot = s.plot.x.as_deref() == Some("t");
     let options = sweep::SweepOptions {
-        resume,
+        mode: args.mode(),
         reused_series: time_plot,
+        checkpoint_every: args.checkpoint_every,
     };
     let result = sweep::run_sweep_with(s, out, command_line, &output::model_runner, &on_done, options);
     pb.finish_and_clear();
-    let run = result.map_err(Failure::new)?;
+    let run = result.map_err(output_failure)?;
     if resume {
         report_resume(&run);
     }
@@ -620,7 +695,11 @@ fn run_many(s: &Sweep, out: &Path, command_line: &[String], visible: bool, resum
         Ok(_) => files.extend(["sweep.png".to_string(), "sweep.svg".to_string()]),
         Err(e) => err!("warning: {e}"),
     }
-    let bad: Vec<&MemberRun> = run.members.iter().filter(|m| m.status() != "completed").collect();
+    let bad: Vec<&MemberRun> = run
+        .members
+        .iter()
+        .filter(|m| !m.record.as_ref().is_ok_and(RunRecord::finished))
+        .collect();
     const SHOWN: usize = 10;
     for m in bad.iter().take(SHOWN) {
         err!(

@@ -8,6 +8,22 @@ use crate::physics::params::ParamError;
 use crate::radial::{CirclesCase, Numerics, ShellCase, SpheresCase, circles, shell, spheres};
 use serde::{Deserialize, Serialize};
 
+pub mod checkpoint;
+
+/// Write `bytes` to `path` through `<path>.tmp` and a rename, so that `path` is always
+/// either the old file or the whole new one. If writing fails (a full disk), the
+/// temporary file is removed and `path` is untouched.
+pub fn write_atomically(path: &std::path::Path, bytes: &[u8]) -> std::io::Result<()> {
+    let mut tmp = path.as_os_str().to_owned();
+    tmp.push(".tmp");
+    let tmp = std::path::PathBuf::from(tmp);
+    let written = std::fs::write(&tmp, bytes).and_then(|()| std::fs::rename(&tmp, path));
+    if written.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    written
+}
+
 /// Receives the time series as it is computed, so that nothing is lost when a
 /// run stops early: the CSV writer and in-memory collectors implement it.
 pub trait Observer {
@@ -36,16 +52,19 @@ pub trait Observer {
     }
 }
 
-/// Checkpointing of a long run.
+/// Checkpointing of a long run (where, and how often); resuming is decided before the
+/// run starts ([`Case::load_checkpoint`], [`Case::run_from`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct CheckpointSpec {
     /// The checkpoint file.
     pub path: std::path::PathBuf,
-    /// Resume from it if it exists and belongs to the same input.
-    pub resume: bool,
-    /// Seconds of wall time between checkpoints.
+    /// Seconds of wall time between checkpoints (one is also written at the end, and on
+    /// interruption).
     pub every_seconds: f64,
 }
+
+/// Default of [`CheckpointSpec::every_seconds`].
+pub const DEFAULT_CHECKPOINT_SECONDS: f64 = 5.0;
 
 /// The fields around one bubble of a radially symmetric model at one time:
 /// values at the Lagrangian cell centres, in order of distance from the bubble.
@@ -149,12 +168,31 @@ pub struct SolverStats {
 }
 
 /// How a run ended.
+///
+/// Only [`RunStatus::Completed`] says the run reached `t_end`; a physical end before it
+/// ([`RunStatus::Dissolved`]) says what happened instead. Every variant but `Completed`
+/// carries the time reached: all samples up to it were delivered.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(tag = "status", rename_all = "snake_case")]
 pub enum RunStatus {
     /// Reached the final time.
     Completed,
-    /// Stopped early, with a diagnostic; all samples up to `t` were delivered.
+    /// A physical end before the final time: every bubble dissolved (the 1-D models), or a
+    /// bubble of the 2-D cell dissolved, which the cell cannot continue without.
+    Dissolved {
+        /// Time reached.
+        #[serde(deserialize_with = "de_f64")]
+        t: f64,
+        /// What dissolved.
+        message: String,
+    },
+    /// Stopped by SIGINT or SIGTERM ([`interrupt`]); a long run wrote its checkpoint first.
+    Interrupted {
+        /// Time reached.
+        #[serde(deserialize_with = "de_f64")]
+        t: f64,
+    },
+    /// Stopped early, with a diagnostic.
     Failed {
         /// Time reached.
         #[serde(deserialize_with = "de_f64")]
@@ -162,6 +200,52 @@ pub enum RunStatus {
         /// What went wrong.
         message: String,
     },
+}
+
+impl RunStatus {
+    /// `completed`, `dissolved`, `interrupted` or `failed`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            RunStatus::Completed => "completed",
+            RunStatus::Dissolved { .. } => "dissolved",
+            RunStatus::Interrupted { .. } => "interrupted",
+            RunStatus::Failed { .. } => "failed",
+        }
+    }
+
+    /// True for a run whose result stands: it reached `t_end`, or a stated physical end.
+    pub fn finished(&self) -> bool {
+        matches!(self, RunStatus::Completed | RunStatus::Dissolved { .. })
+    }
+
+    /// What happened, for a run that did not complete (empty otherwise).
+    pub fn message(&self) -> String {
+        match self {
+            RunStatus::Completed => String::new(),
+            RunStatus::Dissolved { t, message } => format!("ended at t = {t}: {message}"),
+            RunStatus::Interrupted { t } => format!("interrupted at t = {t} (SIGINT or SIGTERM)"),
+            RunStatus::Failed { t, message } => format!("stopped at t = {t}: {message}"),
+        }
+    }
+}
+
+/// Interruption by SIGINT or SIGTERM: the program sets the flag ([`interrupt::request`]),
+/// and every run loop polls it between steps, ends with [`RunStatus::Interrupted`] and,
+/// if it checkpoints, writes its checkpoint first.
+pub mod interrupt {
+    use std::sync::atomic::{AtomicBool, Ordering};
+
+    static REQUESTED: AtomicBool = AtomicBool::new(false);
+
+    /// Ask every running loop to stop at its next step.
+    pub fn request() {
+        REQUESTED.store(true, Ordering::SeqCst);
+    }
+
+    /// True once an interruption was requested.
+    pub fn requested() -> bool {
+        REQUESTED.load(Ordering::SeqCst)
+    }
 }
 
 /// The outcome of one run.
@@ -270,17 +354,139 @@ impl Case {
         if n > 1 { "rel_ratio_2" } else { "size_1" }
     }
 
+    /// The estimated size of a run, before anything is allocated: the memory of its
+    /// dominant allocations, and the case-file fields that set it.
+    pub fn estimate(&self, numerics: &Numerics) -> SizeEstimate {
+        // The 1-D models: n bubbles of `cells` cells, two log-stretches per cell, the
+        // concentration with diffusion; the integrator keeps a few dense blocks of
+        // (unknowns × couplings) for the low-rank part of the Jacobian (ode::linalg).
+        let radial = |n: usize, diffusive: bool| {
+            let (n, m) = (n as f64, numerics.cells as f64);
+            let unknowns = n * (2.0 * m + 1.0) + if diffusive { m + 1.0 } else { 0.0 };
+            let couplings = 2.0 * n + 1.0;
+            SizeEstimate {
+                unknowns,
+                bytes: 8.0 * (5.0 * unknowns * couplings + couplings * couplings),
+                fields: "bubbles (their number) and numerics.cells",
+            }
+        };
+        match self {
+            Case::Spheres(c) => radial(c.volumes.len(), false),
+            Case::Circles(c) => radial(c.areas.len(), false),
+            Case::Shell(_) => radial(1, true),
+            Case::Hex(c) => {
+                let e = c.estimate();
+                SizeEstimate {
+                    unknowns: e.unknowns,
+                    bytes: e.bytes,
+                    fields: "numerics.h",
+                }
+            }
+        }
+    }
+
+    /// Refuse a case whose [`Case::estimate`] exceeds `numerics.memory_limit_mb`, naming
+    /// the fields that set its size and the estimate.
+    pub fn check_size(&self, numerics: &Numerics) -> Result<(), ParamError> {
+        let e = self.estimate(numerics);
+        let mb = e.bytes / (1024.0 * 1024.0);
+        if mb.is_finite() && mb <= numerics.memory_limit_mb {
+            return Ok(());
+        }
+        Err(ParamError::new(
+            e.fields,
+            format!(
+                "a problem of about {:.2e} unknowns needing about {mb:.3e} MiB",
+                e.unknowns
+            ),
+            format!(
+                "a problem within numerics.memory_limit_mb = {} MiB (make it smaller, or raise the limit \
+                 if the machine has the memory)",
+                numerics.memory_limit_mb
+            ),
+        ))
+    }
+
+    /// Everything a run checks before it allocates: [`Case::validate`], the numerics, and
+    /// the size ([`Case::check_size`]). `foamgrowth check` calls it too, so a case it
+    /// accepts is one that runs.
+    pub fn preflight(&self, numerics: &Numerics) -> Result<(), ParamError> {
+        self.validate()?;
+        numerics.validate("numerics")?;
+        self.check_size(numerics)
+    }
+
     /// Run the case, streaming samples to `observer`. A run that goes wrong
     /// mid-way returns `Ok` with [`RunStatus::Failed`]: everything
     /// sampled before has been delivered.
     pub fn run(&self, numerics: &Numerics, observer: &mut dyn Observer) -> Result<RunOutcome, ModelError> {
-        self.validate()?;
-        numerics.validate("numerics")?;
+        self.run_from(numerics, observer, None)
+    }
+
+    /// [`Case::run`], continuing from `resume` (a checkpoint verified by
+    /// [`Case::load_checkpoint`]) when given. A run reports
+    /// [`RunStatus::Completed`] only if it reached `numerics.t_end`.
+    pub fn run_from(
+        &self,
+        numerics: &Numerics,
+        observer: &mut dyn Observer,
+        resume: Option<Resume>,
+    ) -> Result<RunOutcome, ModelError> {
+        self.preflight(numerics)?;
+        let mut out = match (self, resume) {
+            (Case::Spheres(c), None) => spheres::run(c, numerics, observer),
+            (Case::Circles(c), None) => circles::run(c, numerics, observer),
+            (Case::Shell(c), None) => shell::run(c, numerics, observer),
+            (Case::Hex(c), r) => crate::hex::run::run(c, numerics, observer, r.map(|Resume::Hex(cp)| *cp)),
+            (_, Some(_)) => Err(ModelError::Checkpoint(format!(
+                "the {} model does not checkpoint: it cannot resume",
+                self.name()
+            ))),
+        }?;
+        if matches!(out.status, RunStatus::Completed) && !(out.t_final >= numerics.t_end * (1.0 - 1e-12)) {
+            out.status = RunStatus::Failed {
+                t: out.t_final,
+                message: format!(
+                    "the run ended at t = {} before numerics.t_end = {}",
+                    out.t_final, numerics.t_end
+                ),
+            };
+        }
+        Ok(out)
+    }
+
+    /// True for the models that write checkpoints (and can resume from one).
+    pub fn checkpoints(&self) -> bool {
+        matches!(self, Case::Hex(_))
+    }
+
+    /// Read the checkpoint at `path` and verify it belongs to this input and holds a
+    /// state the run could have reached (integrity, bookkeeping, invariants), before any
+    /// output is touched. `Ok(None)`: there is no checkpoint at `path`.
+    pub fn load_checkpoint(&self, numerics: &Numerics, path: &std::path::Path) -> Result<Option<Resume>, ModelError> {
         match self {
-            Case::Spheres(c) => spheres::run(c, numerics, observer),
-            Case::Circles(c) => circles::run(c, numerics, observer),
-            Case::Shell(c) => shell::run(c, numerics, observer),
-            Case::Hex(c) => crate::hex::run::run(c, numerics, observer),
+            Case::Hex(c) if path.exists() => crate::hex::checkpoint::load(c, numerics, path)
+                .map(|cp| Some(Resume::Hex(Box::new(cp))))
+                .map_err(|e| ModelError::Checkpoint(e.to_string())),
+            _ => Ok(None),
         }
     }
+}
+
+/// A verified checkpoint to continue a run from ([`Case::load_checkpoint`]).
+#[derive(Debug)]
+pub enum Resume {
+    /// A hex run.
+    Hex(Box<crate::hex::checkpoint::Checkpoint>),
+}
+
+/// The size of a run, estimated before it allocates ([`Case::estimate`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SizeEstimate {
+    /// Unknowns of the discrete problem.
+    pub unknowns: f64,
+    /// Memory of the dominant allocations, bytes.
+    pub bytes: f64,
+    /// The case-file fields that set the size.
+    pub fields: &'static str,
 }

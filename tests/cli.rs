@@ -461,12 +461,13 @@ fn run_single_case_with_resume_runs_it() {
     );
     let o = foamgrowth(&dir, &["run", &f, "--out", "o", "-q", "--resume"]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(
-        stderr(&o).contains("--resume applies to sweeps and hex runs only"),
-        "{}",
-        stderr(&o)
-    );
-    assert!(dir.join("o/summary.json").exists());
+    assert!(stdout(&o).contains("held nothing to continue"), "{}", stdout(&o));
+    let summary = std::fs::read(dir.join("o/summary.json")).unwrap();
+    // Resumed again: the finished run of the same input is reused, and nothing is rewritten.
+    let o = foamgrowth(&dir, &["run", &f, "--out", "o", "-q", "--resume"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("nothing to do"), "{}", stdout(&o));
+    assert_eq!(std::fs::read(dir.join("o/summary.json")).unwrap(), summary);
 }
 
 #[test]

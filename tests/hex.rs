@@ -39,7 +39,7 @@ fn numerics(t_end: f64, n: usize) -> Numerics {
 
 fn go(c: &HexCase, n: &Numerics) -> (RunOutcome, Collect) {
     let mut obs = Collect::default();
-    let out = run(c, n, &mut obs).expect("the run starts");
+    let out = run(c, n, &mut obs, None).expect("the run starts");
     assert!(matches!(out.status, RunStatus::Completed), "{:?}", out.status);
     (out, obs)
 }
@@ -146,7 +146,6 @@ fn a_killed_run_resumes_from_its_checkpoint_to_the_same_result() {
     let (reference, full) = go(&c, &n);
     let spec = CheckpointSpec {
         path: dir.join("checkpoint.json"),
-        resume: false,
         every_seconds: 0.0,
     };
     let mut killed = Crashing {
@@ -154,17 +153,18 @@ fn a_killed_run_resumes_from_its_checkpoint_to_the_same_result() {
         stop_after: 3,
         spec: spec.clone(),
     };
-    assert!(run(&c, &n, &mut killed).is_err(), "the run should have been killed");
+    assert!(
+        run(&c, &n, &mut killed, None).is_err(),
+        "the run should have been killed"
+    );
     assert!(spec.path.exists());
     let mut resumed = Crashing {
         inner: Collect::default(),
         stop_after: usize::MAX,
-        spec: CheckpointSpec {
-            resume: true,
-            ..spec.clone()
-        },
+        spec: spec.clone(),
     };
-    let out = run(&c, &n, &mut resumed).unwrap();
+    let cp = foamgrowth::hex::checkpoint::load(&c, &n, &spec.path).expect("the checkpoint passes its checks");
+    let out = run(&c, &n, &mut resumed, Some(cp)).unwrap();
     assert_eq!(
         out.final_values, reference.final_values,
         "the resumed run must end bit for bit the same"
@@ -173,12 +173,7 @@ fn a_killed_run_resumes_from_its_checkpoint_to_the_same_result() {
     assert_eq!(resumed.inner.rows, full.rows);
     // A checkpoint of a different input is refused.
     let other = numerics(0.2, 5);
-    let mut again = Crashing {
-        inner: Collect::default(),
-        stop_after: usize::MAX,
-        spec: CheckpointSpec { resume: true, ..spec },
-    };
-    let err = run(&c, &other, &mut again).unwrap_err().to_string();
+    let err = foamgrowth::hex::checkpoint::load(&c, &other, &spec.path).unwrap_err();
     assert!(err.contains("different input"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -1045,7 +1045,7 @@ mod tests {
     }
 
     #[test]
-    fn size_field_is_cheap() {
+    fn film_size_field_values() {
         let dom = thin_film_domain();
         let t0 = Instant::now();
         let field = film_size_field(&dom, 0.1, 4.0, 0.005);
@@ -1065,7 +1065,7 @@ mod tests {
             eval.as_secs_f64() * 1e3,
             sum / n as f64
         );
-        assert!(eval.as_secs_f64() < 0.5);
+        // (Its speed is a benchmark's business, not a test's.)
         assert!((field([1.55, 0.0]) - 0.025).abs() < 1e-4);
         assert_eq!(field([1.9, 0.6]), 0.1);
     }

@@ -1,11 +1,15 @@
 //! The full 2-D simulation of §3: a bidisperse hexagonal array of bubbles growing by gas
 //! diffusion in an Oldroyd-B fluid, on a mesh that moves with the fluid.
 //!
+//! * [`case`] — the input: cell, fluid, mesh and step settings, validation and size estimate.
+//! * [`checkpoint`] — the sealed checkpoint of a run and its verification before a resume.
 //! * [`early`] — the t = 0⁺ flow: initial growth rates against the `circles` model.
 //! * [`run`] — a case run to its end: adaptive steps, invariants, samples.
 //! * [`state`] — what evolves (nodes, A on material points, c, π) and the diagnostics.
 //! * [`step`] — one predictor–corrector time step.
 //! * [`transfer`] — moving fields between meshes on a remesh (A kept SPD, gas conserved).
+pub mod case;
+pub mod checkpoint;
 pub mod early;
 pub mod run;
 pub mod state;

@@ -9,141 +9,18 @@
 //! invariant or a failed step stops the run with [`RunStatus::Failed`], after the samples
 //! so far have been delivered and the last accepted state written.
 
+pub use super::case::{CellChoice, HexCase, HexMesh};
+use super::checkpoint::{Checkpoint, MeshRecord, Progress, input_json};
 use super::state::{Diagnostics, HexState, diagnostics, eigenvalues};
-use super::step::{History, Stepper};
-use crate::fem::domain::Domain;
+use super::step::{StepReport, Stepper};
 use crate::fem::mesh::Mesh;
 use crate::fem::mesher::{MeshOptions, mesh_domain};
 use crate::io::vtu::{UnstructuredGrid, mesh_grid};
-use crate::model::{InvariantReport, ModelError, ModelEvent, Observer, RunOutcome, RunStatus, SolverStats};
+use crate::model::{
+    CheckpointSpec, InvariantReport, ModelError, ModelEvent, Observer, RunOutcome, RunStatus, SolverStats, interrupt,
+};
 use crate::physics::gas::GasLaw;
-use crate::physics::geometry::{Configuration, HexCell};
-use crate::physics::params::{Dimensionless, ParamError, require};
 use crate::radial::Numerics;
-use serde::{Deserialize, Serialize};
-
-/// Which cell is simulated.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case")]
-pub enum CellChoice {
-    /// The bidisperse triangle of Fig. 1 with radii r1 (bubble 1, less frequent) and r2.
-    Bidisperse {
-        /// The cell.
-        #[serde(flatten)]
-        cell: HexCell,
-    },
-    /// The monodisperse cell of ref. \[5\]: one bubble of `radius` at spacing `spacing`.
-    Monodisperse {
-        /// Lattice spacing.
-        spacing: f64,
-        /// Initial radius.
-        radius: f64,
-    },
-}
-
-impl CellChoice {
-    /// The paper's cell in `configuration` at spacing `spacing`.
-    pub fn paper(configuration: Configuration, spacing: f64) -> Self {
-        CellChoice::Bidisperse {
-            cell: HexCell::paper(configuration, spacing),
-        }
-    }
-
-    /// The fluid domain.
-    pub fn domain(&self) -> Domain {
-        match self {
-            CellChoice::Bidisperse { cell } => Domain::hex_cell(cell),
-            CellChoice::Monodisperse { spacing, radius } => Domain::monodisperse_cell(*spacing, *radius),
-        }
-    }
-
-    /// Number of bubbles in the cell.
-    pub fn bubbles(&self) -> usize {
-        match self {
-            CellChoice::Bidisperse { .. } => 2,
-            CellChoice::Monodisperse { .. } => 1,
-        }
-    }
-
-    fn validate(&self, prefix: &str) -> Result<(), ParamError> {
-        match self {
-            CellChoice::Bidisperse { cell } => cell.validate(prefix),
-            CellChoice::Monodisperse { spacing, radius } => {
-                require(&format!("{prefix}.radius"), *radius, *radius > 0.0, "a number > 0")?;
-                require(
-                    &format!("{prefix}.spacing"),
-                    *spacing,
-                    spacing.is_finite() && *spacing > 2.0 * radius,
-                    "a finite spacing above twice the radius",
-                )
-            }
-        }
-    }
-}
-
-/// A hex case: fluid, cell and the space–time discretisation. The time span, the
-/// sampling, the step budget, the error tolerance (`rtol`) and the snapshot times
-/// (`profile_times`) come from the shared [`Numerics`].
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct HexCase {
-    /// Dimensionless groups.
-    pub fluid: Dimensionless,
-    /// The cell.
-    pub cell: CellChoice,
-    /// Mesh and time-step settings.
-    pub mesh: HexMesh,
-}
-
-/// Mesh and time-step settings of the hex model.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct HexMesh {
-    /// Element size of the initial mesh.
-    pub h: f64,
-    /// Elements across the thinnest film when remeshing.
-    pub elements_across: f64,
-    /// First time step.
-    pub dt_init: f64,
-    /// Largest time step.
-    pub dt_max: f64,
-    /// Smallest time step before the run is declared failed.
-    pub dt_min: f64,
-}
-
-impl Default for HexMesh {
-    fn default() -> Self {
-        Self {
-            h: 0.08,
-            elements_across: 4.0,
-            dt_init: 1e-3,
-            dt_max: 0.1,
-            dt_min: 1e-9,
-        }
-    }
-}
-
-impl HexCase {
-    /// Check every input; errors name the case-file field.
-    pub fn validate(&self) -> Result<(), ParamError> {
-        self.fluid.validate("fluid")?;
-        self.cell.validate("bubbles")?;
-        let m = &self.mesh;
-        let pos = |n: &str, v: f64| {
-            require(
-                &format!("numerics.{n}"),
-                v,
-                v.is_finite() && v > 0.0,
-                "a finite number > 0",
-            )
-        };
-        pos("h", m.h)?;
-        pos("elements_across", m.elements_across)?;
-        pos("dt_init", m.dt_init)?;
-        pos("dt_max", m.dt_max)?;
-        pos("dt_min", m.dt_min)?;
-        require("numerics.dt_min", m.dt_min, m.dt_min <= m.dt_init, "at most dt_init")?;
-        Ok(())
-    }
-}
 
 /// Column names of the time series.
 pub fn columns(n_bubbles: usize) -> Vec<String> {
@@ -337,84 +214,16 @@ fn remesh_check(case: &HexCase, _state: &HexState) -> crate::fem::remesh::Remesh
     }
 }
 
-/// Node arrays of a mesh, for a checkpoint (sides and bubbles come from the case).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-struct MeshRecord {
-    n_vertices: usize,
-    triangles: Vec<[usize; 6]>,
-    boundary_edges: Vec<[usize; 6]>,
-}
-
-impl MeshRecord {
-    fn of(mesh: &Mesh) -> Self {
-        Self {
-            n_vertices: mesh.n_vertices,
-            triangles: mesh.triangles.clone(),
-            boundary_edges: mesh
-                .boundary_edges
-                .iter()
-                .map(|e| [e.nodes[0], e.nodes[1], e.nodes[2], e.side, e.triangle, e.local_edge])
-                .collect(),
-        }
-    }
-
-    fn mesh(&self, template: &Mesh, state: &HexState) -> Mesh {
-        let mut m = Mesh {
-            nodes: state.nodes.clone(),
-            n_vertices: self.n_vertices,
-            triangles: self.triangles.clone(),
-            boundary_edges: self
-                .boundary_edges
-                .iter()
-                .map(|e| crate::fem::mesh::BoundaryEdge {
-                    nodes: [e[0], e[1], e[2]],
-                    side: e[3],
-                    triangle: e[4],
-                    local_edge: e[5],
-                })
-                .collect(),
-            sides: template.sides.clone(),
-            bubbles: template.bubbles.clone(),
-        };
-        state.apply_geometry(&mut m);
-        m
-    }
-}
-
-/// Everything needed to continue a run exactly where it was.
-#[derive(Debug, Clone, Serialize, Deserialize)]
-struct Checkpoint {
-    /// The input (case and numerics) as JSON: a checkpoint is only used for the same input.
-    input: serde_json::Value,
-    state: HexState,
-    mesh: MeshRecord,
-    history: Option<History>,
-    dt: f64,
-    next_target: usize,
-    snapshots: usize,
-    stats: SolverStats,
-    invariants: [f64; 2],
-    min_eig: f64,
-    rows: Vec<(f64, Vec<f64>)>,
-    last_row: Vec<f64>,
-    events: Vec<ModelEvent>,
-}
-
-fn write_checkpoint(path: &std::path::Path, cp: &Checkpoint) -> std::io::Result<()> {
-    let tmp = path.with_extension("json.tmp");
-    std::fs::write(&tmp, serde_json::to_vec(cp).map_err(std::io::Error::other)?)?;
-    std::fs::rename(&tmp, path)
-}
-
 /// One time the loop must land on: a sample of the time series, a field snapshot, or both.
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct Target {
-    t: f64,
-    sample: bool,
-    snapshot: bool,
+pub(crate) struct Target {
+    pub(crate) t: f64,
+    pub(crate) sample: bool,
+    pub(crate) snapshot: bool,
 }
 
-fn targets(numerics: &Numerics) -> Vec<Target> {
+/// The times a run lands on, in order; the last (t_end) is always a snapshot.
+pub(crate) fn targets(numerics: &Numerics) -> Vec<Target> {
     let mut v: Vec<Target> = numerics
         .sampling
         .times(numerics.t_end)
@@ -446,327 +255,412 @@ fn targets(numerics: &Numerics) -> Vec<Target> {
     v
 }
 
-/// True when the checkpoint at `path` exists and belongs to this input (case and
-/// numerics), so that a run of it with `resume` continues from there instead of
-/// refusing it.
+/// True when the checkpoint at `path` exists and passes every check of
+/// [`super::checkpoint::load`] for this input, so that a run of it can continue from it.
 pub fn checkpoint_matches(case: &HexCase, numerics: &Numerics, path: &std::path::Path) -> bool {
-    #[derive(Deserialize)]
-    struct InputOnly {
-        input: serde_json::Value,
-    }
-    let input = serde_json::json!({ "case": case, "numerics": numerics });
-    std::fs::read(path)
-        .ok()
-        .and_then(|text| serde_json::from_slice::<InputOnly>(&text).ok())
-        .is_some_and(|cp| cp.input == input)
+    path.exists() && super::checkpoint::load(case, numerics, path).is_ok()
 }
 
-/// Run `case` to `numerics.t_end`, streaming samples to `observer`; field snapshots at
-/// `numerics.profile_times` and at the end; checkpoints where the observer asks.
-pub fn run(case: &HexCase, numerics: &Numerics, observer: &mut dyn Observer) -> Result<RunOutcome, ModelError> {
+/// A bubble whose area falls below this fraction of its initial area has dissolved: the
+/// cell's geometry (a sector of every bubble at a corner) cannot continue without it.
+pub const DISSOLVED_FRACTION: f64 = 1e-2;
+
+/// Largest relative gas and identity defects a step may leave (run-time invariants).
+const DEFECT_LIMIT: f64 = 1e-8;
+
+/// The loop of one run: the fixed data of the run, and the evolving state.
+struct Run<'a> {
+    case: &'a HexCase,
+    observer: &'a mut dyn Observer,
+    gas: GasLaw,
+    targets: Vec<Target>,
+    initial_areas: Vec<f64>,
+    gas0: f64,
+    /// The total gas and the error length scale, fixed at t = 0 (a remesh or a resume
+    /// must not re-evaluate them, or a resumed run would differ in the last bits).
+    reference: (f64, f64),
+    spec: Option<CheckpointSpec>,
+    input: serde_json::Value,
+    state: HexState,
+    stepper: Stepper,
+    progress: Progress,
+    /// Seconds in Stokes, diffusion, the rest of the steps, remeshing (this session of the run).
+    cost: [f64; 4],
+}
+
+/// Run `case` to `numerics.t_end`, streaming samples to `observer`, from the start or
+/// from `resume` (a checkpoint verified by [`super::checkpoint::load`]); field snapshots
+/// at `numerics.profile_times` and at the end; checkpoints where the observer asks, and
+/// on interruption.
+pub fn run(
+    case: &HexCase,
+    numerics: &Numerics,
+    observer: &mut dyn Observer,
+    resume: Option<Checkpoint>,
+) -> Result<RunOutcome, ModelError> {
     case.validate()?;
-    let tol = numerics.rtol;
-    let gas = GasLaw::new(case.fluid.pa_over_pg0, case.fluid.phi);
-    let template = initial_mesh(case)?;
-    let initial = HexState::initial(&template, &gas, case.fluid.n.is_infinite());
-    let d0 = diagnostics(&template, &initial, &gas);
-    let initial_areas = d0.areas.clone();
-    let gas0 = d0.gas;
-    let cols = columns(initial_areas.len());
-    let targets = targets(numerics);
-    // The total gas and the error length scale of the run, fixed at t = 0 (a remesh or a
-    // resume must not re-evaluate them, or a resumed run would differ in the last bits).
-    let reference = {
-        let s = Stepper::new(template.clone(), case.fluid, &initial);
-        (s.total_gas(), s.length_scale())
-    };
-    let spec = observer.checkpoint();
-    let input = serde_json::json!({ "case": case, "numerics": numerics });
-    let resumed: Option<Checkpoint> = match &spec {
-        Some(s) if s.resume && s.path.exists() => {
-            let text = std::fs::read(&s.path)?;
-            let cp: Checkpoint = serde_json::from_slice(&text)
-                .map_err(|e| ModelError::Checkpoint(format!("{}: {e}", s.path.display())))?;
-            if cp.input != input {
-                return Err(ModelError::Checkpoint(format!(
-                    "{} belongs to a different input (case or numerics changed); remove it or run without --resume",
-                    s.path.display()
+    let wall = std::time::Instant::now();
+    let mut run = Run::start(case, numerics, observer, resume)?;
+    let status = run.steps(numerics);
+    run.finish(status, wall.elapsed().as_secs_f64())
+}
+
+impl<'a> Run<'a> {
+    /// Set up the run: the initial mesh and state (or those of the checkpoint), the
+    /// samples written so far.
+    fn start(
+        case: &'a HexCase,
+        numerics: &Numerics,
+        observer: &'a mut dyn Observer,
+        resume: Option<Checkpoint>,
+    ) -> Result<Self, ModelError> {
+        let gas = GasLaw::new(case.fluid.pa_over_pg0, case.fluid.phi);
+        let template = initial_mesh(case)?;
+        let initial = HexState::initial(&template, &gas, case.fluid.n.is_infinite());
+        let d0 = diagnostics(&template, &initial, &gas);
+        let reference = {
+            let s = Stepper::new(template.clone(), case.fluid, &initial);
+            (s.total_gas(), s.length_scale())
+        };
+        let cols = columns(d0.areas.len());
+        observer.start(&cols)?;
+        let targets = targets(numerics);
+        let (state, stepper, progress) = match resume {
+            Some(cp) => {
+                let mesh = cp.mesh.mesh(&template, &cp.state);
+                let mut stepper = Stepper::new(mesh, case.fluid, &cp.state);
+                stepper.set_reference(reference.0, reference.1);
+                stepper.set_history(cp.history);
+                for (t, r) in &cp.progress.rows {
+                    observer.sample(*t, r)?;
+                }
+                (cp.state, stepper, cp.progress)
+            }
+            None => {
+                let mut stepper = Stepper::new(template.clone(), case.fluid, &initial);
+                let eps0 = stepper
+                    .flow(&initial)
+                    .map_err(|e| ModelError::Mesh(format!("the flow at t = 0 cannot be solved: {e}")))?
+                    .expansion_rate;
+                let last_row = row(&Row {
+                    diag: &d0,
+                    initial_areas: &d0.areas,
+                    eps: eps0,
+                    scale: 1.0,
+                    gas0: d0.gas,
+                    defect: 0.0,
+                    triangles: template.triangles.len(),
+                    dt: 0.0,
+                });
+                let mut progress = Progress {
+                    dt: case.mesh.dt_init,
+                    next_target: 0,
+                    snapshots: 0,
+                    stats: SolverStats::default(),
+                    invariants: [0.0; 2],
+                    min_eig: d0.min_eig_a,
+                    rows: vec![],
+                    last_row,
+                    events: vec![],
+                };
+                if targets.first().is_some_and(|t| t.t == 0.0) {
+                    observer.sample(0.0, &progress.last_row)?;
+                    progress.rows.push((0.0, progress.last_row.clone()));
+                    progress.next_target = 1;
+                }
+                (initial, stepper, progress)
+            }
+        };
+        Ok(Run {
+            case,
+            spec: observer.checkpoint(),
+            observer,
+            gas,
+            targets,
+            initial_areas: d0.areas,
+            gas0: d0.gas,
+            reference,
+            input: input_json(case, numerics),
+            state,
+            stepper,
+            progress,
+            cost: [0.0; 4],
+        })
+    }
+
+    /// Take steps until the last target is reached or the run has to stop; the status.
+    fn steps(&mut self, numerics: &Numerics) -> Result<RunStatus, ModelError> {
+        let mut last_checkpoint = std::time::Instant::now();
+        let every = self.spec.as_ref().map_or(f64::INFINITY, |s| s.every_seconds);
+        while self.progress.next_target < self.targets.len() {
+            if interrupt::requested() {
+                return Ok(RunStatus::Interrupted { t: self.state.t });
+            }
+            if self.progress.stats.steps >= numerics.max_steps {
+                return Ok(self.failed(format!("numerics.max_steps = {} reached", numerics.max_steps)));
+            }
+            let target = self.targets[self.progress.next_target];
+            // Land on the target when the step would reach it or leave a sliver of under
+            // 10 % of a step (slivers make the variable-step BDF2 history useless).
+            let remaining = target.t - self.state.t;
+            let wanted = self.progress.dt.min(self.case.mesh.dt_max);
+            let landing = wanted >= 0.9 * remaining;
+            let step = if landing { remaining } else { wanted };
+            match self.stepper.step(&self.state, step) {
+                Ok((new, report)) => {
+                    for k in 0..3 {
+                        self.cost[k] += report.seconds[k];
+                    }
+                    let factor = (0.9 * (numerics.rtol / report.error.max(1e-300)).sqrt()).clamp(0.2, 2.0);
+                    if !(report.error <= numerics.rtol) {
+                        self.progress.stats.rejected += 1;
+                        self.progress.dt = step * factor;
+                    } else {
+                        let state = if landing { HexState { t: target.t, ..new } } else { new };
+                        // Grow dt from the step actually taken, unless it was cut short to land.
+                        if !landing || factor < 1.0 {
+                            self.progress.dt = step * factor;
+                        }
+                        if let Some(status) = self.accept(state, &report, step, landing.then_some(target))? {
+                            return Ok(status);
+                        }
+                        if last_checkpoint.elapsed().as_secs_f64() >= every {
+                            self.save()?;
+                            last_checkpoint = std::time::Instant::now();
+                        }
+                    }
+                }
+                Err(e) => {
+                    self.progress.stats.rejected += 1;
+                    self.progress.dt = step * 0.25;
+                    if self.progress.dt < self.case.mesh.dt_min {
+                        return Ok(self.stalled(format!("step failed at Δt = {step:e}: {e}")));
+                    }
+                }
+            }
+            if self.progress.dt < self.case.mesh.dt_min {
+                return Ok(self.stalled(format!(
+                    "time step fell below numerics.dt_min = {:e}",
+                    self.case.mesh.dt_min
                 )));
             }
-            Some(cp)
         }
-        _ => None,
-    };
-    observer.start(&cols)?;
-    let mut rows: Vec<(f64, Vec<f64>)> = Vec::new();
-    let mut resumed_events: Vec<ModelEvent> = Vec::new();
-    let (mut state, mut stepper, mut dt, mut next, mut snapshots, mut stats, mut inv, mut min_eig, mut last_row);
-    match resumed {
-        Some(cp) => {
-            let mesh = cp.mesh.mesh(&template, &cp.state);
-            stepper = Stepper::new(mesh, case.fluid, &cp.state);
-            stepper.set_reference(reference.0, reference.1);
-            stepper.set_history(cp.history);
-            for (t, r) in &cp.rows {
-                observer.sample(*t, r)?;
-            }
-            rows = cp.rows;
-            state = cp.state;
-            dt = cp.dt;
-            next = cp.next_target;
-            snapshots = cp.snapshots;
-            stats = cp.stats;
-            inv = cp.invariants;
-            min_eig = cp.min_eig;
-            last_row = cp.last_row;
-            resumed_events = cp.events;
+        Ok(RunStatus::Completed)
+    }
+
+    /// Keep an accepted step: its row and invariants, the sample or snapshot it lands
+    /// on, a remesh if the mesh asks for one. `Some(status)` ends the run.
+    fn accept(
+        &mut self,
+        state: HexState,
+        report: &StepReport,
+        step: f64,
+        landed: Option<Target>,
+    ) -> Result<Option<RunStatus>, ModelError> {
+        self.stepper.accept();
+        self.state = state;
+        let p = &mut self.progress;
+        p.stats.steps += 1;
+        let d = diagnostics(&self.stepper.mesh, &self.state, &self.gas);
+        let gas_defect = ((d.gas - self.gas0) / self.gas0).abs();
+        p.invariants[0] = p.invariants[0].max(gas_defect);
+        p.invariants[1] = p.invariants[1].max(report.identity_defect);
+        p.min_eig = p.min_eig.min(d.min_eig_a);
+        p.last_row = row(&Row {
+            diag: &d,
+            initial_areas: &self.initial_areas,
+            eps: report.expansion_rate,
+            scale: self.state.scale,
+            gas0: self.gas0,
+            defect: report.identity_defect,
+            triangles: self.stepper.mesh.triangles.len(),
+            dt: step,
+        });
+        // Invariants first: a row that breaks them is not written as a result.
+        // (`!(x <= limit)` also catches NaN.)
+        if !(gas_defect <= DEFECT_LIMIT) {
+            return Ok(Some(self.failed(format!(
+                "gas conservation violated: relative defect {gas_defect:e} > {DEFECT_LIMIT:e}"
+            ))));
         }
-        None => {
-            state = initial.clone();
-            stepper = Stepper::new(template.clone(), case.fluid, &state);
-            dt = case.mesh.dt_init;
-            next = 0;
-            snapshots = 0;
-            stats = SolverStats::default();
-            inv = [0.0; 2];
-            min_eig = d0.min_eig_a;
-            let eps0 = stepper.flow(&state).map(|f| f.expansion_rate).unwrap_or(f64::NAN);
-            last_row = row(&Row {
-                diag: &d0,
-                initial_areas: &initial_areas,
-                eps: eps0,
-                scale: 1.0,
-                gas0,
-                defect: 0.0,
-                triangles: template.triangles.len(),
-                dt: 0.0,
-            });
-            if targets.first().is_some_and(|t| t.t == 0.0) {
-                observer.sample(0.0, &last_row)?;
-                rows.push((0.0, last_row.clone()));
-                next = 1;
+        if !(report.identity_defect <= DEFECT_LIMIT) {
+            return Ok(Some(self.failed(format!(
+                "trace identity / eq (22) violated: relative defect {:e} > {DEFECT_LIMIT:e}",
+                report.identity_defect
+            ))));
+        }
+        if !self.progress.last_row.iter().all(|v| v.is_finite()) {
+            return Ok(Some(self.failed("a value of the time series is not finite".into())));
+        }
+        if let Some(target) = landed {
+            if target.sample {
+                self.observer.sample(self.state.t, &self.progress.last_row)?;
+                self.progress.rows.push((self.state.t, self.progress.last_row.clone()));
             }
+            if target.snapshot {
+                self.write_snapshot()?;
+            }
+            self.progress.next_target += 1;
+        }
+        if let Some(status) = self.dissolved(&d.areas) {
+            return Ok(Some(status));
+        }
+        // Mesh quality: checked every few steps; a poor mesh is replaced.
+        if self.progress.stats.steps % 10 == 0
+            && let Some(reason) =
+                crate::fem::remesh::needs_remesh(&self.stepper.mesh, &remesh_check(self.case, &self.state))
+        {
+            return Ok(self.remesh(&reason).err());
+        }
+        Ok(None)
+    }
+
+    /// `Some` when a bubble has dissolved ([`DISSOLVED_FRACTION`]).
+    fn dissolved(&mut self, areas: &[f64]) -> Option<RunStatus> {
+        let b = (0..areas.len()).find(|&b| areas[b] < DISSOLVED_FRACTION * self.initial_areas[b])?;
+        let message = format!(
+            "bubble {} dissolved: its area {:.3e} fell below {DISSOLVED_FRACTION} of its initial area {:.4}; \
+             the cell cannot continue without it, and its gas is in the fluid and the other bubble",
+            b + 1,
+            areas[b],
+            self.initial_areas[b]
+        );
+        self.progress.events.push(ModelEvent {
+            t: self.state.t,
+            what: message.clone(),
+        });
+        Some(RunStatus::Dissolved {
+            t: self.state.t,
+            message,
+        })
+    }
+
+    /// A run whose step size collapsed: a dissolving bubble if one is shrinking towards
+    /// zero (the end of Ostwald ripening at small Γ), a failure otherwise.
+    fn stalled(&mut self, why: String) -> RunStatus {
+        let d = diagnostics(&self.stepper.mesh, &self.state, &self.gas);
+        let shrinking = (0..d.areas.len()).find(|&b| d.areas[b] < 0.5 * self.initial_areas[b] && d.pg[b] < 0.0);
+        match shrinking {
+            Some(b) => {
+                let message = format!(
+                    "bubble {} is dissolving: its area fell to {:.3e} of its initial {:.4} with its gas pressure below \
+                     ambient, and the step size collapsed ({why}); the cell cannot continue without it",
+                    b + 1,
+                    d.areas[b] / self.initial_areas[b],
+                    self.initial_areas[b]
+                );
+                self.progress.events.push(ModelEvent {
+                    t: self.state.t,
+                    what: message.clone(),
+                });
+                RunStatus::Dissolved {
+                    t: self.state.t,
+                    message,
+                }
+            }
+            None => self.failed(why),
         }
     }
-    let mut status = RunStatus::Completed;
-    let mut events: Vec<ModelEvent> = resumed_events;
-    let mut last_checkpoint = std::time::Instant::now();
-    let wall = std::time::Instant::now();
-    // Seconds in Stokes, diffusion, the rest of the steps, remeshing (this session of the run).
-    let mut cost = [0.0f64; 4];
-    let save = |stepper: &Stepper,
-                state: &HexState,
-                dt: f64,
-                next: usize,
-                snapshots: usize,
-                stats: &SolverStats,
-                inv: [f64; 2],
-                min_eig: f64,
-                rows: &[(f64, Vec<f64>)],
-                last_row: &[f64],
-                events: &[ModelEvent]|
-     -> std::io::Result<()> {
-        if let Some(s) = &spec {
-            write_checkpoint(
-                &s.path,
-                &Checkpoint {
-                    input: input.clone(),
-                    state: state.clone(),
-                    mesh: MeshRecord::of(&stepper.mesh),
-                    history: stepper.history().cloned(),
-                    dt,
-                    next_target: next,
-                    snapshots,
-                    stats: stats.clone(),
-                    invariants: inv,
-                    min_eig,
-                    rows: rows.to_vec(),
-                    last_row: last_row.to_vec(),
-                    events: events.to_vec(),
-                },
-            )?;
+
+    fn failed(&self, message: String) -> RunStatus {
+        RunStatus::Failed {
+            t: self.state.t,
+            message,
         }
+    }
+
+    /// Replace the mesh; `Err(status)` if that fails.
+    fn remesh(&mut self, reason: &str) -> Result<(), RunStatus> {
+        let clock = std::time::Instant::now();
+        let remeshed = remesh_state(&self.stepper.mesh, &self.state, self.case, &self.gas, self.reference.0);
+        self.cost[3] += clock.elapsed().as_secs_f64();
+        let (mesh, next_state, note) =
+            remeshed.map_err(|e| self.failed(format!("remeshing failed ({reason}): {e}")))?;
+        self.progress.events.push(ModelEvent {
+            t: self.state.t,
+            what: format!("remeshed ({reason}): {note}"),
+        });
+        self.state = next_state;
+        self.stepper = Stepper::new(mesh, self.case.fluid, &self.state);
+        self.stepper.set_reference(self.reference.0, self.reference.1);
         Ok(())
-    };
-    while next < targets.len() {
-        if stats.steps >= numerics.max_steps {
-            status = RunStatus::Failed {
-                t: state.t,
-                message: format!("numerics.max_steps = {} reached", numerics.max_steps),
-            };
-            break;
-        }
-        let target = targets[next];
-        // Land on the target when the step would reach it or leave a sliver of under 10 %
-        // of a step (slivers make the variable-step BDF2 history useless).
-        let remaining = target.t - state.t;
-        let wanted = dt.min(case.mesh.dt_max);
-        let landing = wanted >= 0.9 * remaining;
-        let step = if landing { remaining } else { wanted };
-        match stepper.step(&state, step) {
-            Ok((new, report)) => {
-                for k in 0..3 {
-                    cost[k] += report.seconds[k];
-                }
-                let factor = (0.9 * (tol / report.error.max(1e-300)).sqrt()).clamp(0.2, 2.0);
-                if report.error > tol {
-                    stats.rejected += 1;
-                    dt = step * factor;
-                } else {
-                    stepper.accept();
-                    stats.steps += 1;
-                    state = if landing { HexState { t: target.t, ..new } } else { new };
-                    // Grow dt from the step actually taken, unless it was cut short to land.
-                    if !landing || factor < 1.0 {
-                        dt = step * factor;
-                    }
-                    let d = diagnostics(&stepper.mesh, &state, &gas);
-                    let gas_defect = ((d.gas - gas0) / gas0).abs();
-                    inv[0] = inv[0].max(gas_defect);
-                    inv[1] = inv[1].max(report.identity_defect);
-                    min_eig = min_eig.min(d.min_eig_a);
-                    last_row = row(&Row {
-                        diag: &d,
-                        initial_areas: &initial_areas,
-                        eps: report.expansion_rate,
-                        scale: state.scale,
-                        gas0,
-                        defect: report.identity_defect,
-                        triangles: stepper.mesh.triangles.len(),
-                        dt: step,
-                    });
-                    if landing {
-                        if target.sample {
-                            observer.sample(state.t, &last_row)?;
-                            rows.push((state.t, last_row.clone()));
-                        }
-                        if target.snapshot {
-                            let flow = stepper.flow(&state).ok();
-                            observer.fields(snapshots, state.t, &snapshot(&stepper.mesh, &state, flow.as_ref()))?;
-                            snapshots += 1;
-                        }
-                        next += 1;
-                    }
-                    let failure = if gas_defect > 1e-8 {
-                        Some(format!(
-                            "gas conservation violated: relative defect {gas_defect:e} > 1e-8"
-                        ))
-                    } else if report.identity_defect > 1e-8 {
-                        Some(format!(
-                            "trace identity / eq (22) violated: relative defect {:e} > 1e-8",
-                            report.identity_defect
-                        ))
-                    } else {
-                        None
-                    };
-                    if let Some(message) = failure {
-                        status = RunStatus::Failed { t: state.t, message };
-                        break;
-                    }
-                    // Mesh quality: checked every few steps; a poor mesh is replaced.
-                    if stats.steps % 10 == 0
-                        && let Some(reason) =
-                            crate::fem::remesh::needs_remesh(&stepper.mesh, &remesh_check(case, &state))
-                    {
-                        let clock = std::time::Instant::now();
-                        let remeshed = remesh_state(&stepper.mesh, &state, case, &gas, reference.0);
-                        cost[3] += clock.elapsed().as_secs_f64();
-                        match remeshed {
-                            Ok((mesh, next_state, note)) => {
-                                events.push(ModelEvent {
-                                    t: state.t,
-                                    what: format!("remeshed ({reason}): {note}"),
-                                });
-                                state = next_state;
-                                stepper = Stepper::new(mesh, case.fluid, &state);
-                                stepper.set_reference(reference.0, reference.1);
-                            }
-                            Err(e) => {
-                                status = RunStatus::Failed {
-                                    t: state.t,
-                                    message: format!("remeshing failed ({reason}): {e}"),
-                                };
-                                break;
-                            }
-                        }
-                    }
-                    let every = spec.as_ref().map_or(f64::INFINITY, |s| s.every_seconds);
-                    if last_checkpoint.elapsed().as_secs_f64() >= every {
-                        save(
-                            &stepper, &state, dt, next, snapshots, &stats, inv, min_eig, &rows, &last_row, &events,
-                        )?;
-                        last_checkpoint = std::time::Instant::now();
-                    }
-                }
-            }
-            Err(e) => {
-                stats.rejected += 1;
-                dt = step * 0.25;
-                if dt < case.mesh.dt_min {
-                    status = RunStatus::Failed {
-                        t: state.t,
-                        message: format!("step failed at Δt = {step:e}: {e}"),
-                    };
-                    break;
-                }
-            }
-        }
-        if dt < case.mesh.dt_min && matches!(status, RunStatus::Completed) {
-            status = RunStatus::Failed {
-                t: state.t,
-                message: format!("time step fell below numerics.dt_min = {:e}", case.mesh.dt_min),
-            };
-            break;
-        }
     }
-    if let RunStatus::Failed { .. } = status {
-        // Keep the last accepted state: a snapshot of it, and the checkpoint.
-        let flow = stepper.flow(&state).ok();
-        observer.fields(snapshots, state.t, &snapshot(&stepper.mesh, &state, flow.as_ref()))?;
+
+    fn write_snapshot(&mut self) -> Result<(), ModelError> {
+        let flow = self.stepper.flow(&self.state).ok();
+        let grid = snapshot(&self.stepper.mesh, &self.state, flow.as_ref());
+        self.observer.fields(self.progress.snapshots, self.state.t, &grid)?;
+        self.progress.snapshots += 1;
+        Ok(())
     }
-    save(
-        &stepper, &state, dt, next, snapshots, &stats, inv, min_eig, &rows, &last_row, &events,
-    )?;
-    let total = wall.elapsed().as_secs_f64();
-    events.push(ModelEvent {
-        t: state.t,
-        what: format!(
-            "cost: {} steps ({} rejected), {:.2} s: Stokes {:.2} s, diffusion {:.2} s, A update and checks {:.2} s, \
-             remeshing {:.2} s, output and diagnostics {:.2} s",
-            stats.steps,
-            stats.rejected,
-            total,
-            cost[0],
-            cost[1],
-            cost[2],
-            cost[3],
-            total - cost.iter().sum::<f64>()
-        ),
-    });
-    Ok(RunOutcome {
-        size_label: "area (whole bubble, units of R0²)".into(),
-        columns: cols,
-        t_final: state.t,
-        final_values: last_row,
-        invariants: vec![
-            InvariantReport {
-                name: "gas".into(),
-                description: "relative change of the total gas Σ w_i a_i π_i + ∫c".into(),
-                max_abs: inv[0],
+
+    /// Write the checkpoint, if the observer asked for them.
+    fn save(&self) -> std::io::Result<()> {
+        let Some(spec) = &self.spec else { return Ok(()) };
+        super::checkpoint::save(
+            &spec.path,
+            &Checkpoint {
+                input: self.input.clone(),
+                state: self.state.clone(),
+                mesh: MeshRecord::of(&self.stepper.mesh),
+                history: self.stepper.history().cloned(),
+                progress: self.progress.clone(),
             },
-            InvariantReport {
-                name: "identities".into(),
-                description: "relative defect of the trace identity and eq (22) (SPEC §4)".into(),
-                max_abs: inv[1],
-            },
-            InvariantReport {
-                name: "min_eig_a".into(),
-                description: "smallest eigenvalue of A met (must stay > 0)".into(),
-                max_abs: min_eig,
-            },
-        ],
-        events,
-        solver: stats,
-        status,
-    })
+        )
+    }
+
+    /// End the run: keep the last state (a snapshot of a run that stopped early, and the
+    /// checkpoint), and the outcome.
+    fn finish(mut self, status: Result<RunStatus, ModelError>, wall: f64) -> Result<RunOutcome, ModelError> {
+        // Output failed (a full disk): the last checkpoint written stays as it was (the
+        // state after the failed write is not one the outputs describe).
+        let status = status?;
+        if !matches!(status, RunStatus::Completed | RunStatus::Interrupted { .. }) {
+            self.write_snapshot()?;
+        }
+        self.save()?;
+        let p = &mut self.progress;
+        p.events.push(ModelEvent {
+            t: self.state.t,
+            what: format!(
+                "cost: {} steps ({} rejected), {:.2} s: Stokes {:.2} s, diffusion {:.2} s, A update and checks {:.2} s, \
+                 remeshing {:.2} s, output and diagnostics {:.2} s",
+                p.stats.steps,
+                p.stats.rejected,
+                wall,
+                self.cost[0],
+                self.cost[1],
+                self.cost[2],
+                self.cost[3],
+                wall - self.cost.iter().sum::<f64>()
+            ),
+        });
+        let p = self.progress;
+        Ok(RunOutcome {
+            size_label: "area (whole bubble, units of R0²)".into(),
+            columns: columns(self.initial_areas.len()),
+            t_final: self.state.t,
+            final_values: p.last_row,
+            invariants: vec![
+                InvariantReport {
+                    name: "gas".into(),
+                    description: "relative change of the total gas Σ w_i a_i π_i + ∫c".into(),
+                    max_abs: p.invariants[0],
+                },
+                InvariantReport {
+                    name: "identities".into(),
+                    description: "relative defect of the trace identity and eq (22) (SPEC §4)".into(),
+                    max_abs: p.invariants[1],
+                },
+                InvariantReport {
+                    name: "min_eig_a".into(),
+                    description: "smallest eigenvalue of A met (must stay > 0)".into(),
+                    max_abs: p.min_eig,
+                },
+            ],
+            events: p.events,
+            solver: p.stats,
+            status,
+        })
+    }
 }

@@ -76,6 +76,15 @@ pub const SPHERES_EXAMPLE: &str = include_str!("../../cases/examples/two_spheres
 /// Largest number of samples of a time series.
 pub const MAX_SAMPLES: usize = 1_000_000;
 
+/// `text` cut to at most `max` characters (with `…` when cut), so that an error message
+/// never echoes a megabyte of input.
+pub fn shorten(text: &str, max: usize) -> String {
+    match text.char_indices().nth(max) {
+        Some((i, _)) => format!("{}…", &text[..i]),
+        None => text.to_string(),
+    }
+}
+
 /// A case file as understood: the model input, the numerics and the metadata
 /// needed to report how the input was read.
 #[derive(Debug, Clone, PartialEq)]
@@ -409,6 +418,7 @@ struct RawNumerics {
     dt_init: Option<Num>,
     dt_max: Option<Num>,
     dt_min: Option<Num>,
+    memory_limit_mb: Option<Num>,
 }
 
 impl RawNumerics {
@@ -618,6 +628,7 @@ fn numerics(n: &RawNumerics) -> Result<Numerics, CaseError> {
             .profile_times
             .as_ref()
             .map_or(d.profile_times, |v| v.iter().map(|t| t.0).collect()),
+        memory_limit_mb: or(n.memory_limit_mb, d.memory_limit_mb),
     };
     out.validate("numerics")?;
     match &out.sampling {

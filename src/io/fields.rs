@@ -20,24 +20,44 @@ pub struct FieldWriter {
     checkpoint: Option<CheckpointSpec>,
 }
 
+/// The file of snapshot `index`, relative to the output directory.
+fn frame_name(index: usize) -> String {
+    format!("{FIELDS_DIR}/field_{index:04}.vtu")
+}
+
 impl FieldWriter {
-    /// Write into `dir`; `resume` asks a long run to continue from `dir/checkpoint.json`.
-    pub fn new(dir: &Path, resume: bool) -> Self {
-        // A resumed run continues the collection written before it stopped.
-        let entries = if resume {
-            read_pvd(&dir.join(FIELDS_PVD))
+    /// Write into `dir`, checkpointing every `every_seconds`. A run resumed from a
+    /// checkpoint that had written `kept` snapshots continues the collection after them;
+    /// frames beyond them (written after the checkpoint, before the run stopped) are
+    /// removed, so the collection never lists a frame of a state the run did not continue.
+    pub fn new(dir: &Path, kept: usize, every_seconds: f64) -> std::io::Result<Self> {
+        let mut entries = read_pvd(&dir.join(FIELDS_PVD));
+        entries.truncate(kept);
+        let frames = dir.join(FIELDS_DIR);
+        if let Ok(list) = std::fs::read_dir(&frames) {
+            for f in list.flatten() {
+                let name = format!("{FIELDS_DIR}/{}", f.file_name().to_string_lossy());
+                if !entries.iter().any(|(_, e)| *e == name) {
+                    std::fs::remove_file(f.path())?;
+                }
+            }
+        }
+        if entries.is_empty() {
+            match std::fs::remove_file(dir.join(FIELDS_PVD)) {
+                Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(e),
+                _ => {}
+            }
         } else {
-            vec![]
-        };
-        Self {
+            write_pvd(&dir.join(FIELDS_PVD), &entries)?;
+        }
+        Ok(Self {
             dir: dir.to_path_buf(),
             entries,
             checkpoint: Some(CheckpointSpec {
                 path: dir.join(CHECKPOINT_FILE),
-                resume,
-                every_seconds: 30.0,
+                every_seconds,
             }),
-        }
+        })
     }
 
     /// Files written so far, relative to the output directory.
@@ -59,11 +79,18 @@ impl Observer for FieldWriter {
     }
     fn fields(&mut self, index: usize, t: f64, grid: &UnstructuredGrid) -> std::io::Result<()> {
         std::fs::create_dir_all(self.dir.join(FIELDS_DIR))?;
-        let name = format!("{FIELDS_DIR}/field_{index:04}.vtu");
-        grid.write(&self.dir.join(&name))?;
-        self.entries.truncate(index);
-        self.entries.push((t, name));
-        write_pvd(&self.dir.join(FIELDS_PVD), &self.entries)
+        let name = frame_name(index);
+        let path = self.dir.join(&name);
+        grid.write(&path)?;
+        let mut entries = self.entries[..index.min(self.entries.len())].to_vec();
+        entries.push((t, name));
+        // A frame the collection cannot list is not kept (a full disk leaves no orphan).
+        if let Err(e) = write_pvd(&self.dir.join(FIELDS_PVD), &entries) {
+            let _ = std::fs::remove_file(&path);
+            return Err(e);
+        }
+        self.entries = entries;
+        Ok(())
     }
     fn checkpoint(&self) -> Option<CheckpointSpec> {
         self.checkpoint.clone()
@@ -93,18 +120,25 @@ mod tests {
             cells: vec![(super::super::vtu::CellType::Triangle, vec![0, 1, 2])],
             ..Default::default()
         };
-        let mut w = FieldWriter::new(&dir, false);
-        for (i, t) in [0.5, 1.0, 2.0].iter().enumerate() {
+        let mut w = FieldWriter::new(&dir, 0, 5.0).unwrap();
+        for (i, t) in [0.5, 1.0, 2.0, 3.0].iter().enumerate() {
             w.fields(i, *t, &g).unwrap();
         }
-        // Resume after the second snapshot: the third is written again.
-        let mut r = FieldWriter::new(&dir, true);
-        assert_eq!(r.entries.len(), 3);
+        // Resume from a checkpoint taken after the second snapshot: the third and fourth
+        // frames (written after it) are removed, and the third is written again.
+        let mut r = FieldWriter::new(&dir, 2, 5.0).unwrap();
+        assert_eq!(r.entries.len(), 2);
+        assert!(!dir.join("fields/field_0003.vtu").exists());
+        assert!(!dir.join("fields/field_0002.vtu").exists());
         r.fields(2, 2.5, &g).unwrap();
         let e = read_pvd(&dir.join(FIELDS_PVD));
         assert_eq!(e.len(), 3);
         assert_eq!(e[2], (2.5, "fields/field_0002.vtu".to_string()));
         assert_eq!(e[0].0, 0.5);
+        // A fresh writer keeps nothing.
+        FieldWriter::new(&dir, 0, 5.0).unwrap();
+        assert!(!dir.join(FIELDS_PVD).exists());
+        assert_eq!(std::fs::read_dir(dir.join(FIELDS_DIR)).unwrap().count(), 0);
         let _ = std::fs::remove_dir_all(&dir);
     }
 }

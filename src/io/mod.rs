@@ -5,6 +5,8 @@
 //!   tabulated in `sweep.csv`.
 //! * [`output`] — the files of one run: `timeseries.csv` (streamed by
 //!   [`output::CsvObserver`]) and `summary.json`.
+//! * [`rundir`] — the output directory: one writer at a time, no silent overwrite.
+//! * [`reuse`] — a finished run read back instead of run again (`--resume`).
 //! * [`plot`] — PNG and SVG plots of runs and sweeps.
 //! * [`vtu`] — VTK XML files (`.vtu`, `.pvd`) of fields for ParaView.
 //!
@@ -15,6 +17,8 @@ pub mod fields;
 pub mod output;
 pub mod plot;
 pub mod profiles;
+pub mod reuse;
+pub mod rundir;
 pub mod sweep;
 pub mod vtu;
 

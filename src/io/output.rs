@@ -19,7 +19,8 @@
 //! [`run_to_dir`] runs a case and writes both files.
 
 use crate::io::case::{CaseFile, PhysicalInput, PlotSpec, group_entries, model_name, physical_entries};
-use crate::model::{Collect, Observer, RunOutcome, RunStatus, Tee};
+use crate::io::rundir::{self, RunDirError, WriteMode};
+use crate::model::{Collect, Observer, Resume, RunOutcome, Tee};
 use crate::physics::geometry::HexCell;
 use crate::physics::params::Scales;
 use crate::radial::{Case, ModelError, Numerics};
@@ -51,7 +52,21 @@ pub fn format_f64(x: f64) -> String {
     }
 }
 
-/// An [`Observer`] that writes the time series as CSV, flushing every row.
+/// A number as a CSV cell: [`format_f64`], and empty for NaN (a value that is undefined,
+/// e.g. a ratio to a bubble that has dissolved; CSV readers read it as missing).
+pub fn csv_cell(x: f64) -> String {
+    if x.is_nan() { String::new() } else { format_f64(x) }
+}
+
+/// The SHA-256 of `bytes`, as lowercase hex (recorded in `summary.json` for the files it
+/// describes, so that `--resume` can tell a changed file).
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    sha2::Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// An [`Observer`] that writes the time series as CSV, flushing every row. Undefined
+/// values (NaN) are written as empty cells; an infinite value is refused (an error).
 pub struct CsvObserver<W: Write> {
     out: csv::Writer<W>,
     columns: usize,
@@ -102,7 +117,15 @@ impl<W: Write> Observer for CsvObserver<W> {
                 self.columns
             )));
         }
-        let row = std::iter::once(t).chain(values.iter().copied()).map(format_f64);
+        if let Some(i) = std::iter::once(t)
+            .chain(values.iter().copied())
+            .position(f64::is_infinite)
+        {
+            return Err(std::io::Error::other(format!(
+                "time series row at t = {t}: column {i} is not finite; a run never writes an infinite value"
+            )));
+        }
+        let row = std::iter::once(t).chain(values.iter().copied()).map(csv_cell);
         self.out.write_record(row).map_err(csv_err)?;
         self.out.flush()
     }
@@ -111,8 +134,9 @@ impl<W: Write> Observer for CsvObserver<W> {
 // ---------------------------------------------------------------------------
 // JSON with non-finite numbers.
 
-/// Serializes the wrapped value with non-finite floats replaced by the strings
-/// `"inf"`, `"-inf"` and `"nan"` (plain serde_json would write `null`).
+/// Serializes the wrapped value with infinite floats replaced by the strings `"inf"` and
+/// `"-inf"` (inputs such as Γ = ∞), and NaN (an undefined value) by `null`; plain
+/// serde_json would write `null` for all three.
 pub struct JsonSafe<'a, T: ?Sized>(pub &'a T);
 
 impl<T: Serialize + ?Sized> Serialize for JsonSafe<'_, T> {
@@ -129,15 +153,12 @@ pub fn to_json_pretty<T: Serialize + ?Sized>(value: &T) -> serde_json::Result<St
 /// Write `value` to `path` as pretty-printed JSON, non-finite numbers as strings.
 ///
 /// The text goes to `<path>.tmp` first and is then renamed to `path`, so that a
-/// run killed while writing never leaves a truncated file at `path`.
+/// run killed while writing never leaves a truncated file at `path`; if writing fails
+/// (a full disk) the temporary file is removed ([`crate::model::write_atomically`]).
 pub fn write_json<T: Serialize + ?Sized>(path: &Path, value: &T) -> std::io::Result<()> {
     let mut text = to_json_pretty(value).map_err(std::io::Error::other)?;
     text.push('\n');
-    let mut tmp = path.as_os_str().to_owned();
-    tmp.push(".tmp");
-    let tmp = PathBuf::from(tmp);
-    std::fs::write(&tmp, text)?;
-    std::fs::rename(&tmp, path)
+    crate::model::write_atomically(path, text.as_bytes())
 }
 
 /// Deserializes an `f64` written by [`JsonSafe`]: a JSON number, or one of the
@@ -170,6 +191,12 @@ impl<'de> Deserialize<'de> for JsonF64 {
             }
             fn visit_u64<E: de::Error>(self, v: u64) -> Result<JsonF64, E> {
                 Ok(JsonF64(v as f64))
+            }
+            fn visit_unit<E: de::Error>(self) -> Result<JsonF64, E> {
+                Ok(JsonF64(f64::NAN))
+            }
+            fn visit_none<E: de::Error>(self) -> Result<JsonF64, E> {
+                Ok(JsonF64(f64::NAN))
             }
             fn visit_str<E: de::Error>(self, v: &str) -> Result<JsonF64, E> {
                 match v {
@@ -242,15 +269,13 @@ impl<S: Serializer> Serializer for NonFinite<S> {
         self.0.serialize_u128(v)
     }
     fn serialize_f32(self, v: f32) -> Result<S::Ok, S::Error> {
-        if v.is_finite() {
-            self.0.serialize_f32(v)
-        } else {
-            self.0.serialize_str(non_finite(v.into()))
-        }
+        self.serialize_f64(v.into())
     }
     fn serialize_f64(self, v: f64) -> Result<S::Ok, S::Error> {
         if v.is_finite() {
             self.0.serialize_f64(v)
+        } else if v.is_nan() {
+            self.0.serialize_unit()
         } else {
             self.0.serialize_str(non_finite(v))
         }
@@ -431,23 +456,57 @@ pub struct MemberInfo {
     pub params: Vec<(String, toml::Value)>,
 }
 
-/// Where a run comes from, recorded in its summary.
-#[derive(Debug, Clone, Copy, Default)]
+/// Where a run comes from, recorded in its summary, and what it may do with the results
+/// already in its directory.
+#[derive(Debug, Clone, Copy)]
 pub struct RunContext<'a> {
     /// The command line that started the program.
     pub command_line: &'a [String],
     /// The sweep member, if the run is one.
     pub member: Option<&'a MemberInfo>,
-    /// Continue a long run from the checkpoint in its output directory.
-    pub resume: bool,
+    /// Fresh, replace or resume ([`WriteMode`]).
+    pub mode: WriteMode,
+    /// Seconds of wall time between checkpoints of a long run.
+    pub checkpoint_every: f64,
 }
 
-/// Runs a case, streaming to the observer: [`model_runner`], or a fake in tests.
-pub type Runner<'a> = &'a (dyn Fn(&CaseFile, &mut dyn Observer) -> Result<RunOutcome, ModelError> + Sync);
+impl Default for RunContext<'_> {
+    fn default() -> Self {
+        Self {
+            command_line: &[],
+            member: None,
+            mode: WriteMode::Fresh,
+            checkpoint_every: crate::model::DEFAULT_CHECKPOINT_SECONDS,
+        }
+    }
+}
 
-/// The real runner: [`Case::run`] with the case's numerics.
-pub fn model_runner(case: &CaseFile, observer: &mut dyn Observer) -> Result<RunOutcome, ModelError> {
-    case.case.run(&case.numerics, observer)
+/// Runs a case, streaming to the observer, continuing from a verified checkpoint when
+/// given: [`model_runner`], or a fake in tests.
+pub type Runner<'a> =
+    &'a (dyn Fn(&CaseFile, &mut dyn Observer, Option<Resume>) -> Result<RunOutcome, ModelError> + Sync);
+
+/// The real runner: [`Case::run_from`] with the case's numerics.
+pub fn model_runner(
+    case: &CaseFile,
+    observer: &mut dyn Observer,
+    resume: Option<Resume>,
+) -> Result<RunOutcome, ModelError> {
+    case.case.run_from(&case.numerics, observer, resume)
+}
+
+/// How a run's record came about.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Origin {
+    /// Run from t = 0.
+    Ran,
+    /// Continued from the checkpoint, which was at time `t`.
+    Resumed {
+        /// Time of the checkpoint.
+        t: f64,
+    },
+    /// Not run: the directory held a finished run of the same input (`--resume`).
+    Reused,
 }
 
 /// Why a run produced no outcome.
@@ -472,16 +531,16 @@ pub struct RunRecord {
     pub wall_time_s: f64,
     /// The output directory.
     pub dir: PathBuf,
+    /// Run, resumed or reused.
+    pub origin: Origin,
 }
 
 impl RunRecord {
-    /// `completed`, `failed` (the model stopped early), `error` (no outcome) or `panic`.
+    /// `completed`, `dissolved`, `interrupted`, `failed` (see [`RunStatus`]), `error` (no
+    /// outcome) or `panic`.
     pub fn status(&self) -> &'static str {
         match &self.outcome {
-            Ok(o) => match o.status {
-                RunStatus::Completed => "completed",
-                RunStatus::Failed { .. } => "failed",
-            },
+            Ok(o) => o.status.name(),
             Err(RunError::Model(_)) => "error",
             Err(RunError::Panic(_)) => "panic",
         }
@@ -490,10 +549,7 @@ impl RunRecord {
     /// The diagnostic of a run that did not complete (empty otherwise).
     pub fn message(&self) -> String {
         match &self.outcome {
-            Ok(o) => match &o.status {
-                RunStatus::Completed => String::new(),
-                RunStatus::Failed { t, message } => format!("stopped at t = {t}: {message}"),
-            },
+            Ok(o) => o.status.message(),
             Err(e) => e.to_string(),
         }
     }
@@ -502,25 +558,46 @@ impl RunRecord {
     pub fn completed(&self) -> bool {
         self.status() == "completed"
     }
+
+    /// True when the run's result stands: completed, or a stated physical end.
+    pub fn finished(&self) -> bool {
+        self.outcome.as_ref().is_ok_and(|o| o.status.finished())
+    }
 }
 
-/// Output that could not be written.
+/// Output that could not be written, or a directory the run may not write.
 #[derive(Debug, thiserror::Error)]
-#[error("writing `{}`: {source}", path.display())]
-pub struct OutputError {
-    /// The file or directory.
-    pub path: PathBuf,
-    /// The I/O error.
-    pub source: std::io::Error,
+pub enum OutputError {
+    /// A file could not be written.
+    #[error("writing `{}`: {source}", path.display())]
+    Write {
+        /// The file or directory.
+        path: PathBuf,
+        /// The I/O error.
+        source: std::io::Error,
+    },
+    /// The directory is locked by another process, or holds results this run may not
+    /// overwrite ([`crate::io::rundir`]). Nothing was written.
+    #[error(transparent)]
+    Dir(#[from] RunDirError),
+    /// `--resume` was refused: the checkpoint cannot be used. Nothing was written.
+    #[error("cannot resume: {0}")]
+    Resume(String),
 }
 
 impl OutputError {
     /// Attach `path` to an I/O error.
     pub fn at(path: &Path) -> impl FnOnce(std::io::Error) -> OutputError + '_ {
-        move |source| OutputError {
+        move |source| OutputError::Write {
             path: path.to_path_buf(),
             source,
         }
+    }
+
+    /// True when the run was refused before it wrote anything (a locked directory, results
+    /// it may not overwrite, a checkpoint it may not use): invalid input rather than a failure.
+    pub fn is_refusal(&self) -> bool {
+        !matches!(self, OutputError::Write { .. })
     }
 }
 
@@ -625,11 +702,15 @@ pub struct Summary<'a> {
     pub outcome: Option<&'a RunOutcome>,
     /// Wall-clock time of the run, seconds.
     pub wall_time_s: f64,
+    /// How the run came about: `ran`, `resumed` (from a checkpoint), or `reused`.
+    pub origin: &'static str,
+    /// The files of the run, with their digests.
+    pub files: FileDigests,
 }
 
 impl<'a> Summary<'a> {
     /// The summary of `record`, a run of `case`.
-    pub fn new(case: &'a CaseFile, ctx: &RunContext<'a>, record: &'a RunRecord) -> Self {
+    pub fn new(case: &'a CaseFile, ctx: &RunContext<'a>, record: &'a RunRecord, files: FileDigests) -> Self {
         let message = record.message();
         Summary {
             foamgrowth_version: env!("CARGO_PKG_VERSION"),
@@ -653,6 +734,12 @@ impl<'a> Summary<'a> {
             message: (!message.is_empty()).then_some(message),
             outcome: record.outcome.as_ref().ok(),
             wall_time_s: record.wall_time_s,
+            origin: match record.origin {
+                Origin::Ran => "ran",
+                Origin::Resumed { .. } => "resumed",
+                Origin::Reused => "reused",
+            },
+            files,
         }
     }
 }
@@ -668,10 +755,62 @@ pub fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
     }
 }
 
-/// Run `case` with `runner`, writing `dir/timeseries.csv` as samples arrive and
-/// `dir/summary.json` at the end; `extra` also receives the samples (e.g. a
-/// progress bar). A model error or panic is recorded in the summary and the
-/// returned record; only failures to write output are errors.
+/// What a run does with its directory, decided before anything is written.
+enum Plan {
+    /// Nothing to run: the directory holds a finished run of the same input.
+    Reuse(RunRecord),
+    /// Run, from the start or from a verified checkpoint.
+    Run(Option<Resume>),
+}
+
+/// Decide, from what `dir` holds and `mode`, whether to reuse, resume, start, or refuse
+/// ([`crate::io::rundir`]). Nothing is written; with [`WriteMode::Replace`] the old run
+/// files are removed.
+fn plan(case: &CaseFile, dir: &Path, mode: WriteMode) -> Result<Plan, OutputError> {
+    match mode {
+        WriteMode::Fresh => {
+            rundir::require_empty(dir, "")?;
+            Ok(Plan::Run(None))
+        }
+        WriteMode::Replace => {
+            rundir::clear(dir)?;
+            Ok(Plan::Run(None))
+        }
+        WriteMode::Resume { or_replace } => {
+            if let Ok(record) = crate::io::reuse::load_completed(case, dir, true) {
+                return Ok(Plan::Reuse(record));
+            }
+            let checkpoint = dir.join(crate::io::fields::CHECKPOINT_FILE);
+            match case.case.load_checkpoint(&case.numerics, &checkpoint) {
+                Ok(Some(resume)) => return Ok(Plan::Run(Some(resume))),
+                Ok(None) => {}
+                Err(e) if !or_replace => return Err(OutputError::Resume(e.to_string())),
+                Err(_) => {}
+            }
+            if or_replace {
+                rundir::clear(dir)?;
+            } else {
+                let why = if case.case.checkpoints() {
+                    " but no checkpoint.json to continue from"
+                } else {
+                    " that are not a finished run of this input, and this model does not checkpoint"
+                };
+                rundir::require_empty(dir, why)?;
+            }
+            Ok(Plan::Run(None))
+        }
+    }
+}
+
+/// Run `case` with `runner` in `dir`, writing `dir/timeseries.csv` as samples arrive and
+/// `dir/summary.json` at the end; `extra` also receives the samples (e.g. a progress
+/// bar). A model error or panic is recorded in the summary and the returned record; only
+/// failures to write output, and refusals, are errors.
+///
+/// Before anything is written, `dir` is locked against other processes and `ctx.mode`
+/// decides what happens to what it already holds ([`crate::io::rundir`]): a refusal (the
+/// directory is busy, holds results a fresh run would overwrite, or a `--resume` whose
+/// checkpoint fails its checks) leaves every file as it was.
 pub fn run_to_dir(
     case: &CaseFile,
     dir: &Path,
@@ -679,9 +818,17 @@ pub fn run_to_dir(
     runner: Runner<'_>,
     extra: Option<&mut dyn Observer>,
 ) -> Result<RunRecord, OutputError> {
-    std::fs::create_dir_all(dir).map_err(OutputError::at(dir))?;
+    let _lock = rundir::lock(dir, ctx.command_line)?;
+    let resume = match plan(case, dir, ctx.mode)? {
+        Plan::Reuse(record) => return Ok(record),
+        Plan::Run(resume) => resume,
+    };
+    let origin = match &resume {
+        Some(Resume::Hex(cp)) => Origin::Resumed { t: cp.state.t },
+        None => Origin::Ran,
+    };
     // A summary left by an earlier run must not outlive the time series it
-    // describes: remove it before that is overwritten (see `sweep --resume`).
+    // describes: remove it before that is overwritten.
     let summary_path = dir.join(SUMMARY_FILE);
     match std::fs::remove_file(&summary_path) {
         Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(OutputError::at(&summary_path)(e)),
@@ -691,7 +838,12 @@ pub fn run_to_dir(
     let mut csv = CsvObserver::create(&csv_path).map_err(OutputError::at(&csv_path))?;
     let mut series = Collect::default();
     let mut profiles = crate::io::profiles::ProfileWriter::new(dir);
-    let mut fields = crate::io::fields::FieldWriter::new(dir, ctx.resume);
+    let snapshots_kept = match &resume {
+        Some(Resume::Hex(cp)) => cp.progress.snapshots,
+        None => 0,
+    };
+    let mut fields =
+        crate::io::fields::FieldWriter::new(dir, snapshots_kept, ctx.checkpoint_every).map_err(OutputError::at(dir))?;
     let start = Instant::now();
     let result = {
         let mut observers: Vec<&mut dyn Observer> = vec![&mut csv, &mut series, &mut profiles, &mut fields];
@@ -699,7 +851,7 @@ pub fn run_to_dir(
             observers.push(e);
         }
         let mut tee = Tee(observers);
-        catch_unwind(AssertUnwindSafe(|| runner(case, &mut tee)))
+        catch_unwind(AssertUnwindSafe(|| runner(case, &mut tee, resume)))
     };
     let wall_time_s = start.elapsed().as_secs_f64();
     let outcome = match result {
@@ -713,14 +865,37 @@ pub fn run_to_dir(
         series,
         wall_time_s,
         dir: dir.to_path_buf(),
+        origin,
     };
-    write_json(&summary_path, &Summary::new(case, ctx, &record)).map_err(OutputError::at(&summary_path))?;
+    let digest = std::fs::read(&csv_path).map_err(OutputError::at(&csv_path))?;
+    let files = FileDigests {
+        timeseries: FileDigest {
+            sha256: sha256_hex(&digest),
+        },
+    };
+    write_json(&summary_path, &Summary::new(case, ctx, &record, files)).map_err(OutputError::at(&summary_path))?;
     Ok(record)
+}
+
+/// The SHA-256 of a file the summary describes.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct FileDigest {
+    /// Lowercase hex.
+    pub sha256: String,
+}
+
+/// The files `summary.json` describes, with their digests (checked by `--resume`).
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct FileDigests {
+    /// `timeseries.csv`.
+    #[serde(rename = "timeseries.csv")]
+    pub timeseries: FileDigest,
 }
 
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
+    use crate::model::RunStatus;
     use crate::model::{InvariantReport, ModelEvent, SolverStats};
 
     /// A fresh empty directory under the system temp dir.
@@ -737,8 +912,12 @@ pub(crate) mod tests {
         d
     }
 
-    /// A fake model: two bubbles growing as 1 + t and 1 + t/2, pressure 1/(1+t).
-    pub(crate) fn fake_runner(case: &CaseFile, o: &mut dyn Observer) -> Result<RunOutcome, ModelError> {
+    /// A fake model: two bubbles growing as 1 + t and 1 + t/2, pressures 1/(1+t) and 2/(2+t).
+    pub(crate) fn fake_runner(
+        case: &CaseFile,
+        o: &mut dyn Observer,
+        _: Option<crate::model::Resume>,
+    ) -> Result<RunOutcome, ModelError> {
         let columns: Vec<String> = ["size_1", "size_2", "pg_1", "pg_2"]
             .iter()
             .map(|s| s.to_string())
@@ -747,7 +926,7 @@ pub(crate) mod tests {
         let mut last = vec![];
         let times = case.numerics.sampling.times(case.numerics.t_end);
         for &t in &times {
-            last = vec![1.0 + t, 1.0 + t / 2.0, 1.0 / (1.0 + t), f64::INFINITY];
+            last = vec![1.0 + t, 1.0 + t / 2.0, 1.0 / (1.0 + t), 2.0 / (2.0 + t)];
             o.sample(t, &last)?;
         }
         Ok(RunOutcome {
@@ -804,10 +983,13 @@ pub(crate) mod tests {
         let mut o = CsvObserver::new(Vec::new());
         o.start(&["size_1".into(), "pg_1".into()]).unwrap();
         o.sample(0.0, &[1.0, 0.25]).unwrap();
-        o.sample(1e-3, &[1.5, f64::INFINITY]).unwrap();
+        o.sample(1e-3, &[1.5, f64::NAN]).unwrap();
         assert!(o.sample(2.0, &[1.0]).is_err());
+        // An undefined value is an empty cell; an infinite one is refused, not written.
+        let e = o.sample(3.0, &[1.0, f64::INFINITY]).unwrap_err();
+        assert!(e.to_string().contains("not finite"), "{e}");
         let text = String::from_utf8(o.into_inner().unwrap()).unwrap();
-        assert_eq!(text, "t,size_1,pg_1\n0,1,0.25\n0.001,1.5,inf\n");
+        assert_eq!(text, "t,size_1,pg_1\n0,1,0.25\n0.001,1.5,\n");
     }
 
     #[test]
@@ -845,9 +1027,9 @@ pub(crate) mod tests {
         assert_eq!(v["a"], "inf");
         assert_eq!(v["b"][0], 1.5);
         assert_eq!(v["b"][1], "-inf");
-        assert_eq!(v["c"], "nan");
+        assert!(v["c"].is_null(), "NaN (undefined) is null");
         assert_eq!(v["d"][0], "inf");
-        assert_eq!(v["e"]["x"], "nan");
+        assert!(v["e"]["x"].is_null());
     }
 
     #[test]
@@ -863,26 +1045,45 @@ pub(crate) mod tests {
         assert_eq!(s.a, f64::NEG_INFINITY);
         assert_eq!(s.b[..4], [1.0, -2.0, 0.5, f64::INFINITY]);
         assert!(s.b[4].is_nan());
-        for bad in [
-            r#"{"a": "infinity", "b": []}"#,
-            r#"{"a": null, "b": []}"#,
-            r#"{"a": 1, "b": [true]}"#,
-        ] {
+        let s: S = serde_json::from_str(r#"{"a": null, "b": [null]}"#).unwrap();
+        assert!(s.a.is_nan() && s.b[0].is_nan());
+        for bad in [r#"{"a": "infinity", "b": []}"#, r#"{"a": 1, "b": [true]}"#] {
             assert!(serde_json::from_str::<S>(bad).is_err(), "{bad}");
         }
         // A whole outcome survives the round trip through summary.json's JSON.
         let case = crate::io::parse_case(crate::io::case::SPHERES_EXAMPLE).unwrap();
-        let mut outcome = fake_runner(&case, &mut Collect::default()).unwrap();
+        let mut outcome = fake_runner(&case, &mut Collect::default(), None).unwrap();
         outcome.invariants[0].max_abs = f64::NAN;
+        outcome.final_values[3] = f64::NAN;
         outcome.status = RunStatus::Failed {
             t: 0.1 + 0.2,
             message: "x".into(),
         };
         let back: RunOutcome = serde_json::from_str(&to_json_pretty(&outcome).unwrap()).unwrap();
-        assert_eq!(back.final_values, outcome.final_values);
+        let same = |a: &[f64], b: &[f64]| a.iter().zip(b).all(|(x, y)| x == y || (x.is_nan() && y.is_nan()));
+        assert!(same(&back.final_values, &outcome.final_values));
         assert!(back.invariants[0].max_abs.is_nan());
         assert!(matches!(back.status, RunStatus::Failed { t, .. } if t == 0.1 + 0.2));
         assert_eq!(back.events[0].what, "nothing");
+    }
+
+    #[test]
+    fn a_fresh_run_refuses_earlier_results_and_leaves_them_intact() {
+        let dir = temp_dir("occupied");
+        let case = crate::io::parse_case(crate::io::case::SPHERES_EXAMPLE).unwrap();
+        std::fs::write(dir.join(SUMMARY_FILE), "{\"status\": \"completed\"}").unwrap();
+        std::fs::write(dir.join(TIMESERIES_FILE), "t,a\n0,1\n").unwrap();
+        let e = run_to_dir(&case, &dir, &RunContext::default(), &fake_runner, None).unwrap_err();
+        assert!(e.is_refusal(), "{e}");
+        assert!(e.to_string().contains("--force"), "{e}");
+        assert_eq!(
+            std::fs::read_to_string(dir.join(TIMESERIES_FILE)).unwrap(),
+            "t,a\n0,1\n"
+        );
+        assert_eq!(
+            std::fs::read_to_string(dir.join(SUMMARY_FILE)).unwrap(),
+            "{\"status\": \"completed\"}"
+        );
     }
 
     #[test]
@@ -891,12 +1092,17 @@ pub(crate) mod tests {
         let case = crate::io::parse_case(crate::io::case::SPHERES_EXAMPLE).unwrap();
         std::fs::write(dir.join(SUMMARY_FILE), "{\"status\": \"completed\"}").unwrap();
         let summary = dir.join(SUMMARY_FILE);
-        // While the model runs (and could be killed), no summary describes the new time series.
-        let runner = |c: &CaseFile, o: &mut dyn Observer| -> Result<RunOutcome, ModelError> {
-            assert!(!summary.exists(), "stale summary during the run");
-            fake_runner(c, o)
+        let replace = RunContext {
+            mode: WriteMode::Replace,
+            ..RunContext::default()
         };
-        let rec = run_to_dir(&case, &dir, &RunContext::default(), &runner, None).unwrap();
+        // While the model runs (and could be killed), no summary describes the new time series.
+        let runner =
+            |c: &CaseFile, o: &mut dyn Observer, _: Option<crate::model::Resume>| -> Result<RunOutcome, ModelError> {
+                assert!(!summary.exists(), "stale summary during the run");
+                fake_runner(c, o, None)
+            };
+        let rec = run_to_dir(&case, &dir, &replace, &runner, None).unwrap();
         assert!(rec.completed());
         assert!(std::fs::read_to_string(&summary).unwrap().contains("\"outcome\""));
         assert!(!dir.join("summary.json.tmp").exists());
@@ -910,8 +1116,7 @@ pub(crate) mod tests {
         let cl = vec!["foamgrowth".to_string(), "run".to_string()];
         let ctx = RunContext {
             command_line: &cl,
-            member: None,
-            resume: false,
+            ..RunContext::default()
         };
         let mut extra = Collect::default();
         let rec = run_to_dir(&case, &dir, &ctx, &fake_runner, Some(&mut extra)).unwrap();
@@ -920,7 +1125,7 @@ pub(crate) mod tests {
         assert_eq!(extra.t.len(), 5);
         let csv = std::fs::read_to_string(dir.join(TIMESERIES_FILE)).unwrap();
         assert_eq!(csv.lines().count(), 6);
-        assert!(csv.starts_with("t,size_1,size_2,pg_1,pg_2\n0,1,1,1,inf\n"), "{csv}");
+        assert!(csv.starts_with("t,size_1,size_2,pg_1,pg_2\n0,1,1,1,1\n"), "{csv}");
         let v: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(dir.join(SUMMARY_FILE)).unwrap()).unwrap();
         assert_eq!(v["status"], "completed");
@@ -930,7 +1135,9 @@ pub(crate) mod tests {
         assert_eq!(v["input"]["dimensionless"]["De"], 1.5);
         assert_eq!(v["input"]["dimensionless"]["N"], "inf");
         assert_eq!(v["input"]["case"]["model"], "spheres");
-        assert_eq!(v["outcome"]["final_values"][3], "inf");
+        assert_eq!(v["outcome"]["final_values"][3], 2.0 / 202.0);
+        let digest = sha256_hex(&std::fs::read(dir.join(TIMESERIES_FILE)).unwrap());
+        assert_eq!(v["files"]["timeseries.csv"]["sha256"], digest.as_str());
         assert_eq!(v["outcome"]["invariants"][0]["name"], "gas_conservation");
         assert!(v["wall_time_s"].as_f64().is_some());
         assert!(v["input"]["physical"].is_null());
@@ -941,11 +1148,12 @@ pub(crate) mod tests {
         let dir = temp_dir("panic");
         let case = crate::io::parse_case(crate::io::case::SPHERES_EXAMPLE).unwrap();
         let ctx = RunContext::default();
-        let panicking = |_: &CaseFile, o: &mut dyn Observer| -> Result<RunOutcome, ModelError> {
-            o.start(&["size_1".into()])?;
-            o.sample(0.0, &[1.0])?;
-            panic!("model bug")
-        };
+        let panicking =
+            |_: &CaseFile, o: &mut dyn Observer, _: Option<crate::model::Resume>| -> Result<RunOutcome, ModelError> {
+                o.start(&["size_1".into()])?;
+                o.sample(0.0, &[1.0])?;
+                panic!("model bug")
+            };
         let rec = run_to_dir(&case, &dir, &ctx, &panicking, None).unwrap();
         assert_eq!(rec.status(), "panic");
         assert_eq!(rec.message(), "panic: model bug");
@@ -958,10 +1166,15 @@ pub(crate) mod tests {
         assert_eq!(v["status"], "panic");
         assert!(v["outcome"].is_null());
 
-        let failing = |_: &CaseFile, _: &mut dyn Observer| -> Result<RunOutcome, ModelError> {
-            Err(crate::physics::params::ParamError::new("bubbles.volumes", 3, "less").into())
+        let failing =
+            |_: &CaseFile, _: &mut dyn Observer, _: Option<crate::model::Resume>| -> Result<RunOutcome, ModelError> {
+                Err(crate::physics::params::ParamError::new("bubbles.volumes", 3, "less").into())
+            };
+        let replace = RunContext {
+            mode: WriteMode::Replace,
+            ..ctx
         };
-        let rec = run_to_dir(&case, &dir, &ctx, &failing, None).unwrap();
+        let rec = run_to_dir(&case, &dir, &replace, &failing, None).unwrap();
         assert_eq!(rec.status(), "error");
         assert!(rec.message().contains("bubbles.volumes"));
     }

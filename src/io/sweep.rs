@@ -48,12 +48,9 @@
 //! writes the new one last, a member interrupted mid-run never looks finished.
 
 use crate::io::case::{self, CaseError, CaseFile, MemberError, PlotSpec, RawCase};
-use crate::io::output::{
-    self, MemberInfo, OutputError, RunContext, RunRecord, Runner, SUMMARY_FILE, TIMESERIES_FILE, de_f64, format_f64,
-};
-use crate::model::{Collect, RunOutcome, RunStatus};
+use crate::io::output::{self, MemberInfo, OutputError, RunContext, RunRecord, Runner, format_f64};
+use crate::io::rundir::{self, WriteMode};
 use rayon::prelude::*;
-use serde::Deserialize;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -666,14 +663,18 @@ impl SweepRun {
 }
 
 /// How [`run_sweep_with`] treats what is already in the output directory.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct SweepOptions {
-    /// Reuse each member whose directory holds a completed run of the same
-    /// input ([`load_finished`]) instead of running it again.
-    pub resume: bool,
-    /// With `resume`, also read the time series of reused members back from
+    /// What the sweep may do with results already in its directory: a fresh sweep refuses
+    /// a directory that holds results, `Replace` removes them first, and `Resume` reuses
+    /// each member whose directory holds a finished run of the same input
+    /// ([`load_finished`]), continues a hex member from its checkpoint, and runs the others.
+    pub mode: WriteMode,
+    /// With `Resume`, also read the time series of reused members back from
     /// their `timeseries.csv` (otherwise their `series` is left empty).
     pub reused_series: bool,
+    /// Seconds of wall time between checkpoints of long members.
+    pub checkpoint_every: f64,
 }
 
 /// Run every member of `sweep` in parallel under `dir` and write `dir/sweep.csv`.
@@ -685,11 +686,16 @@ pub fn run_sweep(
     runner: Runner<'_>,
     on_done: &(dyn Fn(&MemberRun) + Sync),
 ) -> Result<SweepRun, OutputError> {
-    run_sweep_with(sweep, dir, command_line, runner, on_done, SweepOptions::default())
+    let options = SweepOptions {
+        checkpoint_every: crate::model::DEFAULT_CHECKPOINT_SECONDS,
+        ..SweepOptions::default()
+    };
+    run_sweep_with(sweep, dir, command_line, runner, on_done, options)
 }
 
-/// [`run_sweep`] with options: with `options.resume`, members already completed
-/// in `dir` with the same input are read back instead of run.
+/// [`run_sweep`] with options ([`SweepOptions`]). The directory is locked for the
+/// whole sweep, and what it holds is checked against `options.mode` before any member
+/// starts ([`crate::io::rundir`]).
 pub fn run_sweep_with(
     sweep: &Sweep,
     dir: &Path,
@@ -698,6 +704,13 @@ pub fn run_sweep_with(
     on_done: &(dyn Fn(&MemberRun) + Sync),
     options: SweepOptions,
 ) -> Result<SweepRun, OutputError> {
+    let _lock = rundir::lock(dir, command_line)?;
+    let resume = matches!(options.mode, WriteMode::Resume { .. });
+    match options.mode {
+        WriteMode::Fresh => rundir::require_empty(dir, "")?,
+        WriteMode::Replace => rundir::clear(dir)?,
+        WriteMode::Resume { .. } => {}
+    }
     let members_dir = dir.join(MEMBERS_DIR);
     std::fs::create_dir_all(&members_dir).map_err(OutputError::at(&members_dir))?;
     let start = Instant::now();
@@ -707,7 +720,7 @@ pub fn run_sweep_with(
         .map(|m| {
             let mdir = sweep.member_dir(dir, m.info.index);
             let mut why = None;
-            if options.resume {
+            if resume {
                 match load_finished(m, &mdir, options.reused_series) {
                     Ok(run) => {
                         on_done(&run);
@@ -716,10 +729,26 @@ pub fn run_sweep_with(
                     Err(e) => why = Some(e),
                 }
             }
+            if crate::model::interrupt::requested() {
+                let run = MemberRun {
+                    info: m.info.clone(),
+                    dir: mdir,
+                    record: Err("not started: the sweep was interrupted".into()),
+                    reused: false,
+                };
+                return (run, why);
+            }
+            // The sweep owns its members' directories: a member resumes from its own
+            // checkpoint if it has a valid one, and otherwise starts again.
             let ctx = RunContext {
                 command_line,
                 member: Some(&m.info),
-                resume: false,
+                mode: if resume {
+                    WriteMode::Resume { or_replace: true }
+                } else {
+                    WriteMode::Replace
+                },
+                checkpoint_every: options.checkpoint_every,
             };
             let record = match catch_unwind(AssertUnwindSafe(|| {
                 output::run_to_dir(&m.case, &mdir, &ctx, runner, None)
@@ -760,221 +789,19 @@ pub fn run_sweep_with(
 // ---------------------------------------------------------------------------
 // Resuming.
 
-/// Why a member's directory holds no run that [`load_finished`] may reuse.
-/// Every variant names the file concerned.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum NotReusable {
-    /// No `summary.json`: the member never ran, or was stopped before the end.
-    #[error("`{}` does not exist", path.display())]
-    Missing {
-        /// The summary file.
-        path: PathBuf,
-    },
-    /// The file exists but could not be read.
-    #[error("reading `{}`: {why}", path.display())]
-    Unreadable {
-        /// The file.
-        path: PathBuf,
-        /// The I/O error.
-        why: String,
-    },
-    /// `summary.json` is not JSON, or not a summary as written by `foamgrowth run`.
-    #[error("`{}` is not a valid run summary: {why}", path.display())]
-    Corrupt {
-        /// The summary file.
-        path: PathBuf,
-        /// What is wrong.
-        why: String,
-    },
-    /// The recorded run did not complete (`failed`, `error` or `panic`): it is run again.
-    #[error("`{}` records a run that did not complete (status `{status}`)", path.display())]
-    NotCompleted {
-        /// The summary file.
-        path: PathBuf,
-        /// The recorded status.
-        status: String,
-    },
-    /// The recorded run is of a different input (the case file changed).
-    #[error("`{}` records a different input: `input.{field}` is not the member's", path.display())]
-    InputDiffers {
-        /// The summary file.
-        path: PathBuf,
-        /// `case` or `numerics`.
-        field: &'static str,
-    },
-    /// The time series was needed but `timeseries.csv` is missing, unreadable
-    /// or does not end at the recorded final state.
-    #[error("`{}`: {why}", path.display())]
-    Series {
-        /// The time-series file.
-        path: PathBuf,
-        /// What is wrong.
-        why: String,
-    },
-}
+pub use super::reuse::NotReusable;
 
-impl NotReusable {
-    /// A short description of the kind of reason, for counts (`no summary.json`, `input changed`, ...).
-    pub fn kind(&self) -> &'static str {
-        match self {
-            NotReusable::Missing { .. } => "no summary.json",
-            NotReusable::Unreadable { .. } => "unreadable files",
-            NotReusable::Corrupt { .. } => "invalid summary.json",
-            NotReusable::NotCompleted { .. } => "not completed",
-            NotReusable::InputDiffers { .. } => "input changed",
-            NotReusable::Series { .. } => "unusable timeseries.csv",
-        }
-    }
-}
-
-/// The run of `member` already in its directory `dir`, if it may be reused:
-/// `dir/summary.json` records a completed run whose `input.case` and
-/// `input.numerics` are exactly those of `member` (compared as JSON, numbers
-/// exactly). The row of `sweep.csv` comes from the summary (outcome, status,
-/// wall time); with `with_series` the time series is also read back from
-/// `dir/timeseries.csv`, which must then end at the recorded final state,
-/// and otherwise is left empty. Never panics, whatever the files hold.
+/// The run of `member` already in its directory `dir`, if it may be reused
+/// ([`super::reuse::load_completed`]): a finished run of exactly the member's input
+/// whose files are intact. Never panics, whatever the files hold.
 pub fn load_finished(member: &Member, dir: &Path, with_series: bool) -> Result<MemberRun, NotReusable> {
-    let path = dir.join(SUMMARY_FILE);
-    let text = match std::fs::read_to_string(&path) {
-        Ok(t) => t,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Err(NotReusable::Missing { path }),
-        Err(e) => {
-            return Err(NotReusable::Unreadable {
-                path,
-                why: e.to_string(),
-            });
-        }
-    };
-    let corrupt = |why: String| NotReusable::Corrupt {
-        path: path.clone(),
-        why,
-    };
-    let summary: serde_json::Value = serde_json::from_str(&text).map_err(|e| corrupt(e.to_string()))?;
-    let status = summary
-        .get("status")
-        .and_then(serde_json::Value::as_str)
-        .ok_or_else(|| corrupt("no `status` string".into()))?;
-    if status != "completed" {
-        return Err(NotReusable::NotCompleted {
-            path,
-            status: status.to_string(),
-        });
-    }
-    let input = summary
-        .get("input")
-        .filter(|i| i.is_object())
-        .ok_or_else(|| corrupt("no `input` object".into()))?;
-    let case = &member.case;
-    if !same_json(input.get("case"), &case.case) {
-        return Err(NotReusable::InputDiffers { path, field: "case" });
-    }
-    if !same_json(input.get("numerics"), &case.numerics) {
-        return Err(NotReusable::InputDiffers {
-            path,
-            field: "numerics",
-        });
-    }
-    let outcome = summary
-        .get("outcome")
-        .ok_or_else(|| corrupt("no `outcome`".into()))
-        .and_then(|o| RunOutcome::deserialize(o).map_err(|e| corrupt(format!("`outcome`: {e}"))))?;
-    if !matches!(outcome.status, RunStatus::Completed) {
-        return Err(corrupt("`status` is completed but `outcome.status` is not".into()));
-    }
-    if outcome.final_values.len() != outcome.columns.len() {
-        return Err(corrupt(format!(
-            "`outcome` has {} final values for {} columns",
-            outcome.final_values.len(),
-            outcome.columns.len()
-        )));
-    }
-    let wall_time_s = summary
-        .get("wall_time_s")
-        .ok_or_else(|| corrupt("no `wall_time_s`".into()))
-        .and_then(|w| de_f64(w).map_err(|e| corrupt(format!("`wall_time_s`: {e}"))))?;
-    let series = if with_series {
-        let csv_path = dir.join(TIMESERIES_FILE);
-        read_series(&csv_path, &outcome).map_err(|why| NotReusable::Series { path: csv_path, why })?
-    } else {
-        Collect::default()
-    };
+    let record = super::reuse::load_completed(&member.case, dir, with_series)?;
     Ok(MemberRun {
         info: member.info.clone(),
         dir: dir.to_path_buf(),
-        record: Ok(RunRecord {
-            outcome: Ok(outcome),
-            series,
-            wall_time_s,
-            dir: dir.to_path_buf(),
-        }),
+        record: Ok(record),
         reused: true,
     })
-}
-
-/// True when `stored` is `value` serialized as `summary.json` serializes it
-/// (the text is parsed back, so both sides go through the same JSON reading).
-fn same_json<T: serde::Serialize>(stored: Option<&serde_json::Value>, value: &T) -> bool {
-    let current = output::to_json_pretty(value)
-        .ok()
-        .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok());
-    matches!((stored, current), (Some(s), Some(c)) if *s == c)
-}
-
-/// Read a `timeseries.csv` written by [`output::CsvObserver`] for a run whose
-/// outcome is `outcome`: the header must be `t` and its columns, every cell a
-/// number, and the last row the final time and values.
-fn read_series(path: &Path, outcome: &RunOutcome) -> Result<Collect, String> {
-    let mut reader = csv::Reader::from_path(path).map_err(|e| e.to_string())?;
-    let header = reader.headers().map_err(|e| e.to_string())?.clone();
-    let expected: Vec<&str> = std::iter::once("t")
-        .chain(outcome.columns.iter().map(String::as_str))
-        .collect();
-    if !header.iter().eq(expected.iter().copied()) {
-        return Err(format!(
-            "the header `{}` is not `{}`",
-            header.iter().collect::<Vec<_>>().join(","),
-            expected.join(",")
-        ));
-    }
-    let mut series = Collect {
-        columns: outcome.columns.clone(),
-        ..Collect::default()
-    };
-    for (i, record) in reader.records().enumerate() {
-        let record = record.map_err(|e| e.to_string())?;
-        let mut row = Vec::with_capacity(record.len());
-        for cell in &record {
-            let x = cell
-                .trim()
-                .parse::<f64>()
-                .map_err(|_| format!("line {}: `{cell}` is not a number", i + 2))?;
-            row.push(x);
-        }
-        if row.len() != expected.len() {
-            return Err(format!(
-                "line {}: {} cells for {} columns",
-                i + 2,
-                row.len(),
-                expected.len()
-            ));
-        }
-        series.t.push(row[0]);
-        row.remove(0);
-        series.rows.push(row);
-    }
-    let same = |a: f64, b: f64| a == b || (a.is_nan() && b.is_nan());
-    let ends_at_final = series.t.last().is_some_and(|&t| same(t, outcome.t_final))
-        && series.rows.last().is_some_and(|r| {
-            r.len() == outcome.final_values.len() && r.iter().zip(&outcome.final_values).all(|(&a, &b)| same(a, b))
-        });
-    if !ends_at_final {
-        return Err(format!(
-            "it does not end at the final state of the summary (t = {}); the run was probably interrupted",
-            format_f64(outcome.t_final)
-        ));
-    }
-    Ok(series)
 }
 
 /// One row of [`SweepTable`].
@@ -1096,12 +923,13 @@ impl SweepTable {
 
     /// Write the table as CSV.
     pub fn write_csv(&self, path: &Path) -> std::io::Result<()> {
-        let mut w = csv::Writer::from_path(path).map_err(std::io::Error::other)?;
+        let mut w = csv::Writer::from_writer(vec![]);
         w.write_record(self.header()).map_err(std::io::Error::other)?;
         for r in &self.rows {
             w.write_record(self.cells(r)).map_err(std::io::Error::other)?;
         }
-        w.flush()
+        let bytes = w.into_inner().map_err(|e| std::io::Error::other(e.to_string()))?;
+        crate::model::write_atomically(path, &bytes)
     }
 
     /// Index of swept path `name` in [`SweepTable::params`].
@@ -1148,6 +976,8 @@ impl SweepTable {
 mod tests {
     use super::*;
     use crate::io::output::tests::{fake_runner, temp_dir};
+    use crate::io::output::{SUMMARY_FILE, TIMESERIES_FILE};
+    use crate::model::RunStatus;
     use crate::model::{Observer, RunOutcome};
     use crate::radial::{Case, ModelError};
 
@@ -1330,16 +1160,17 @@ mod tests {
     #[test]
     fn run_sweep_tabulates_and_survives_failures() {
         let s = sweep("\"fluid.beta\" = [0.0, 0.5, 0.75]\n[numerics]\nsampling = { kind = \"linear\", n = 4 }\n");
-        let runner = |c: &CaseFile, o: &mut dyn Observer| -> Result<RunOutcome, ModelError> {
-            let beta = c.groups.beta;
-            if beta == 0.5 {
-                panic!("boom at beta {beta}");
-            }
-            if beta == 0.75 {
-                return Err(crate::physics::params::ParamError::new("fluid.beta", beta, "not 0.75").into());
-            }
-            fake_runner(c, o)
-        };
+        let runner =
+            |c: &CaseFile, o: &mut dyn Observer, _: Option<crate::model::Resume>| -> Result<RunOutcome, ModelError> {
+                let beta = c.groups.beta;
+                if beta == 0.5 {
+                    panic!("boom at beta {beta}");
+                }
+                if beta == 0.75 {
+                    return Err(crate::physics::params::ParamError::new("fluid.beta", beta, "not 0.75").into());
+                }
+                fake_runner(c, o, None)
+            };
         let dir = temp_dir("sweep");
         let count = std::sync::atomic::AtomicUsize::new(0);
         let on_done = |_: &MemberRun| {
@@ -1348,7 +1179,12 @@ mod tests {
         let run = run_sweep(&s, &dir, &[], &runner, &on_done).unwrap();
         assert_eq!(count.into_inner(), 3);
         let status: Vec<&str> = run.members.iter().map(|m| m.status()).collect();
-        assert_eq!(status, vec!["completed", "panic", "error"]);
+        assert_eq!(
+            status,
+            vec!["completed", "panic", "error"],
+            "{}",
+            run.members[0].message()
+        );
         assert!(run.members[1].message().contains("boom"));
         let t = &run.table;
         assert_eq!(t.columns, vec!["size_1", "size_2", "pg_1", "pg_2"]);
@@ -1393,20 +1229,30 @@ mod tests {
     /// A fake runner that counts its calls and fails (a model error) at beta = 0.75.
     fn counting(
         calls: &std::sync::atomic::AtomicUsize,
-    ) -> impl Fn(&CaseFile, &mut dyn Observer) -> Result<RunOutcome, ModelError> + Sync + '_ {
-        move |c, o| {
+    ) -> impl Fn(&CaseFile, &mut dyn Observer, Option<crate::model::Resume>) -> Result<RunOutcome, ModelError> + Sync + '_
+    {
+        move |c, o, _| {
             calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             if c.groups.beta == 0.75 {
                 return Err(crate::physics::params::ParamError::new("fluid.beta", 0.75, "not 0.75").into());
             }
-            fake_runner(c, o)
+            fake_runner(c, o, None)
+        }
+    }
+
+    fn replace() -> SweepOptions {
+        SweepOptions {
+            mode: WriteMode::Replace,
+            reused_series: false,
+            checkpoint_every: 5.0,
         }
     }
 
     fn resume(series: bool) -> SweepOptions {
         SweepOptions {
-            resume: true,
+            mode: WriteMode::Resume { or_replace: false },
             reused_series: series,
+            checkpoint_every: 5.0,
         }
     }
 
@@ -1432,9 +1278,8 @@ mod tests {
         let (Ok(oa), Ok(ob)) = (&a.outcome, &b.outcome) else {
             panic!("no outcomes");
         };
-        // Non-finite values (pg_2 = inf) come back from the strings of summary.json.
         assert_eq!(oa.final_values, ob.final_values);
-        assert_eq!(oa.final_values[3], f64::INFINITY);
+        assert_eq!(oa.final_values[3], 2.0 / 202.0);
         assert_eq!(
             (oa.t_final, &oa.columns, &oa.size_label),
             (ob.t_final, &ob.columns, &ob.size_label)
@@ -1475,16 +1320,17 @@ mod tests {
     fn load_finished_refuses_runs_that_did_not_complete() {
         let s = sweep(RESUMABLE);
         let dir = temp_dir("load-failed");
-        let stopping = |c: &CaseFile, o: &mut dyn Observer| -> Result<RunOutcome, ModelError> {
-            let mut out = fake_runner(c, o)?;
-            if c.groups.beta == 0.5 {
-                out.status = RunStatus::Failed {
-                    t: f64::NAN,
-                    message: "step size too small".into(),
-                };
-            }
-            Ok(out)
-        };
+        let stopping =
+            |c: &CaseFile, o: &mut dyn Observer, _: Option<crate::model::Resume>| -> Result<RunOutcome, ModelError> {
+                let mut out = fake_runner(c, o, None)?;
+                if c.groups.beta == 0.5 {
+                    out.status = RunStatus::Failed {
+                        t: f64::NAN,
+                        message: "step size too small".into(),
+                    };
+                }
+                Ok(out)
+            };
         let calls = std::sync::atomic::AtomicUsize::new(0);
         run_sweep(&s, &dir, &[], &stopping, &|_| {}).unwrap();
         let e = load_finished(&s.members[1], &s.member_dir(&dir, 1), false).unwrap_err();
@@ -1492,7 +1338,7 @@ mod tests {
             matches!(&e, NotReusable::NotCompleted { status, .. } if status == "failed"),
             "{e:?}"
         );
-        run_sweep(&s, &dir, &[], &counting(&calls), &|_| {}).unwrap();
+        run_sweep_with(&s, &dir, &[], &counting(&calls), &|_| {}, replace()).unwrap();
         let e = load_finished(&s.members[2], &s.member_dir(&dir, 2), false).unwrap_err();
         assert!(
             matches!(&e, NotReusable::NotCompleted { status, .. } if status == "error"),
@@ -1608,8 +1454,11 @@ mod tests {
             let e = load_finished(m, &mdir, true).unwrap_err();
             assert!(matches!(e, NotReusable::Series { .. }), "{text}: {e:?}");
             assert!(e.to_string().contains("timeseries.csv"), "{e}");
-            // Not needed: not read.
-            assert!(load_finished(m, &mdir, false).is_ok());
+            // Not needed, but still checked: a damaged series is never reused.
+            assert!(matches!(
+                load_finished(m, &mdir, false),
+                Err(NotReusable::Series { .. })
+            ));
         }
         std::fs::remove_file(&csv_path).unwrap();
         assert!(matches!(load_finished(m, &mdir, true), Err(NotReusable::Series { .. })));
@@ -1657,8 +1506,13 @@ mod tests {
         let why: Vec<(usize, &str)> = third.not_reused.iter().map(|(i, w)| (*i, w.kind())).collect();
         assert_eq!(why, vec![(1, "no summary.json"), (2, "not completed")]);
         assert!(third.members[0].reused && !third.members[1].reused);
-        // Without resume, everything runs.
-        let all = run_sweep(&s, &dir, &[], &runner, &|_| {}).unwrap();
+        // A fresh sweep refuses the directory, leaving sweep.csv as it was; with Replace
+        // (--force) everything runs.
+        let before = std::fs::read(dir.join(TABLE_FILE)).unwrap();
+        let e = run_sweep(&s, &dir, &[], &runner, &|_| {}).unwrap_err();
+        assert!(e.is_refusal() && e.to_string().contains("--force"), "{e}");
+        assert_eq!(std::fs::read(dir.join(TABLE_FILE)).unwrap(), before);
+        let all = run_sweep_with(&s, &dir, &[], &runner, &|_| {}, replace()).unwrap();
         assert_eq!(calls.swap(0, Ordering::Relaxed), 3);
         assert_eq!(all.reused(), 0);
     }

@@ -200,7 +200,7 @@ impl UnstructuredGrid {
     /// Write the `.vtu` file.
     pub fn write(&self, path: &Path) -> std::io::Result<()> {
         self.validate().map_err(std::io::Error::other)?;
-        std::fs::write(path, self.to_xml())
+        crate::model::write_atomically(path, self.to_xml().as_bytes())
     }
 }
 
@@ -230,7 +230,7 @@ pub fn write_pvd(path: &Path, entries: &[(f64, String)]) -> std::io::Result<()> 
         );
     }
     s.push_str("  </Collection>\n</VTKFile>\n");
-    std::fs::write(path, s)
+    crate::model::write_atomically(path, s.as_bytes())
 }
 
 /// The radial profiles as a chain of line segments per bubble along the x axis (x = r),

@@ -1144,8 +1144,11 @@ mod tests {
 
     /// A stand-in for the hex model: the area ratio is 4 (1 + s (N/10) t/(1 + t)), so it
     /// rises (s > 0) or falls (s < 0) from 4, more for larger N.
-    fn fake_ratio(s: f64) -> impl Fn(&CaseFile, &mut dyn Observer) -> Result<RunOutcome, ModelError> + Sync {
-        move |case: &CaseFile, o: &mut dyn Observer| {
+    fn fake_ratio(
+        s: f64,
+    ) -> impl Fn(&CaseFile, &mut dyn Observer, Option<crate::model::Resume>) -> Result<RunOutcome, ModelError> + Sync
+    {
+        move |case: &CaseFile, o: &mut dyn Observer, _: Option<crate::model::Resume>| {
             let columns = vec!["area_ratio".to_string()];
             o.start(&columns)?;
             let n = case.groups.n;
@@ -1199,8 +1202,8 @@ mod tests {
         let fig2 = crate::paper::plan::figure("fig2").unwrap();
         let plan = Plan::load(&cases, &[fig2]).unwrap();
         let out = crate::io::output::tests::temp_dir("claims-failed");
-        let failing = |case: &CaseFile, o: &mut dyn Observer| {
-            let mut outcome = fake_ratio(0.1)(case, o)?;
+        let failing = |case: &CaseFile, o: &mut dyn Observer, _: Option<crate::model::Resume>| {
+            let mut outcome = fake_ratio(0.1)(case, o, None)?;
             outcome.status = RunStatus::Failed {
                 t: outcome.t_final,
                 message: "A is not positive definite".into(),

@@ -17,6 +17,7 @@
 use super::plan::{Plan, PlannedRun};
 use crate::io::fields::CHECKPOINT_FILE;
 use crate::io::output::{self, OutputError, RunContext, Runner};
+use crate::io::rundir::WriteMode;
 use crate::io::sweep::{self, MemberRun, NotReusable};
 use crate::model::{Case, Observer};
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -103,7 +104,7 @@ pub fn execute(
         let (run, p) = match r {
             Some(r) => r?,
             None => {
-                return Err(OutputError {
+                return Err(OutputError::Write {
                     path: plan.run_dir(out, i),
                     source: std::io::Error::other("the run was never taken (a worker stopped)"),
                 });
@@ -134,13 +135,17 @@ fn one(plan: &Plan, i: usize, out: &Path, command_line: &[String], runner: Runne
         Case::Hex(h) => crate::hex::run::checkpoint_matches(h, &run.member.case.numerics, &checkpoint),
         _ => false,
     };
-    if !resume && checkpoint.exists() {
-        std::fs::remove_file(&checkpoint).map_err(OutputError::at(&checkpoint))?;
-    }
+    // The reproduction owns its run directories: a run that cannot be continued from a
+    // verified checkpoint starts again, replacing what is there.
     let ctx = RunContext {
         command_line,
         member: Some(&run.member.info),
-        resume,
+        mode: if resume {
+            WriteMode::Resume { or_replace: true }
+        } else {
+            WriteMode::Replace
+        },
+        ..RunContext::default()
     };
     let mut observer = hooks.started(i, run);
     let extra: Option<&mut dyn Observer> = match observer.as_mut() {

@@ -155,7 +155,7 @@ pub const RUNS_TABLE: &str = "runs.csv";
 /// Write one row per run: its directory, the figures using it, how it was obtained,
 /// its status and wall time.
 fn write_runs_table(plan: &Plan, executed: &Executed, path: &Path) -> Result<(), OutputError> {
-    let io = |e: csv::Error| OutputError {
+    let io = |e: csv::Error| OutputError::Write {
         path: path.to_path_buf(),
         source: std::io::Error::other(e),
     };
@@ -203,7 +203,7 @@ fn write_runs_table(plan: &Plan, executed: &Executed, path: &Path) -> Result<(),
         ])
         .map_err(io)?;
     }
-    w.flush().map_err(|e| OutputError {
+    w.flush().map_err(|e| OutputError::Write {
         path: path.to_path_buf(),
         source: e,
     })

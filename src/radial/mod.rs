@@ -98,7 +98,13 @@ pub struct Numerics {
     /// Times at which the radial fields (A, c) are written, besides the end of
     /// the run (`profiles.csv`, and `profiles/*.vtu` for ParaView).
     pub profile_times: Vec<f64>,
+    /// Largest memory a run may need, MiB: a case whose size estimate exceeds it is
+    /// refused before anything is allocated (`Case::check_size`).
+    pub memory_limit_mb: f64,
 }
+
+/// Default of [`Numerics::memory_limit_mb`]: 4 GiB.
+pub const DEFAULT_MEMORY_LIMIT_MB: f64 = 4096.0;
 
 impl Default for Numerics {
     fn default() -> Self {
@@ -112,6 +118,7 @@ impl Default for Numerics {
             far_field: 1e4,
             cluster: 1.0,
             profile_times: vec![],
+            memory_limit_mb: DEFAULT_MEMORY_LIMIT_MB,
         }
     }
 }
@@ -161,6 +168,12 @@ impl Numerics {
                 "times in [0, t_end]",
             )?;
         }
+        require(
+            &f("memory_limit_mb"),
+            self.memory_limit_mb,
+            self.memory_limit_mb >= 1.0 && self.memory_limit_mb.is_finite(),
+            "a finite number of MiB >= 1",
+        )?;
         if self.max_steps == 0 {
             return Err(ParamError::new(f("max_steps"), 0, "an integer >= 1"));
         }

@@ -446,7 +446,13 @@ impl RadialSystem {
         row.extend((0..n).map(|k| self.cells[k].dimension.radius(g[k])));
         let s10 = self.cells[0].initial_size;
         for k in 1..n {
-            row.push((g[k] / g[0]) / (self.cells[k].initial_size / s10));
+            // Undefined (NaN, an empty cell in the CSV) once bubble 1 has dissolved.
+            let ratio = if g[0] > 0.0 {
+                (g[k] / g[0]) / (self.cells[k].initial_size / s10)
+            } else {
+                f64::NAN
+            };
+            row.push(ratio);
         }
         if self.supply == GasSupply::Diffusive {
             let i = self.gas_index();
@@ -516,6 +522,10 @@ pub(crate) fn integrate(
         if integ.t() >= numerics.t_end {
             break;
         }
+        if crate::model::interrupt::requested() {
+            status = RunStatus::Interrupted { t: integ.t() };
+            break;
+        }
         if let Err(e) = integ.step(&sys, numerics.t_end) {
             status = RunStatus::Failed {
                 t: integ.t(),
@@ -577,6 +587,14 @@ pub(crate) fn integrate(
                 last_row = sys.row(&y, total0);
                 observer.sample(t, &last_row)?;
                 t_last = t;
+                status = RunStatus::Dissolved {
+                    t,
+                    message: if n == 1 {
+                        "the bubble dissolved".into()
+                    } else {
+                        "every bubble dissolved".into()
+                    },
+                };
                 break;
             }
             if let Err(e) = integ.reset(&sys, &y) {
@@ -590,7 +608,7 @@ pub(crate) fn integrate(
     }
     // A run that failed keeps its last accepted state as the final sample, so the
     // time series shows where it went wrong.
-    if let (RunStatus::Failed { .. }, Some(integ)) = (&status, it.as_ref())
+    if let (RunStatus::Failed { .. } | RunStatus::Interrupted { .. }, Some(integ)) = (&status, it.as_ref())
         && integ.t() > t_last
     {
         last_row = sys.row(integ.y(), total0);

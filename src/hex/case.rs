@@ -1,0 +1,209 @@
+//! The input of a hex run: the fluid, the cell, and the mesh and time-step settings, with
+//! the checks that make every accepted input runnable.
+//!
+//! Validation refuses, before anything is allocated, what could not run: sizes out of
+//! range, step bounds in the wrong order, an element size that cannot resolve the cell's
+//! shortest side, dissolved gas that cannot diffuse (Φ = 0 with finite N), and a problem
+//! whose size estimate ([`HexCase::estimate`]) exceeds the memory limit. The estimate
+//! comes from the fluid area and the element size alone (the mesher's triangles are close
+//! to equilateral of side `h`, and the fluid area is constant during a run), so a case
+//! with `h = 1e-6` is refused in microseconds instead of meshing for hours.
+
+use crate::fem::domain::Domain;
+use crate::physics::geometry::{Configuration, HexCell};
+use crate::physics::params::{Dimensionless, ParamError, require};
+use serde::{Deserialize, Serialize};
+
+/// Which cell is simulated.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum CellChoice {
+    /// The bidisperse triangle of Fig. 1 with radii r1 (bubble 1, less frequent) and r2.
+    Bidisperse {
+        /// The cell.
+        #[serde(flatten)]
+        cell: HexCell,
+    },
+    /// The monodisperse cell of ref. \[5\]: one bubble of `radius` at spacing `spacing`.
+    Monodisperse {
+        /// Lattice spacing.
+        spacing: f64,
+        /// Initial radius.
+        radius: f64,
+    },
+}
+
+impl CellChoice {
+    /// The paper's cell in `configuration` at spacing `spacing`.
+    pub fn paper(configuration: Configuration, spacing: f64) -> Self {
+        CellChoice::Bidisperse {
+            cell: HexCell::paper(configuration, spacing),
+        }
+    }
+
+    /// The fluid domain.
+    pub fn domain(&self) -> Domain {
+        match self {
+            CellChoice::Bidisperse { cell } => Domain::hex_cell(cell),
+            CellChoice::Monodisperse { spacing, radius } => Domain::monodisperse_cell(*spacing, *radius),
+        }
+    }
+
+    /// Number of bubbles in the cell.
+    pub fn bubbles(&self) -> usize {
+        match self {
+            CellChoice::Bidisperse { .. } => 2,
+            CellChoice::Monodisperse { .. } => 1,
+        }
+    }
+
+    fn validate(&self, prefix: &str) -> Result<(), ParamError> {
+        match self {
+            CellChoice::Bidisperse { cell } => cell.validate(prefix),
+            CellChoice::Monodisperse { spacing, radius } => {
+                require(&format!("{prefix}.radius"), *radius, *radius > 0.0, "a number > 0")?;
+                require(
+                    &format!("{prefix}.spacing"),
+                    *spacing,
+                    spacing.is_finite() && *spacing > 2.0 * radius,
+                    "a finite spacing above twice the radius",
+                )
+            }
+        }
+    }
+}
+
+/// A hex case: fluid, cell and the space–time discretisation. The time span, the
+/// sampling, the step budget, the error tolerance (`rtol`) and the snapshot times
+/// (`profile_times`) come from the shared [`Numerics`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct HexCase {
+    /// Dimensionless groups.
+    pub fluid: Dimensionless,
+    /// The cell.
+    pub cell: CellChoice,
+    /// Mesh and time-step settings.
+    pub mesh: HexMesh,
+}
+
+/// Mesh and time-step settings of the hex model.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct HexMesh {
+    /// Element size of the initial mesh.
+    pub h: f64,
+    /// Elements across the thinnest film when remeshing.
+    pub elements_across: f64,
+    /// First time step.
+    pub dt_init: f64,
+    /// Largest time step.
+    pub dt_max: f64,
+    /// Smallest time step before the run is declared failed.
+    pub dt_min: f64,
+}
+
+impl Default for HexMesh {
+    fn default() -> Self {
+        Self {
+            h: 0.08,
+            elements_across: 4.0,
+            dt_init: 1e-3,
+            dt_max: 0.1,
+            dt_min: 1e-9,
+        }
+    }
+}
+
+impl HexCase {
+    /// Check every input; errors name the case-file field. The size of the problem is
+    /// checked separately, against `numerics.memory_limit_mb` ([`HexCase::estimate`]).
+    pub fn validate(&self) -> Result<(), ParamError> {
+        self.fluid.validate("fluid")?;
+        self.cell.validate("bubbles")?;
+        let m = &self.mesh;
+        let pos = |n: &str, v: f64| {
+            require(
+                &format!("numerics.{n}"),
+                v,
+                v.is_finite() && v > 0.0,
+                "a finite number > 0",
+            )
+        };
+        pos("h", m.h)?;
+        pos("dt_init", m.dt_init)?;
+        pos("dt_max", m.dt_max)?;
+        pos("dt_min", m.dt_min)?;
+        require(
+            "numerics.elements_across",
+            m.elements_across,
+            (1.0..=MAX_ELEMENTS_ACROSS).contains(&m.elements_across),
+            &format!("a number of elements from 1 to {MAX_ELEMENTS_ACROSS}"),
+        )?;
+        require("numerics.dt_min", m.dt_min, m.dt_min <= m.dt_init, "at most dt_init")?;
+        require("numerics.dt_max", m.dt_max, m.dt_max >= m.dt_init, "at least dt_init")?;
+        if self.fluid.n.is_finite() {
+            require(
+                "fluid.Phi",
+                self.fluid.phi,
+                self.fluid.phi > 0.0,
+                "a number > 0 when N is finite (with Φ = 0 no gas dissolves, so there is nothing to diffuse; use N = \"inf\")",
+            )?;
+        }
+        let shortest = self.shortest_side();
+        require(
+            "numerics.h",
+            m.h,
+            m.h <= shortest,
+            &format!(
+                "at most {shortest:.4}, the shortest side of the cell (a bubble arc or a film along a mirror line), \
+                 or the mesh cannot resolve the bubbles"
+            ),
+        )?;
+        Ok(())
+    }
+
+    /// Length of the shortest side of the cell's fluid domain.
+    pub fn shortest_side(&self) -> f64 {
+        self.cell
+            .domain()
+            .sides
+            .iter()
+            .map(|s| s.curve.length())
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// An estimate of the problem's size before anything is allocated: the Taylor–Hood
+    /// unknowns of the initial mesh and the memory the run needs, from the fluid area and
+    /// `h` (see the module doc; `tests` hold the estimate against real meshes).
+    pub fn estimate(&self) -> Estimate {
+        let area = self.cell.domain().fluid_area();
+        let h = self.mesh.h;
+        // Triangles of side ~h cover the fluid (area √3/4 h² each), refined near the arcs;
+        // the constant is fitted to the meshes of the paper's cells (within a factor 1.5).
+        let triangles = 3.5 * area / (h * h);
+        // Six-node triangles: about 2 vertices and 4 nodes per 2 triangles; 2 velocity
+        // components per node, 1 pressure per vertex.
+        let unknowns = 2.0 * 2.0 * triangles + 0.5 * triangles;
+        Estimate {
+            unknowns,
+            bytes: BYTES_PER_UNKNOWN * unknowns,
+        }
+    }
+}
+
+/// The size of a hex problem, estimated before meshing ([`HexCase::estimate`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    /// Stokes unknowns of the initial mesh.
+    pub unknowns: f64,
+    /// Memory of the run (matrices, factorisations, fields), bytes.
+    pub bytes: f64,
+}
+
+/// Largest `numerics.elements_across`: films resolved by more elements than this would
+/// only make the remeshed problem large without changing the result.
+pub const MAX_ELEMENTS_ACROSS: f64 = 32.0;
+
+/// Memory per Stokes unknown of a run: the LDLᵀ factor of the Taylor–Hood system with
+/// its fill, the diffusion factor, the assembled matrices and the fields on quadrature
+/// points. Measured as peak resident memory over unknowns at h = 0.02 (docs/reliability.md).
+pub const BYTES_PER_UNKNOWN: f64 = 4096.0;

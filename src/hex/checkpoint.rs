@@ -1,0 +1,286 @@
+//! The checkpoint of a hex run: everything needed to continue it bit for bit, sealed
+//! with a digest (`model::checkpoint`), and verified before it is used.
+//!
+//! A checkpoint holds the input it belongs to (case and numerics, as JSON), the state
+//! (nodes, A, c, π, the lattice offsets), the mesh connectivity, the BDF2 history and the
+//! run's [`Progress`] (step size, which target comes next, the rows so far, statistics).
+//! The digest proves the file is what a run wrote; [`load`] then asks whether it is a
+//! state *this* input's run could have reached, and refuses it otherwise:
+//!
+//! * **bookkeeping** — every index in range, every array of the length the mesh implies,
+//!   every number finite; the next target consistent with the state's time (an edited
+//!   `next_target` would otherwise end a run "completed" early); the rows so far exactly
+//!   the sample targets before it; the snapshot count that of the snapshot targets;
+//! * **invariants** — the total gas equals the initial total to 1e-8 (a scaled
+//!   concentration fails this), the fluid area is the one the last row recorded (to
+//!   round-off) and within 1e-3 of the initial one, A is positive definite at every
+//!   material point, and every triangle has positive area.
+
+use super::case::HexCase;
+use super::run::{Target, initial_mesh, targets};
+use super::state::{HexState, diagnostics};
+use super::step::History;
+use crate::fem::mesh::Mesh;
+use crate::fem::quality::signed_area;
+use crate::model::checkpoint::{read_sealed, write_sealed};
+use crate::model::{ModelEvent, SolverStats};
+use crate::physics::gas::GasLaw;
+use crate::radial::Numerics;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// Node arrays of a mesh (sides and bubbles come from the case).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MeshRecord {
+    n_vertices: usize,
+    triangles: Vec<[usize; 6]>,
+    boundary_edges: Vec<[usize; 6]>,
+}
+
+impl MeshRecord {
+    /// The record of `mesh`.
+    pub fn of(mesh: &Mesh) -> Self {
+        Self {
+            n_vertices: mesh.n_vertices,
+            triangles: mesh.triangles.clone(),
+            boundary_edges: mesh
+                .boundary_edges
+                .iter()
+                .map(|e| [e.nodes[0], e.nodes[1], e.nodes[2], e.side, e.triangle, e.local_edge])
+                .collect(),
+        }
+    }
+
+    /// The mesh, with the nodes and geometry of `state` and the sides and bubbles of `template`.
+    pub fn mesh(&self, template: &Mesh, state: &HexState) -> Mesh {
+        let mut m = Mesh {
+            nodes: state.nodes.clone(),
+            n_vertices: self.n_vertices,
+            triangles: self.triangles.clone(),
+            boundary_edges: self
+                .boundary_edges
+                .iter()
+                .map(|e| crate::fem::mesh::BoundaryEdge {
+                    nodes: [e[0], e[1], e[2]],
+                    side: e[3],
+                    triangle: e[4],
+                    local_edge: e[5],
+                })
+                .collect(),
+            sides: template.sides.clone(),
+            bubbles: template.bubbles.clone(),
+        };
+        state.apply_geometry(&mut m);
+        m
+    }
+
+    /// Every index in range for `nodes` nodes and `sides` sides.
+    fn check(&self, nodes: usize, sides: usize) -> Result<(), String> {
+        if self.n_vertices > nodes || self.triangles.is_empty() {
+            return Err(format!(
+                "the mesh has {} vertices and {} triangles for {nodes} nodes",
+                self.n_vertices,
+                self.triangles.len()
+            ));
+        }
+        if let Some(t) = self.triangles.iter().position(|t| t.iter().any(|&i| i >= nodes)) {
+            return Err(format!("triangle {t} names a node beyond the {nodes} nodes"));
+        }
+        let nt = self.triangles.len();
+        if let Some(k) = self
+            .boundary_edges
+            .iter()
+            .position(|e| e[..3].iter().any(|&i| i >= nodes) || e[3] >= sides || e[4] >= nt || e[5] >= 3)
+        {
+            return Err(format!("boundary edge {k} is out of range"));
+        }
+        Ok(())
+    }
+}
+
+/// Where a run is: everything of the loop besides the state and the mesh.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Progress {
+    /// The next step size to try.
+    pub dt: f64,
+    /// Index of the next target (sample or snapshot time) to land on.
+    pub next_target: usize,
+    /// Field snapshots written.
+    pub snapshots: usize,
+    /// Steps taken and rejected.
+    pub stats: SolverStats,
+    /// Largest gas defect and identity defect so far.
+    pub invariants: [f64; 2],
+    /// Smallest eigenvalue of A so far.
+    pub min_eig: f64,
+    /// The samples so far, `(t, row)`.
+    pub rows: Vec<(f64, Vec<f64>)>,
+    /// The row of the last accepted step.
+    pub last_row: Vec<f64>,
+    /// Events so far (remeshes).
+    pub events: Vec<ModelEvent>,
+}
+
+/// Everything needed to continue a run exactly where it was.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Checkpoint {
+    /// The input (case and numerics) as JSON: a checkpoint is only used for the same input.
+    pub input: serde_json::Value,
+    /// The state.
+    pub state: HexState,
+    /// The mesh connectivity.
+    pub mesh: MeshRecord,
+    /// The BDF2 history.
+    pub history: Option<History>,
+    /// Where the run is.
+    pub progress: Progress,
+}
+
+/// The input of a run as a checkpoint records it.
+pub fn input_json(case: &HexCase, numerics: &Numerics) -> serde_json::Value {
+    serde_json::json!({ "case": case, "numerics": numerics })
+}
+
+/// Write `cp` sealed to `path` (atomically).
+pub fn save(path: &Path, cp: &Checkpoint) -> std::io::Result<()> {
+    write_sealed(path, cp)
+}
+
+/// Read the checkpoint at `path` and verify it (module doc) for a run of `case` with
+/// `numerics`. Errors say what is wrong and name the file.
+pub fn load(case: &HexCase, numerics: &Numerics, path: &Path) -> Result<Checkpoint, String> {
+    let cp: Checkpoint = read_sealed(path).map_err(|e| e.to_string())?;
+    if cp.input != input_json(case, numerics) {
+        return Err(format!(
+            "`{}` belongs to a different input (case or numerics changed); remove it, run without --resume, \
+             or use --force to start again",
+            path.display()
+        ));
+    }
+    verify(case, numerics, &cp).map_err(|why| {
+        format!(
+            "`{}` holds a state this run cannot have reached ({why}); it was not used",
+            path.display()
+        )
+    })?;
+    Ok(cp)
+}
+
+fn all_finite<'a>(mut xs: impl Iterator<Item = &'a f64>) -> bool {
+    xs.all(|x| x.is_finite())
+}
+
+fn verify(case: &HexCase, numerics: &Numerics, cp: &Checkpoint) -> Result<(), String> {
+    let template = initial_mesh(case).map_err(|e| e.to_string())?;
+    let gas = GasLaw::new(case.fluid.pa_over_pg0, case.fluid.phi);
+    let s = &cp.state;
+    let p = &cp.progress;
+    let nb = template.bubbles.len();
+    cp.mesh.check(s.nodes.len(), template.sides.len())?;
+    let nq = crate::fem::stokes::StokesSystem::stress_rule().len();
+    let expect = |what: &str, got: usize, want: usize| {
+        if got == want {
+            Ok(())
+        } else {
+            Err(format!("{what} has {got} entries, the mesh implies {want}"))
+        }
+    };
+    expect("A", s.a.len(), cp.mesh.triangles.len() * nq)?;
+    expect("π", s.pi.len(), nb)?;
+    expect("the bubble centres", s.centres.len(), nb)?;
+    expect("the side offsets", s.offsets.len(), template.sides.len())?;
+    if case.fluid.n.is_finite() {
+        expect("c", s.c.len(), s.nodes.len())?;
+    } else {
+        expect("c", s.c.len(), 0)?;
+    }
+    let numbers = all_finite(s.nodes.iter().flatten())
+        && all_finite(s.a.iter().flatten())
+        && all_finite(s.c.iter())
+        && all_finite(s.pi.iter())
+        && all_finite(s.offsets.iter())
+        && all_finite(s.centres.iter().flatten())
+        && all_finite([s.t, s.scale, p.dt, p.min_eig].iter())
+        && all_finite(p.invariants.iter())
+        && all_finite(p.last_row.iter())
+        && p.rows.iter().all(|(t, r)| t.is_finite() && all_finite(r.iter()));
+    if !numbers {
+        return Err("it holds a number that is not finite".into());
+    }
+    if !(p.dt > 0.0) || !(s.scale > 0.0) {
+        return Err(format!("step {} or lattice scale {} is not positive", p.dt, s.scale));
+    }
+    // Bookkeeping: the next target must follow from the time reached.
+    let targets: Vec<Target> = targets(numerics);
+    let next = p.next_target;
+    if next == 0 || next > targets.len() {
+        return Err(format!("next target {next} is not in 1..={}", targets.len()));
+    }
+    let reached = targets[next - 1].t;
+    let before_next = targets.get(next).is_none_or(|t| s.t < t.t);
+    if !(s.t >= reached && before_next) {
+        return Err(format!(
+            "the state is at t = {} but the next target {next} says the run reached t = {reached}",
+            s.t
+        ));
+    }
+    let done = &targets[..next];
+    let sample_times: Vec<f64> = done.iter().filter(|t| t.sample).map(|t| t.t).collect();
+    if p.rows.len() != sample_times.len() || p.rows.iter().zip(&sample_times).any(|((t, _), s)| t != s) {
+        return Err(format!(
+            "it holds {} samples where the run writes {} by t = {reached}",
+            p.rows.len(),
+            sample_times.len()
+        ));
+    }
+    let width = super::run::columns(nb).len();
+    if p.last_row.len() != width || p.rows.iter().any(|(_, r)| r.len() != width) {
+        return Err(format!("a row does not have the {width} columns of the time series"));
+    }
+    let snapshots = done.iter().filter(|t| t.snapshot).count();
+    if p.snapshots != snapshots {
+        return Err(format!(
+            "it counts {} field snapshots where the run writes {snapshots} by t = {reached}",
+            p.snapshots
+        ));
+    }
+    // Invariants of the state against the run's start.
+    let mesh = cp.mesh.mesh(&template, s);
+    if let Some(t) = (0..mesh.triangles.len()).find(|&t| !(signed_area(mesh.corner_points(t)) > 0.0)) {
+        return Err(format!("triangle {t} is inverted or degenerate"));
+    }
+    let initial = HexState::initial(&template, &gas, case.fluid.n.is_infinite());
+    let d0 = diagnostics(&template, &initial, &gas);
+    let d = diagnostics(&mesh, s, &gas);
+    let gas_defect = ((d.gas - d0.gas) / d0.gas).abs();
+    if !(gas_defect <= 1e-8) {
+        return Err(format!(
+            "its total gas differs from the initial total by {gas_defect:.3e} (relative), over 1e-8"
+        ));
+    }
+    // The fluid area is conserved up to the discretisation error (1e-6 over a run at the
+    // default resolution): the state's own must be the one its last row recorded, and
+    // near the initial one (moved or scaled nodes are neither).
+    let cols = super::run::columns(nb);
+    let recorded = cols.iter().position(|c| c == "fluid_area").map(|i| p.last_row[i]);
+    if recorded.is_some_and(|a| !(((d.fluid_area - a) / a).abs() <= 1e-12)) {
+        return Err(format!(
+            "its fluid area {} is not the {} its last row recorded",
+            d.fluid_area,
+            recorded.unwrap_or(f64::NAN)
+        ));
+    }
+    let area_defect = ((d.fluid_area - d0.fluid_area) / d0.fluid_area).abs();
+    if !(area_defect <= 1e-3) {
+        return Err(format!(
+            "its fluid area differs from the initial one by {area_defect:.3e} (relative), over 1e-3"
+        ));
+    }
+    if !(d.min_eig_a > 0.0) {
+        return Err(format!(
+            "A is not positive definite (smallest eigenvalue {:e})",
+            d.min_eig_a
+        ));
+    }
+    Ok(())
+}
