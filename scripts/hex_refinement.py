@@ -40,7 +40,7 @@ def table(study, what):
         print(f"| {t:g} | " + " | ".join(f"{x:.5f}" for x in v) + f" | {d1:+.2e} | {d2:+.2e} | {order} |")
     print(f"\nLargest |difference| over the curve: coarse − mid {worst[0]:.2e}, mid − fine {worst[1]:.2e}.\n")
     g = [float(m[1][-1]["gas_area"]) for m in ms]
-    print("Gas area per domain at t = 10 (SPEC §5 limit 9.8059): " + ", ".join(f"{m[0]}: {x:.5f}" for m, x in zip(ms, g)) + "\n")
+    print("Gas area per domain at t = 10 (docs/model.md §6 limit 9.8059): " + ", ".join(f"{m[0]}: {x:.5f}" for m, x in zip(ms, g)) + "\n")
 
 table("fig5_refine_h", "Area ratio against element size h (rtol = 1e-3); h halves from column to column")
 table("fig5_refine_rtol", "Area ratio against step tolerance rtol (h = 0.08); rtol falls by ~3 from column to column (order column assumes a factor 2: read the differences)")

@@ -3,7 +3,7 @@
 `foamgrowth paper --out docs/results/paper`).
 
 For each member: status, final time, final P_g, final areas, the gas area per domain
-against the Γ = ∞ limit of SPEC §5 (10 a0 + 9 Φ A_f), the run-time invariants, the
+against the Γ = ∞ limit of docs/model.md §6 (10 a0 + 9 Φ A_f), the run-time invariants, the
 number of remeshes and the wall time. Standard library only:
     python3 scripts/hex_summary.py > docs/results/hex_runs.md
 """

@@ -26,7 +26,7 @@
 //!   ([`crate::paper`]): the distinct runs behind them in parallel (finished runs of
 //!   unchanged input are reused, interrupted hex runs resume), each figure as PNG,
 //!   SVG and one CSV per curve, `runs.csv` and `report.md`.
-//! * `verify` runs every known-answer check of SPEC §5–6 ([`crate::verify`])
+//! * `verify` runs every known-answer check of docs/model.md §6–7 ([`crate::verify`])
 //!   and prints them as a Markdown table; exit code 1 if one fails.
 //!
 //! Exit codes: 0 success; 1 an error (unreadable file, unwritable output, or a
@@ -66,7 +66,7 @@ pub enum Command {
     Check(CheckArgs),
     /// Grid and tolerance refinement study of one final value of a case (or of every sweep member).
     Converge(ConvergeArgs),
-    /// Run every known-answer check (SPEC §5–6) and print the table of docs/verification.md.
+    /// Run every known-answer check (docs/model.md §6–7) and print the table of docs/verification.md.
     Verify(VerifyArgs),
     /// Refinement study of the 2-D finite-element core (manufactured solutions, radial bubble).
     FemConvergence(FemConvergenceArgs),

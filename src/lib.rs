@@ -13,8 +13,19 @@
 //! * [`ode`] — a stiff integrator (ROS34PW2 Rosenbrock–Wanner) for systems whose
 //!   Jacobian is tridiagonal plus low rank, the structure of every 1-D model.
 //! * [`radial`] — the radially symmetric models: `spheres`, `circles`, `shell`.
+//! * [`model`] — what any run produces (streamed samples, outcome, invariants) and
+//!   [`model::Case`], the input of any of the four models.
+//! * [`fem`] — the 2-D finite-element core: domains, meshes, bases, Taylor–Hood Stokes
+//!   with the expansion unknown, gas diffusion, sparse solves.
+//! * [`hex`] — the full 2-D simulation of the bidisperse hexagonal array (paper §3).
+//! * [`study`] — refinement studies: observed orders, Richardson extrapolation.
+//! * [`verify`] — every known answer as a check (docs/model.md §6–7).
+//! * [`paper`] — the paper's figures regenerated and its statements checked.
 //! * [`io`] — case files (TOML), sweeps, time series (CSV), summaries (JSON), plots.
 //! * [`cli`] — the `foamgrowth` command line.
+//!
+//! The mathematics the code implements, with the corrections to the printed paper, is
+//! in `docs/model.md`.
 
 // Index loops in the numerical kernels mirror the formulas (i, j, k as in the
 // equations); iterator rewrites would obscure them.

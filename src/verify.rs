@@ -1,4 +1,4 @@
-//! Known answers (SPEC §5–6) checked against what the code computes.
+//! Known answers (docs/model.md §6–7) checked against what the code computes.
 //!
 //! Each function runs one check and returns a [`Check`]: what was measured, the
 //! criterion, and whether it holds. The test suite asserts every check
@@ -111,7 +111,7 @@ pub fn table1_from_table2() -> Check {
     )
 }
 
-/// The unit cell of SPEC §3 and the table of SPEC §5.
+/// The unit cell of docs/model.md §4 and the table of final gas areas in docs/model.md §6.
 #[allow(clippy::approx_constant)] // 0.3927 is the table's value, not π/8
 pub fn unit_cell_table() -> Check {
     let gas = GasLaw::new(0.1, 0.32);
@@ -134,7 +134,7 @@ pub fn unit_cell_table() -> Check {
     }
     Check::below(
         "unit_cell_table",
-        "SPEC §3, §5",
+        "docs/model.md §4, §6",
         "largest |computed − tabulated| (gas area, fraction, fluid area, final gas area)",
         err,
         1e-4,
@@ -168,7 +168,7 @@ pub fn newtonian_spheres_closed_form() -> Check {
     err = err.max((v_end - v_inf).abs() / v_inf);
     Check::below(
         "newtonian_spheres_closed_form",
-        "SPEC §6",
+        "docs/model.md §7.3",
         "3 spheres, β = 0: largest relative error of t(V), of the volume shares and of V∞ (rtol 1e-9)",
         err,
         1e-6,
@@ -204,11 +204,11 @@ pub fn newtonian_circles_closed_form() -> Check {
         err = err.max((out.final_values[k] - fin[k]).abs() / fin[k]);
     }
     let total = weights[0] * out.final_values[0] + weights[1] * out.final_values[1];
-    let a_inf = 10.0 * cell.gas_area() + 9.0 * fluid.phi * cell.fluid_area(); // 8.4079 (SPEC §5)
+    let a_inf = 10.0 * cell.gas_area() + 9.0 * fluid.phi * cell.fluid_area(); // 8.4079 (docs/model.md §6)
     err = err.max((total - a_inf).abs() / a_inf);
     Check::below(
         "newtonian_circles_closed_form",
-        "SPEC §5–6",
+        "docs/model.md §6, §7.3",
         "1L:2S circles split by circumference: largest relative error of a_2(a_1), final areas, final gas area 10 a0 + 9ΦA_f = 8.4079",
         err,
         1e-6,
@@ -234,7 +234,7 @@ pub fn circles_split_by_area_self_similar() -> Check {
     }
     Check::below(
         "circles_split_by_area_self_similar",
-        "paper §4.2, SPEC §7",
+        "paper §4.2, docs/model.md §7.3",
         "largest relative change of a1/a2 (both configurations)",
         err,
         1e-10,
@@ -283,7 +283,7 @@ pub fn early_growth_rates() -> Check {
     }
     Check::below(
         "early_growth_rates",
-        "SPEC §6",
+        "docs/model.md §7.1",
         "largest relative error of ln(s/s0)/t at t = 1e-6 against v̇/v = 3De/(4(1−β)), ȧ/a = De(1 + a0/X)/(1−β) (β = 0, 1/2, 4/5 with Γ = 4)",
         err,
         1e-4,
@@ -378,7 +378,7 @@ pub fn early_growth_acceleration() -> Check {
     }
     Check::below(
         "early_growth_acceleration",
-        "eqs (26), (33)–(35); SPEC §6",
+        "eqs (26), (33)–(35); docs/model.md §7.1",
         "relative error of ½ d(ṡ/s)/dt at t = 0 (from ln(s/s0) at t = 5e-3, 1e-2) against the expansion of the growth law: spheres β = 1/2, Γ = 20; circles β = 0.6",
         err,
         2e-3,
@@ -457,7 +457,7 @@ pub fn prescribed_kinematics_stretch() -> Check {
     }
     Check::below(
         "prescribed_kinematics_stretch",
-        "SPEC §6",
+        "docs/model.md §7.4",
         "largest relative error of A_rr, A_θθ against the exact memory integral (s = s0(1 + 4t), t = 2.5, spheres and circles)",
         err,
         1e-8,
@@ -493,21 +493,21 @@ pub fn shell_gas_conservation_and_limit() -> Vec<Check> {
     vec![
         Check::below(
             "shell_gas_conservation",
-            "SPEC §5",
+            "docs/model.md §6",
             "shell (sphere, circle; N = 2, β = 1/2): largest relative error of total gas over all steps",
             gas_err,
             1e-13,
         ),
         Check::above(
             "shell_positive_definite",
-            "SPEC §5",
+            "docs/model.md §6",
             "shell: smallest eigenvalue of A over all cells and steps",
             min_eig,
             0.0,
         ),
         Check::below(
             "shell_gas_limit",
-            "SPEC §5",
+            "docs/model.md §6",
             "shell at t = 400: relative error of s against 10 s0 + 9ΦX",
             limit_err,
             1e-4,
@@ -583,7 +583,7 @@ pub fn monodisperse_limit() -> Check {
         .fold(0.0, f64::max);
     Check::below(
         "monodisperse_limit",
-        "SPEC §5",
+        "docs/model.md §6",
         "largest relative difference of the sizes of three equal spheres (β = 1/2, Γ = 20)",
         err,
         1e-13,
@@ -615,7 +615,7 @@ pub fn grid_convergence_order() -> Check {
     let worst = p.iter().map(|p| p.unwrap_or(0.0)).fold(f64::INFINITY, f64::min);
     Check::above(
         "grid_convergence_order",
-        "SPEC §6",
+        "docs/model.md §7.8",
         format!(
             "spheres, β = 5/6: observed orders of v1(t = 1) from 16–32–64–128 cells: {:.2}, {:.2}",
             p[0].unwrap_or(f64::NAN),
@@ -649,7 +649,7 @@ pub fn tolerance_convergence() -> Check {
     let ratio = errs.iter().zip(rtols).map(|(e, r)| e / r).fold(0.0, f64::max);
     let mut c = Check::below(
         "tolerance_convergence",
-        "SPEC §6",
+        "docs/model.md §7.8",
         format!(
             "spheres, β = 5/6, v1(t = 2): relative errors {:.1e}, {:.1e}, {:.1e} at rtol 1e-4, 1e-6, 1e-8; largest error/rtol",
             errs[0], errs[1], errs[2]

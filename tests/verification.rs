@@ -1,4 +1,4 @@
-//! Every known answer of SPEC §5–6 (see `foamgrowth::verify` and docs/verification.md).
+//! Every known answer of docs/model.md §6–7 (see `foamgrowth::verify` and docs/verification.md).
 
 use foamgrowth::verify::{self, Check};
 

@@ -1,7 +1,7 @@
 //! Velocity degrees of freedom with mirror (slip) constraints and the expansion mode.
 //!
 //! On a mirror line the velocity relative to the line's own motion has no normal
-//! component (SPEC §3). Following SPEC §4 the velocity is written
+//! component (docs/model.md §4). Following docs/model.md §5.2 the velocity is written
 //!
 //! ```text
 //! u = ε x + u′,      u′·n = 0 on every mirror,
@@ -13,7 +13,7 @@
 //! rotated basis: a node on one mirror keeps one unknown, along the line; a node where
 //! two mirrors meet (the corner A) keeps none; every other node keeps two. The discrete
 //! space is then `{Σ_i φ_i (ε x_i + Σ_k γ_ik e_ik)}`, and with the same space for test
-//! functions the matrix stays symmetric (rust-stack §3). Because `x` is itself P2 on an
+//! functions the matrix stays symmetric (so `fem::linsolve` can use LDLᵀ). Because `x` is itself P2 on an
 //! isoparametric mesh, `ε x` is represented exactly.
 
 use super::domain::SideKind;

@@ -5,7 +5,7 @@
 //! [`SideKind`] saying which boundary condition holds on it. The constructors build the
 //! domains of the paper:
 //!
-//! * [`Domain::hex_cell`] — the bidisperse unit cell of Fig. 1 (SPEC §3): the
+//! * [`Domain::hex_cell`] — the bidisperse unit cell of Fig. 1 (docs/model.md §4): the
 //!   30°–60°–90° triangle O1–O2–A minus 1/12 of bubble 1 (centre O1) and 1/6 of
 //!   bubble 2 (centre O2). O1 is the origin, O2 = (d, 0), A = (3d/4, d√3/4). The loop
 //!   runs D → C (mirror, on O1O2) → arc C → B (bubble 2) → B → A (mirror, on O2A) →
@@ -16,7 +16,7 @@
 //!   (ambient-traction) outer arc: the radially symmetric problem of the 1-D `circles`
 //!   model, used to verify the 2-D solver against it.
 //!
-//! The lattice expands homogeneously about the origin (SPEC §4), so every mirror line
+//! The lattice expands homogeneously about the origin (docs/model.md §4–5), so every mirror line
 //! `n·x = h` moves with normal speed `ε h`; the lines through the origin (h = 0) stay put.
 //!
 //! # Chains: the deformed bubble surfaces
@@ -559,7 +559,7 @@ fn arc(centre: Point, radius: f64, from: f64, to: f64, index: usize) -> Side {
 }
 
 impl Domain {
-    /// The bidisperse hexagonal unit cell of Fig. 1 (SPEC §3).
+    /// The bidisperse hexagonal unit cell of Fig. 1 (docs/model.md §4).
     pub fn hex_cell(cell: &HexCell) -> Self {
         let d = cell.spacing;
         let s3 = 3f64.sqrt();

@@ -1,6 +1,7 @@
 //! Sparse direct solvers on faer 0.24, with symbolic factorisations reused across steps.
 //!
-//! Three solvers, one per kind of system the 2-D core produces (notes `rust-stack.md` §3):
+//! Three solvers, one per kind of system the 2-D core produces (the measurements behind the
+//! choice are in ARCHITECTURE.md, "Measured facts the code relies on"):
 //!
 //! | solver | system | faer path |
 //! |---|---|---|
@@ -12,7 +13,7 @@
 //!
 //! faer's sparse LU is hard-wired to COLAMD, which is a poor ordering for finite-element
 //! matrices: on the 161k-unknown Taylor–Hood test it took 3.4–9.1 s and 3.9 GB, against
-//! 0.46–0.69 s and about 0.25 GB for the supernodal LDLᵀ with AMD (notes §2.4, §3). LDLᵀ
+//! 0.46–0.69 s and about 0.25 GB for the supernodal LDLᵀ with AMD (ARCHITECTURE.md). LDLᵀ
 //! without pivoting, however, needs every pivot to exist: the zero pressure block of
 //! `[K Bᵀ; B 0]` makes pivots vanish in some elimination orders. Subtracting a tiny
 //! `δ·D` on the pressure block (D ≥ 0 diagonal) makes the matrix *quasi-definite*
@@ -21,8 +22,8 @@
 //! used freely. The factor is then that of `A_reg = A − diag(0, δD)`, not of `A`; a few steps
 //! of iterative refinement against the unregularised `A` (x ← x + A_reg⁻¹(b − A x)) remove
 //! the O(δ) error: the contraction factor per step is about δ‖S⁻¹D‖ with S the Schur
-//! complement, so 1–3 steps reach the rounding floor (the notes measured 3 steps to
-//! 1.2e-15). A larger δ (1e-6, 1e-8) converged poorly; faer's *dynamic* regularisation
+//! complement, so 1–3 steps reach the rounding floor (3 steps to 1.2e-15 when the solver was
+//! chosen). A larger δ (1e-6, 1e-8) converged poorly; faer's *dynamic* regularisation
 //! (replacing bad pivots on the fly) needed 10 steps and stalled at 1e-13, so it is not used.
 //!
 //! **Scale of the regularisation.** The default [`RegularizationScale::SchurDiagonal`] takes,
@@ -56,7 +57,7 @@
 //!
 //! Nothing here panics on bad input: lengths, shapes and finiteness are checked first, and
 //! every faer factorisation runs under `catch_unwind`, because faer's sparse LU has been
-//! reported to panic on an exactly zero pivot (faer-rs #232, notes G5); such a panic becomes
+//! reported to panic on an exactly zero pivot (faer-rs #232); such a panic becomes
 //! [`SolveError::Singular`] (its message is still printed by the default panic hook). In
 //! faer 0.24.4 we could not trigger that panic: on zero rows/columns both LU variants
 //! (simplicial and supernodal) return `Ok` with infinite or NaN factors, or report
@@ -64,7 +65,9 @@
 //! that overflow as [`SolveError::Singular`]. The Cholesky factors are checked for non-finite
 //! entries, and every solution is checked too: a non-finite result is an error, never NaNs
 //! handed back. faer runs with its global parallelism
-//! (`faer::get_global_parallelism()`); inside a rayon sweep set it to `Par::Seq` (notes G11).
+//! (`faer::get_global_parallelism()`); inside a rayon sweep set it to `Par::Seq` (faer and
+//! rayon share the global pool; on 2 cores sequential faer inside a parallel sweep was never
+//! slower).
 
 use super::sparse::{mul_acc, same_structure};
 use faer::dyn_stack::{MemBuffer, MemStack};
@@ -1057,7 +1060,7 @@ impl SpdSolver {
 // LU for general systems
 
 /// Sparse LU with partial pivoting for non-symmetric systems (faer, COLAMD column order,
-/// which faer does not let us change; fine at 20–80k scalar unknowns, notes §3).
+/// which faer does not let us change; fine at 20–80k scalar unknowns, about 60–80 ms at 18k).
 ///
 /// An exactly singular matrix gives [`SolveError::Singular`]. This covers a faer panic
 /// (faer-rs #232, caught with `catch_unwind`), faer's `SymbolicSingular`, and (what faer

@@ -7,7 +7,7 @@
 //!
 //! * Bubble sector area: `w_i a_i = −½ ∫_arc (x − c_i) × dx` (the radial sides of the
 //!   sector, through the centre, contribute nothing).
-//! * Sector area rate (SPEC §4): `w_i ȧ_i = −∫_arc u·n ds + ε·h·|segment|` for a
+//! * Sector area rate (docs/model.md §5.6): `w_i ȧ_i = −∫_arc u·n ds + ε·h·|segment|` for a
 //!   bubble whose sector has a side on a mirror at offset h (bubble 2 on O2A).
 //! * Arc length rate: `Ċ = ∫ t·∂_s u ds` (the arc is a material curve).
 

@@ -14,7 +14,8 @@
 //!    fluid thickness `t(x)` (below), with `n` = [`RemeshOptions::elements_across`].
 //! 3. [`mesh_domain`] of that domain with that size field. Boundary vertices are placed along
 //!    each chain at equal steps of `∫ ds/h` (and of turning angle), wherever the old nodes
-//!    had bunched up: the tangential redistribution the design notes ask for comes for free.
+//!    had bunched up: the tangential redistribution the surfaces need (their nodes drift
+//!    along them with the fluid) comes for free.
 //! 4. Optionally ([`RemeshOptions::preserve_side_areas`], on by default) the midpoints of the
 //!    new boundary edges of every chain side are moved along their normals by one common
 //!    distance `λ` so that the side's area term `½∫ x dy − y dx` equals the old one. The term

@@ -2,7 +2,7 @@
 //!
 //! Finite-element assembly pushes the same sequence of `(row, col)` pairs every time step
 //! as long as the mesh does not change; only the values differ. Sorting the pairs into a
-//! compressed-sparse-column (CSC) structure is the expensive part (notes §2.4: 380–580 ms
+//! compressed-sparse-column (CSC) structure is the expensive part (measured: 380–580 ms
 //! for 4.6 M entries, against 53–125 ms for a refill), so it is done once:
 //!
 //! * [`SparsePattern`] keeps faer's symbolic CSC structure (built with

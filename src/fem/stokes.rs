@@ -1,5 +1,5 @@
 //! Taylor–Hood (P2–P1) Stokes flow of the Oldroyd-B fluid for a given polymer stress,
-//! eqs (11), (12), (16), with the global expansion rate as one extra unknown (SPEC §4).
+//! eqs (11), (12), (16), with the global expansion rate as one extra unknown (docs/model.md §5).
 //!
 //! # The weak form
 //!
@@ -19,13 +19,13 @@
 //!   `u′` (its normal component vanishes);
 //! * the test function `x` (the expansion mode) does work against the normal traction
 //!   on the mirror lines that do not pass through the origin. The condition there is
-//!   the one of SPEC §4: the total normal force across the mirror, gas included, is
+//!   the one of docs/model.md §5.1: the total normal force across the mirror, gas included, is
 //!   zero. On the line O2A that force is the fluid's on AB plus the gas's on the
 //!   segment B–O2 inside bubble 2, so the ε equation gains `offset·De P_g2·|BO2|`.
 //!   (The surface tension pulling across the mirror at B is the end-point term of the
 //!   curvature integral for `v = x`, which is why it is dropped together with it.)
 //!
-//! Tested with `v = x`, the ε equation is exactly the trace identity of SPEC §4,
+//! Tested with `v = x`, the ε equation is exactly the trace identity of docs/model.md §5.3,
 //! `−2De∫P + β∫tr(A−I) = 2De Σ_i w_i a_i P_g,i − (1/Γ) Σ_i C_i`; tested with `v = u`
 //! it is eq (22). Both are computed by [`StokesSolution`] checks.
 //!
@@ -442,7 +442,7 @@ impl StokesSystem {
     }
 }
 
-/// The discrete identities a Stokes solution satisfies to solver tolerance (SPEC §4, §5).
+/// The discrete identities a Stokes solution satisfies to solver tolerance (docs/model.md §5, §6).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Identities {
     /// Trace identity, left side: `−2De∫P + ∫tr β(A−I)`.

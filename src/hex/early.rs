@@ -1,7 +1,7 @@
 //! The flow at t = 0⁺ (A = I, P_g = 1 in both bubbles): the initial relative growth
 //! rates ȧ_i/a_i of the hex cell, to compare with the `circles` model's
 //! `ȧ/a = De (1 + a₀/X)/(1 − β)` for the fluid split by area or by circumference
-//! (SPEC §6, §7), and with the exact 1/(1 − β) scaling of the whole t = 0 flow.
+//! (docs/model.md §7.1, §8), and with the exact 1/(1 − β) scaling of the whole t = 0 flow.
 
 use crate::fem::domain::Domain;
 use crate::fem::measures;

@@ -756,7 +756,7 @@ pub fn run(case: &HexCase, numerics: &Numerics, observer: &mut dyn Observer) -> 
             },
             InvariantReport {
                 name: "identities".into(),
-                description: "relative defect of the trace identity and eq (22) (SPEC §4)".into(),
+                description: "relative defect of the trace identity and eq (22) (docs/model.md §5)".into(),
                 max_abs: inv[1],
             },
             InvariantReport {

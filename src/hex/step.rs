@@ -5,7 +5,7 @@
 //! # The step from tⁿ to tⁿ⁺¹ = tⁿ + Δt
 //!
 //! 1. **Stokes** on the mesh at tⁿ with Aⁿ and P_gⁿ: velocity uⁿ, expansion rate εⁿ
-//!    (eqs 12, 16 and the ε equation of SPEC §4, [`StokesSystem`]).
+//!    (eqs 12, 16 and the ε equation of docs/model.md §5, [`StokesSystem`]).
 //! 2. **Predictor.** Nodes `x* = xⁿ + Δt uⁿ` (the mesh moves with the fluid, so the
 //!    upper-convected derivative of (13) is a time derivative at fixed reference
 //!    coordinates); `A* = Φ_Δt(Aⁿ; Lⁿ)` with Φ the exact flow of (13) for a constant

@@ -710,7 +710,7 @@ pub const CLAIMS: &[Claim] = &[
         figure: "fig10",
         quote: "Now the early-time behaviour of the three systems is the same",
         test: "largest relative difference between the three ratio curves over t ≤ 0.02 below 10⁻³",
-        note: "With the same solvent viscosity, De/(1 − β) = 9 for all three, so the t = 0 flow is identical (SPEC §6: it scales as 1/(1 − β)).",
+        note: "With the same solvent viscosity, De/(1 − β) = 9 for all three, so the t = 0 flow is identical (docs/model.md §7.1: it scales as 1/(1 − β)).",
         evaluate: |r| {
             let cs = curves(r, "fig10", "area_ratio")?;
             let base = &cs[0].1;
@@ -939,7 +939,7 @@ pub const CLAIMS: &[Claim] = &[
         figure: "fig14",
         quote: "(14.2 and 14.3 at the caption's spacing √15 for the 2L:1S configuration)",
         test: "as 14.2 and 14.3 with 2L:1S at d = √15 (the gas fraction is then π/(10√3), not π/(9√3))",
-        note: "The caption's √15 does not keep the gas fraction (SPEC §2); both spacings are run, √13.5 is the one drawn first.",
+        note: "The caption's √15 does not keep the gas fraction (docs/model.md §3.5); both spacings are run, √13.5 is the one drawn first.",
         evaluate: |r| {
             let a = fig14_compare(r, "fig14_circles_sqrt15", 15f64.sqrt(), false)?;
             let b = fig14_compare(r, "fig14_circles_sqrt15", 15f64.sqrt(), true)?;

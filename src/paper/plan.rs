@@ -1,7 +1,7 @@
 //! Which runs the paper's figures need, each once.
 //!
 //! [`FIGURES`] lists the figures of the paper this project regenerates, each with
-//! its caption and the case files under `cases/paper/` behind it (SPEC §7). A case
+//! its caption and the case files under `cases/paper/` behind it (docs/model.md §8). A case
 //! file is one run or a sweep of several ([`crate::io::sweep`]). [`Plan::load`]
 //! reads every case file, expands the sweeps and merges runs that are the same
 //! computation: two members with equal model input and numerics (compared as the

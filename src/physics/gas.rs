@@ -10,7 +10,7 @@
 //! scaled by `p_g0/(RT)`, a bubble of (scaled) volume `v` holds `π v` of gas
 //! (the integrand of eq 15), and Henry's law (17) fixes the dissolved
 //! concentration at its surface to `c = Φ π`. The paper's r_a = 0.1 gives
-//! `π = 0.1 + 0.9 P_g` (SPEC §1).
+//! `π = 0.1 + 0.9 P_g` (docs/model.md §1.4).
 
 use serde::{Deserialize, Serialize};
 
@@ -64,7 +64,7 @@ impl GasLaw {
 
     /// Total bubble size once all excess gas has come out of solution (P_g → 0, Γ = ∞):
     /// `(total − Φ r_a fluid)/r_a`; for bubbles starting at P_g = 1 this is
-    /// `a∞ = a0/r_a + Φ (1/r_a − 1) fluid`, i.e. `10 a0 + 9 Φ A_f` (SPEC §5).
+    /// `a∞ = a0/r_a + Φ (1/r_a − 1) fluid`, i.e. `10 a0 + 9 Φ A_f` (docs/model.md §6).
     pub fn final_size(&self, total: f64, fluid: f64) -> f64 {
         (total - self.phi * self.pa_over_pg0 * fluid) / self.pa_over_pg0
     }
@@ -80,7 +80,7 @@ mod tests {
         assert!((g.absolute(1.0) - 1.0).abs() < 1e-15);
         assert!((g.absolute(0.0) - 0.1).abs() < 1e-15);
         assert!((g.excess(g.absolute(0.37)) - 0.37).abs() < 1e-15);
-        // SPEC §5: bubble 2 larger, gas 0.5890 and fluid 1.3595 per domain → 9.8059.
+        // docs/model.md §6: bubble 2 larger, gas 0.5890 and fluid 1.3595 per domain → 9.8059.
         let (a0, af) = (0.5890486225480862, 1.3595);
         let total = g.equilibrium_total(1.0, a0, af);
         assert!((g.final_size(total, af) - (10.0 * a0 + 9.0 * 0.32 * af)).abs() < 1e-12);

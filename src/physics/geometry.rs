@@ -1,4 +1,4 @@
-//! Geometry of the bidisperse hexagonal unit cell (paper Fig. 1, SPEC §3).
+//! Geometry of the bidisperse hexagonal unit cell (paper Fig. 1, docs/model.md §4).
 //!
 //! Bubbles sit on a triangular lattice of spacing `d`. One site in three holds
 //! bubble 1 (the less frequent); the other two, a honeycomb, hold bubble 2. The
@@ -103,7 +103,7 @@ impl HexCell {
         self.gas_area() / self.domain_area()
     }
 
-    /// Split the fluid between the bubbles with weights `k` (SPEC §7):
+    /// Split the fluid between the bubbles with weights `k` (docs/model.md §8):
     /// `X_i = A_f k_i / Σ_j w_j k_j`, so that `Σ w_i X_i = A_f`.
     pub fn partition(&self, k: [f64; 2]) -> [f64; 2] {
         let s = DOMAIN_WEIGHTS[0] * k[0] + DOMAIN_WEIGHTS[1] * k[1];
@@ -122,7 +122,7 @@ impl HexCell {
     }
 
     /// The spacing that gives this cell the gas fraction `fraction` (used for the
-    /// 2L:1S runs of Fig. 14, SPEC §2).
+    /// 2L:1S runs of Fig. 14, docs/model.md §3.5).
     pub fn spacing_for_gas_fraction(r1: f64, r2: f64, fraction: f64) -> f64 {
         let gas = PI * (r1 * r1 / 12.0 + r2 * r2 / 6.0);
         (8.0 * gas / (fraction * 3f64.sqrt())).sqrt()
@@ -149,7 +149,7 @@ mod tests {
 
     #[test]
     fn fig14_spacing_correction() {
-        // SPEC §2: √15 gives π/(10√3), √13.5 gives π/(9√3).
+        // docs/model.md §3.5: √15 gives π/(10√3), √13.5 gives π/(9√3).
         let s = 3f64.sqrt();
         let c15 = HexCell::paper(Configuration::TwoLargeOneSmall, 15f64.sqrt());
         assert!((c15.gas_fraction() - PI / (10.0 * s)).abs() < 1e-14);

@@ -1,7 +1,7 @@
 //! The Oldroyd-B constitutive law in dimensionless form (eqs 11–13).
 //!
 //! The extra stress is `σ = 2(1 − β) E + β (A − I)` (eq 12, and eq 29 corrected,
-//! SPEC §2), and the configuration tensor obeys, with time scaled by τ,
+//! docs/model.md §3.2), and the configuration tensor obeys, with time scaled by τ,
 //!
 //! ```text
 //! A∇ = −(A − I),    A∇ = DA/Dt − L A − A Lᵀ,    L_ij = ∂u_i/∂x_j       (13), (6)

@@ -181,7 +181,7 @@ pub struct Physical {
 }
 
 impl Default for Physical {
-    /// Table 2, with G = 0, μ = 1e5 Pa s, 𝒟 = ∞ and the misprinted units corrected (SPEC §2).
+    /// Table 2, with G = 0, μ = 1e5 Pa s, 𝒟 = ∞ and the misprinted units corrected (docs/model.md §3.4).
     fn default() -> Self {
         Self {
             g: 0.0,

@@ -18,7 +18,7 @@
 //! ```
 //!
 //! with `c_3 = 4/3`, `c_2 = 1`: eq (33) for spheres in unbounded fluid
-//! (X → ∞), and the corrected eqs (23)–(24) for circles (SPEC §2, §6).
+//! (X → ∞), and the corrected eqs (23)–(24) for circles (docs/model.md §3.1, §7.2).
 
 use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;

@@ -1,7 +1,7 @@
 //! `circles`: N circular bubbles, each in an annulus of fluid area X_i, with
 //! instantaneous diffusion: the 2-D analogue of `spheres`, and the circular
 //! approximation of the hexagonal array in Fig. 14. The growth law is eq (23)
-//! corrected (SPEC §2): `(1−β)(ȧ/a) X/(X+a) = De P_g − 1/(ΓR) + (β/2)∫(A_rr − A_θθ)/(a+x) dx`.
+//! corrected (docs/model.md §3.1): `(1−β)(ȧ/a) X/(X+a) = De P_g − 1/(ΓR) + (β/2)∫(A_rr − A_θθ)/(a+x) dx`.
 //! The gas balance weights each bubble by its share of the periodic domain.
 
 use super::cell::{Dimension, RadialCell};

@@ -1,4 +1,4 @@
-//! Known answers of the 1-D models (SPEC §6), used by the tests and the report.
+//! Known answers of the 1-D models (docs/model.md §7), used by the tests and the report.
 
 use super::cell::Dimension;
 use crate::physics::gas::GasLaw;
@@ -79,7 +79,7 @@ pub fn initial_relative_rate(dimension: Dimension, fluid: &Dimensionless, radius
 }
 
 /// The exact configuration tensor along a material line for prescribed
-/// kinematics `λ(t) = r/r₀` (SPEC §6): with `p = −2(d−1)` for `A_rr` and
+/// kinematics `λ(t) = r/r₀` (docs/model.md §7.4): with `p = −2(d−1)` for `A_rr` and
 /// `p = 2` for `A_θθ`,
 ///
 /// ```text

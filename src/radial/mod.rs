@@ -1,4 +1,4 @@
-//! The radially symmetric models (SPEC §1): `spheres`, `circles` and `shell`.
+//! The radially symmetric models (docs/model.md §2): `spheres`, `circles` and `shell`.
 //!
 //! Each bubble is followed in a Lagrangian "volume" coordinate `x`, the fluid
 //! volume (or area) between the bubble surface and a material point, so that
