@@ -4,7 +4,7 @@
 //! The loop takes predictor–corrector steps ([`Stepper::step`]) with the step size
 //! controlled by the embedded error estimate (`Δt ← Δt·clamp(0.9 √(tol/err), 0.2, 2)`),
 //! lands exactly on every sample and snapshot time, and after every accepted step checks
-//! the invariants of SPEC §5: total gas (relative to its initial value), the trace
+//! the invariants of docs/model.md §6: total gas (relative to its initial value), the trace
 //! identity and eq (22) of both Stokes solves, positive definiteness of A. A violated
 //! invariant or a failed step stops the run with [`RunStatus::Failed`], after the samples
 //! so far have been delivered and the last accepted state written.
@@ -649,7 +649,7 @@ impl<'a> Run<'a> {
                 },
                 InvariantReport {
                     name: "identities".into(),
-                    description: "relative defect of the trace identity and eq (22) (SPEC §4)".into(),
+                    description: "relative defect of the trace identity and eq (22) (docs/model.md §5)".into(),
                     max_abs: p.invariants[1],
                 },
                 InvariantReport {
