@@ -353,6 +353,19 @@ fn converge(args: &ConvergeArgs) -> Result<ExitCode, Failure> {
         message: format!("invalid `{field}` = {v}: {allowed}"),
         code: INVALID,
     };
+    // The study varies numerics.cells and numerics.rtol; a model that does not use cells
+    // would report a "converged grid" that nothing varied.
+    if let Some((_, c)) = members.iter().find(|(_, c)| matches!(c.case, crate::model::Case::Hex(_))) {
+        return Err(Failure {
+            message: format!(
+                "`converge` varies numerics.cells, which the {} model does not use: study its resolution with a \
+                 [sweep] over numerics.h and numerics.rtol (cases/studies/fig5_beta05_refine_h.toml and \
+                 fig5_beta05_refine_rtol.toml, scripts/hex_refinement.py)",
+                c.case.name()
+            ),
+            code: INVALID,
+        });
+    }
     if args.cells.len() < 3 || args.cells.windows(2).any(|w| w[1] != 2 * w[0]) || args.cells[0] < 4 {
         return Err(bad(
             "--cells",

@@ -331,6 +331,16 @@ impl Case {
         }
     }
 
+    /// The columns of the time series a run of this case writes (after `t`).
+    pub fn columns(&self) -> Vec<String> {
+        match self {
+            Case::Spheres(c) => crate::radial::system::columns(c.volumes.len(), false),
+            Case::Circles(c) => crate::radial::system::columns(c.areas.len(), false),
+            Case::Shell(_) => crate::radial::system::columns(1, true),
+            Case::Hex(c) => crate::hex::run::columns(c.cell.bubbles()),
+        }
+    }
+
     /// Validate every input; errors name the case-file field.
     pub fn validate(&self) -> Result<(), ParamError> {
         match self {

@@ -116,7 +116,7 @@ pub struct PhysicalInput {
 
 /// The `[plot]` table: what the plot of a run or a sweep shows.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "the [plot] table")]
 pub struct PlotSpec {
     /// Horizontal axis: a swept key (a dotted path) or `"t"` (time series of every member).
     pub x: Option<String>,
@@ -147,9 +147,18 @@ pub enum CaseError {
         /// The I/O error.
         source: std::io::Error,
     },
-    /// TOML syntax, a wrong type or an unknown key (toml's message, with line and column).
-    #[error("{}", .0.to_string().trim_end())]
+    /// TOML syntax, a wrong type or an unknown key (toml's message, with line and column;
+    /// each line of it cut to a readable length, so a megabyte line is not echoed).
+    #[error("{}", toml_message(.0))]
     Toml(#[from] toml::de::Error),
+    /// The file is not UTF-8 text.
+    #[error("`{}` is not UTF-8 text (the first invalid byte is at offset {offset}); save it as UTF-8", path.display())]
+    Encoding {
+        /// The file.
+        path: PathBuf,
+        /// Byte offset of the first invalid byte.
+        offset: usize,
+    },
     /// A value outside its allowed range.
     #[error(transparent)]
     Param(#[from] ParamError),
@@ -211,6 +220,15 @@ pub struct MemberError {
     pub error: Box<CaseError>,
 }
 
+/// Longest line of an error message that echoes the input.
+const MESSAGE_LINE: usize = 160;
+
+fn toml_message(e: &toml::de::Error) -> String {
+    let text = e.to_string();
+    let lines: Vec<String> = text.trim_end().lines().map(|l| shorten(l, MESSAGE_LINE)).collect();
+    lines.join("\n")
+}
+
 fn members_message(total: usize, errors: &[MemberError]) -> String {
     let mut s = format!("{} of {total} sweep members are invalid:", errors.len());
     for e in errors {
@@ -251,6 +269,13 @@ pub(crate) fn build_single(raw: RawCase) -> Result<CaseFile, CaseError> {
             why: "only a case with [sweep] has series".into(),
         });
     }
+    if let Some(y) = &case.plot.y {
+        let columns = case.case.columns();
+        if !columns.contains(y) {
+            let allowed = format!("a column of the time series: {}", columns.join(", "));
+            return Err(ParamError::new("plot.y", format!("\"{}\"", shorten(y, 40)), allowed).into());
+        }
+    }
     Ok(case)
 }
 
@@ -259,11 +284,15 @@ pub fn load_case(path: impl AsRef<Path>) -> Result<CaseFile, CaseError> {
     parse_case(&read_text(path.as_ref())?)
 }
 
-/// Read a case file's text.
+/// Read a case file's text (UTF-8, or an error naming the offset of the first bad byte).
 pub(crate) fn read_text(path: &Path) -> Result<String, CaseError> {
-    std::fs::read_to_string(path).map_err(|source| CaseError::Read {
+    let bytes = std::fs::read(path).map_err(|source| CaseError::Read {
         path: path.to_path_buf(),
         source,
+    })?;
+    String::from_utf8(bytes).map_err(|e| CaseError::Encoding {
+        path: path.to_path_buf(),
+        offset: e.utf8_error().valid_up_to(),
     })
 }
 
@@ -325,7 +354,7 @@ impl ModelKind {
 }
 
 #[derive(Debug, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "a case file (a TOML table)")]
 pub(crate) struct RawCase {
     model: Option<ModelKind>,
     pub(crate) title: Option<String>,
@@ -338,7 +367,7 @@ pub(crate) struct RawCase {
 }
 
 #[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "the [fluid] table")]
 struct RawFluid {
     #[serde(rename = "De")]
     de: Option<Num>,
@@ -353,7 +382,7 @@ struct RawFluid {
 }
 
 #[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "the [physical] table")]
 struct RawPhysical {
     #[serde(rename = "G")]
     g: Option<Num>,
@@ -384,7 +413,7 @@ enum Partition {
 }
 
 #[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "the [bubbles] table")]
 struct RawBubbles {
     volumes: Option<Vec<Num>>,
     radii: Option<Vec<Num>>,
@@ -402,7 +431,7 @@ struct RawBubbles {
 }
 
 #[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, expecting = "the [numerics] table")]
 struct RawNumerics {
     cells: Option<usize>,
     rtol: Option<Num>,
@@ -453,7 +482,12 @@ impl RawNumerics {
 }
 
 #[derive(Debug, Deserialize)]
-#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+#[serde(
+    tag = "kind",
+    rename_all = "snake_case",
+    deny_unknown_fields,
+    expecting = "a sampling table such as { kind = \"log\", n = 200 }"
+)]
 enum RawSampling {
     Log { n: Option<usize>, t_first: Option<Num> },
     Linear { n: Option<usize> },
@@ -724,7 +758,11 @@ pub(crate) fn build(raw: RawCase) -> Result<CaseFile, CaseError> {
             numerics.t_end = 10.0;
         }
     }
-    case.validate()?;
+    // Everything a run checks before it allocates, the size estimate included: a case
+    // that is accepted here is one that runs.
+    case.preflight(&numerics)?;
+    let plot = raw.plot.unwrap_or_default();
+    check_texts(raw.title.as_deref(), &plot)?;
     Ok(CaseFile {
         title: raw.title,
         case,
@@ -732,8 +770,36 @@ pub(crate) fn build(raw: RawCase) -> Result<CaseFile, CaseError> {
         groups,
         physical,
         cell,
-        plot: raw.plot.unwrap_or_default(),
+        plot,
     })
+}
+
+/// Longest title, in characters: a title is a label on a plot, not a document.
+pub const MAX_TITLE: usize = 200;
+
+/// The title and the plot settings: lengths bounded, the vertical range in order.
+fn check_texts(title: Option<&str>, plot: &PlotSpec) -> Result<(), CaseError> {
+    for (field, text) in [("title", title), ("plot.title", plot.title.as_deref())] {
+        if let Some(t) = text
+            && t.chars().count() > MAX_TITLE
+        {
+            return Err(ParamError::new(
+                field,
+                format!("\"{}\" ({} characters)", shorten(t, 40), t.chars().count()),
+                format!("at most {MAX_TITLE} characters"),
+            )
+            .into());
+        }
+    }
+    for (field, v) in [("plot.ymin", plot.ymin), ("plot.ymax", plot.ymax)] {
+        if let Some(v) = v {
+            require(field, v, v.is_finite(), "a finite number")?;
+        }
+    }
+    if let (Some(lo), Some(hi)) = (plot.ymin, plot.ymax) {
+        require("plot.ymax", hi, hi > lo, &format!("a number above plot.ymin = {lo}"))?;
+    }
+    Ok(())
 }
 
 fn hex(b: &RawBubbles, fluid: Dimensionless, n: Option<&RawNumerics>) -> Result<HexCase, CaseError> {

@@ -14,7 +14,7 @@ pub mod closed_form;
 pub mod grid;
 pub mod shell;
 pub mod spheres;
-mod system;
+pub(crate) mod system;
 
 pub use crate::model::{Case, ModelError};
 use crate::physics::params::{Dimensionless, ParamError, require};

@@ -377,7 +377,7 @@ impl StructuredSystem for RadialSystem {
 }
 
 /// Column names of a run: sizes, pressures, radii, relative ratios, residuals.
-fn columns(n: usize, diffusive: bool) -> Vec<String> {
+pub(crate) fn columns(n: usize, diffusive: bool) -> Vec<String> {
     let mut c = vec![];
     for k in 1..=n {
         c.push(format!("size_{k}"));
