@@ -13,6 +13,8 @@
 //! * [`ode`] — a stiff integrator (ROS34PW2 Rosenbrock–Wanner) for systems whose
 //!   Jacobian is tridiagonal plus low rank, the structure of every 1-D model.
 //! * [`radial`] — the radially symmetric models: `spheres`, `circles`, `shell`.
+//! * [`geom`] — plane isometries and the p6mm images of the hex cell, shared by
+//!   remeshing, the field maps and the foam frames.
 //! * [`io`] — case files (TOML), sweeps, time series (CSV), summaries (JSON), plots.
 //! * [`cli`] — the `foamgrowth` command line.
 
@@ -22,6 +24,7 @@
 
 pub mod cli;
 pub mod fem;
+pub mod geom;
 pub mod hex;
 pub mod io;
 pub mod model;

@@ -74,6 +74,8 @@ use super::measures;
 use super::mesh::Mesh;
 use super::mesher::{MeshError, MeshOptions, mesh_domain};
 use super::quality::quality;
+use crate::geom::Affine;
+use crate::geom::symmetry::near_images;
 use std::collections::HashMap;
 
 /// Options of [`remesh`] and [`needs_remesh`].
@@ -265,52 +267,6 @@ pub struct FilmThickness {
     samples: Vec<(Point, usize, f64, u32)>,
 }
 
-/// A reflection `x ↦ A x + b`.
-#[derive(Debug, Clone, Copy)]
-struct Affine {
-    a: [[f64; 2]; 2],
-    b: Point,
-}
-
-impl Affine {
-    const IDENTITY: Self = Self {
-        a: [[1.0, 0.0], [0.0, 1.0]],
-        b: [0.0, 0.0],
-    };
-
-    /// Reflection in the line through `p` and `q`.
-    fn reflection(p: Point, q: Point) -> Self {
-        let l = (q[0] - p[0]).hypot(q[1] - p[1]);
-        let d = [(q[0] - p[0]) / l, (q[1] - p[1]) / l];
-        let a = [
-            [2.0 * d[0] * d[0] - 1.0, 2.0 * d[0] * d[1]],
-            [2.0 * d[0] * d[1], 2.0 * d[1] * d[1] - 1.0],
-        ];
-        let ap = [a[0][0] * p[0] + a[0][1] * p[1], a[1][0] * p[0] + a[1][1] * p[1]];
-        Self {
-            a,
-            b: [p[0] - ap[0], p[1] - ap[1]],
-        }
-    }
-
-    fn apply(&self, x: Point) -> Point {
-        [
-            self.a[0][0] * x[0] + self.a[0][1] * x[1] + self.b[0],
-            self.a[1][0] * x[0] + self.a[1][1] * x[1] + self.b[1],
-        ]
-    }
-
-    /// `self ∘ other`.
-    fn after(&self, other: &Self) -> Self {
-        let (a, b) = (self.a, other.a);
-        let m = |i: usize, j: usize| a[i][0] * b[0][j] + a[i][1] * b[1][j];
-        Self {
-            a: [[m(0, 0), m(0, 1)], [m(1, 0), m(1, 1)]],
-            b: self.apply(other.b),
-        }
-    }
-}
-
 /// Which wall a piece belongs to.
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum WallKey {
@@ -337,7 +293,9 @@ impl FilmThickness {
                 }
             }
             match side.kind {
-                SideKind::Mirror { .. } => mirrors.push(Affine::reflection(side.curve.start(), side.curve.end())),
+                SideKind::Mirror { .. } => {
+                    mirrors.push(Affine::reflection_through(side.curve.start(), side.curve.end()))
+                }
                 SideKind::Bubble { .. } | SideKind::Free => {
                     let n = ((side.curve.length() / delta).ceil() as usize).max(2);
                     let pts: Vec<(Point, f64)> = (0..=n)
@@ -362,17 +320,7 @@ impl FilmThickness {
         let (glo, ghi) = ([lo[0] - reach, lo[1] - reach], [hi[0] + reach, hi[1] + reach]);
 
         // Images: identity, single and double reflections.
-        let mut images = vec![Affine::IDENTITY];
-        for m in &mirrors {
-            images.push(*m);
-        }
-        for (i, mi) in mirrors.iter().enumerate() {
-            for (j, mj) in mirrors.iter().enumerate() {
-                if i != j {
-                    images.push(mi.after(mj));
-                }
-            }
-        }
+        let images = near_images(&mirrors);
 
         let mut keys: Vec<WallKey> = Vec::new();
         let mut wall_of = |key: WallKey| -> u32 {
