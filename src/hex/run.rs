@@ -263,6 +263,7 @@ pub fn snapshot(mesh: &Mesh, state: &HexState, flow: Option<&crate::fem::stokes:
         g.point_data.push(("c".into(), state.c.clone()));
     }
     if let Some(f) = flow {
+        g.field_data.push(("expansion_rate".into(), vec![f.expansion_rate])); // ε = L̇/L (io::foam)
         g.point_vectors.push((
             "velocity".into(),
             f.velocity.iter().map(|u| [u[0], u[1], 0.0]).collect(),

@@ -63,6 +63,7 @@ impl Observer for FieldWriter {
         grid.write(&self.dir.join(&name))?;
         self.entries.truncate(index);
         self.entries.push((t, name));
+        super::foam::write_frame(&self.dir, index, t, grid)?;
         write_pvd(&self.dir.join(FIELDS_PVD), &self.entries)
     }
     fn checkpoint(&self) -> Option<CheckpointSpec> {

@@ -7,11 +7,13 @@
 //!   [`output::CsvObserver`]) and `summary.json`.
 //! * [`plot`] — PNG and SVG plots of runs and sweeps.
 //! * [`vtu`] — VTK XML files (`.vtu`, `.pvd`) of fields for ParaView.
+//! * [`foam`] — the hex cell's snapshots reflected over a patch of the foam (`foam.pvd`).
 //!
 //! [`parse_input`] and [`load_input`] read either kind of case file.
 
 pub mod case;
 pub mod fields;
+pub mod foam;
 pub mod output;
 pub mod plot;
 pub mod profiles;
