@@ -1,5 +1,5 @@
 //! VTK XML output for ParaView: unstructured grids (`.vtu`) and time
-//! collections (`.pvd`), ASCII, written by hand (the format is small; see
+//! collections (`.pvd`), written by hand (the format is small; see
 //! ARCHITECTURE.md for why not vtkio).
 //!
 //! [`UnstructuredGrid`] is independent of the models: points, cells of any
@@ -7,10 +7,15 @@
 //! profiles of the 1-D models out as a chain of segments per bubble along the x axis
 //! (x = r), so that ParaView's *Plot Data* shows each field against radius.
 //!
-//! [`read_vtu`] and [`read_pvd`] read back what [`UnstructuredGrid::to_xml`] and
-//! [`write_pvd`] write (ASCII arrays, one piece), so that figure scripts can draw the
-//! fields of a finished run. They are not general VTK readers: binary or appended
-//! arrays, and cell types other than [`CellType`]'s, are reported as errors.
+//! Arrays are written in one of three [`Encoding`]s: ASCII, VTK's inline base64 binary,
+//! or the same zlib-compressed (the default of [`UnstructuredGrid::write`], about a
+//! fifth of the ASCII size for a hex snapshot; see [`Encoding`] for the byte layout).
+//!
+//! [`read_vtu`] and [`read_pvd`] read back what [`UnstructuredGrid::write`] and
+//! [`write_pvd`] write (one piece; ASCII or inline binary arrays, UInt32 or UInt64
+//! headers, zlib-compressed or not), so that figure scripts can draw the fields of a
+//! finished run. They are not general VTK readers: appended data, other compressors,
+//! and cell types other than [`CellType`]'s are reported as errors.
 
 use crate::model::Profile;
 use std::fmt::Write as _;
@@ -71,21 +76,146 @@ pub struct UnstructuredGrid {
     pub field_data: Vec<(String, Vec<f64>)>,
 }
 
-fn data_array(out: &mut String, name: &str, values: &[f64]) {
-    let _ = write!(
-        out,
-        "        <DataArray type=\"Float64\" Name=\"{}\" format=\"ascii\">",
-        xml_escape(name)
-    );
-    for v in values {
-        // VTK reads "nan"/"inf" poorly: non-finite values are written as NaN, which it accepts.
-        if v.is_finite() {
-            let _ = write!(out, " {v:e}");
-        } else {
-            out.push_str(" NaN");
+/// How the arrays of a `.vtu` file are stored.
+///
+/// * `Ascii`: numbers as text (`{:e}`, NaN for non-finite values): easy to read and diff,
+///   about 2.5 times the bytes of the binary forms and slower to read.
+/// * `Binary`: VTK's inline binary, `format="binary"`: the little-endian bytes of the array
+///   after a `UInt64` header holding their number, the whole base64-encoded as one stream.
+/// * `BinaryZlib`: the same with `compressor="vtkZLibDataCompressor"`: the bytes are cut
+///   into blocks of [`ZLIB_BLOCK`] bytes, each zlib-compressed; the header
+///   `[blocks, block size, size of the last block, compressed size of each block]`
+///   (`UInt64` each) is base64-encoded on its own, followed by the compressed blocks
+///   base64-encoded together.
+///
+/// All three keep every `f64` to the bit except the ASCII form, which writes NaN payloads
+/// and infinities as `NaN`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Encoding {
+    /// Text.
+    Ascii,
+    /// Base64 of the raw bytes.
+    Binary,
+    /// Base64 of zlib-compressed blocks (the default).
+    #[default]
+    BinaryZlib,
+}
+
+/// Uncompressed bytes per zlib block (VTK's default).
+pub const ZLIB_BLOCK: usize = 1 << 15;
+
+static DEFAULT_ENCODING: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(2);
+
+/// Set the encoding of [`UnstructuredGrid::write`] for the whole process (the
+/// `--vtu-format` option of the command line).
+pub fn set_default_encoding(encoding: Encoding) {
+    let code = match encoding {
+        Encoding::Ascii => 0,
+        Encoding::Binary => 1,
+        Encoding::BinaryZlib => 2,
+    };
+    DEFAULT_ENCODING.store(code, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// The encoding of [`UnstructuredGrid::write`]: [`Encoding::BinaryZlib`] unless
+/// [`set_default_encoding`] said otherwise.
+pub fn default_encoding() -> Encoding {
+    match DEFAULT_ENCODING.load(std::sync::atomic::Ordering::Relaxed) {
+        0 => Encoding::Ascii,
+        1 => Encoding::Binary,
+        _ => Encoding::BinaryZlib,
+    }
+}
+
+/// The values of one array, in the VTK type they are written as.
+enum Values<'a> {
+    F64(&'a [f64]),
+    I64(Vec<i64>),
+    U8(Vec<u8>),
+}
+
+impl Values<'_> {
+    fn vtk_type(&self) -> &'static str {
+        match self {
+            Values::F64(_) => "Float64",
+            Values::I64(_) => "Int64",
+            Values::U8(_) => "UInt8",
         }
     }
-    out.push_str(" </DataArray>\n");
+
+    fn le_bytes(&self) -> Vec<u8> {
+        match self {
+            Values::F64(v) => v.iter().flat_map(|x| x.to_le_bytes()).collect(),
+            Values::I64(v) => v.iter().flat_map(|x| x.to_le_bytes()).collect(),
+            Values::U8(v) => v.clone(),
+        }
+    }
+}
+
+/// The base64 text of `bytes` in `encoding` (module docs of [`Encoding`]).
+fn binary_payload(bytes: &[u8], zlib: bool) -> String {
+    use base64::Engine as _;
+    let b64 = &base64::engine::general_purpose::STANDARD;
+    if !zlib {
+        let mut all = (bytes.len() as u64).to_le_bytes().to_vec();
+        all.extend_from_slice(bytes);
+        return b64.encode(all);
+    }
+    let blocks: Vec<Vec<u8>> = bytes
+        .chunks(ZLIB_BLOCK)
+        .map(|chunk| {
+            use std::io::Write as _;
+            let mut z = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::default());
+            // Writing to a Vec cannot fail.
+            let _ = z.write_all(chunk);
+            z.finish().unwrap_or_default()
+        })
+        .collect();
+    let last = bytes.len() - ZLIB_BLOCK * blocks.len().saturating_sub(1);
+    let mut header: Vec<u64> = vec![blocks.len() as u64, ZLIB_BLOCK as u64, last as u64];
+    header.extend(blocks.iter().map(|b| b.len() as u64));
+    let header: Vec<u8> = header.iter().flat_map(|h| h.to_le_bytes()).collect();
+    let mut text = b64.encode(header);
+    text.push_str(&b64.encode(blocks.concat()));
+    text
+}
+
+/// One `<DataArray>` element: `attrs` are the attributes before `format`.
+fn data_array(out: &mut String, indent: &str, attrs: &str, values: Values<'_>, encoding: Encoding) {
+    let kind = values.vtk_type();
+    match encoding {
+        Encoding::Ascii => {
+            let _ = write!(out, "{indent}<DataArray type=\"{kind}\"{attrs} format=\"ascii\">");
+            match &values {
+                // VTK reads "nan"/"inf" poorly: non-finite values are written as NaN, which it accepts.
+                Values::F64(v) => {
+                    for x in *v {
+                        if x.is_finite() {
+                            let _ = write!(out, " {x:e}");
+                        } else {
+                            out.push_str(" NaN");
+                        }
+                    }
+                }
+                Values::I64(v) => {
+                    for x in v {
+                        let _ = write!(out, " {x}");
+                    }
+                }
+                Values::U8(v) => {
+                    for x in v {
+                        let _ = write!(out, " {x}");
+                    }
+                }
+            }
+            out.push_str(" </DataArray>\n");
+        }
+        Encoding::Binary | Encoding::BinaryZlib => {
+            let _ = write!(out, "{indent}<DataArray type=\"{kind}\"{attrs} format=\"binary\">");
+            out.push_str(&binary_payload(&values.le_bytes(), encoding == Encoding::BinaryZlib));
+            out.push_str("</DataArray>\n");
+        }
+    }
 }
 
 fn xml_escape(s: &str) -> String {
@@ -126,23 +256,29 @@ impl UnstructuredGrid {
         Ok(())
     }
 
-    /// The `.vtu` document.
+    /// The `.vtu` document with ASCII arrays (for tests and diffs; see [`Encoding`]).
     pub fn to_xml(&self) -> String {
+        self.to_xml_with(Encoding::Ascii)
+    }
+
+    /// The `.vtu` document with its arrays in `encoding`.
+    pub fn to_xml_with(&self, encoding: Encoding) -> String {
         let mut s = String::new();
-        s.push_str("<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">\n  <UnstructuredGrid>\n");
+        let compressor = if encoding == Encoding::BinaryZlib {
+            " compressor=\"vtkZLibDataCompressor\""
+        } else {
+            ""
+        };
+        let _ = write!(
+            s,
+            "<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\"{compressor}>\n  <UnstructuredGrid>\n"
+        );
+        let name = |n: &str| format!(" Name=\"{}\"", xml_escape(n));
         if !self.field_data.is_empty() {
             s.push_str("    <FieldData>\n");
-            for (name, v) in &self.field_data {
-                let _ = write!(
-                    s,
-                    "      <DataArray type=\"Float64\" Name=\"{}\" NumberOfTuples=\"{}\" format=\"ascii\">",
-                    xml_escape(name),
-                    v.len()
-                );
-                for x in v {
-                    let _ = write!(s, " {}", if x.is_finite() { format!("{x:e}") } else { "NaN".into() });
-                }
-                s.push_str(" </DataArray>\n");
+            for (n, v) in &self.field_data {
+                let attrs = format!("{} NumberOfTuples=\"{}\"", name(n), v.len());
+                data_array(&mut s, "      ", &attrs, Values::F64(v), encoding);
             }
             s.push_str("    </FieldData>\n");
         }
@@ -154,53 +290,64 @@ impl UnstructuredGrid {
         );
         s.push_str("      <Points>\n");
         let flat: Vec<f64> = self.points.iter().flatten().copied().collect();
-        s.push_str("        <DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">");
-        for v in &flat {
-            let _ = write!(s, " {v:e}");
+        data_array(
+            &mut s,
+            "        ",
+            " NumberOfComponents=\"3\"",
+            Values::F64(&flat),
+            encoding,
+        );
+        s.push_str("      </Points>\n      <Cells>\n");
+        let connectivity = self
+            .cells
+            .iter()
+            .flat_map(|(_, c)| c.iter().map(|&p| p as i64))
+            .collect();
+        data_array(
+            &mut s,
+            "        ",
+            &name("connectivity"),
+            Values::I64(connectivity),
+            encoding,
+        );
+        let offsets = self
+            .cells
+            .iter()
+            .scan(0i64, |off, (_, c)| {
+                *off += c.len() as i64;
+                Some(*off)
+            })
+            .collect();
+        data_array(&mut s, "        ", &name("offsets"), Values::I64(offsets), encoding);
+        let types = self.cells.iter().map(|(t, _)| *t as u8).collect();
+        data_array(&mut s, "        ", &name("types"), Values::U8(types), encoding);
+        s.push_str("      </Cells>\n      <PointData>\n");
+        for (n, v) in &self.point_data {
+            data_array(&mut s, "        ", &name(n), Values::F64(v), encoding);
         }
-        s.push_str(" </DataArray>\n      </Points>\n      <Cells>\n        <DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">");
-        for (_, c) in &self.cells {
-            for p in c {
-                let _ = write!(s, " {p}");
-            }
-        }
-        s.push_str(" </DataArray>\n        <DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">");
-        let mut off = 0;
-        for (_, c) in &self.cells {
-            off += c.len();
-            let _ = write!(s, " {off}");
-        }
-        s.push_str(" </DataArray>\n        <DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">");
-        for (t, _) in &self.cells {
-            let _ = write!(s, " {}", *t as u8);
-        }
-        s.push_str(" </DataArray>\n      </Cells>\n      <PointData>\n");
-        for (name, v) in &self.point_data {
-            data_array(&mut s, name, v);
-        }
-        for (name, v) in &self.point_vectors {
-            let _ = write!(
-                s,
-                "        <DataArray type=\"Float64\" Name=\"{}\" NumberOfComponents=\"3\" format=\"ascii\">",
-                xml_escape(name)
-            );
-            for c in v.iter().flatten() {
-                let _ = write!(s, " {}", if c.is_finite() { format!("{c:e}") } else { "NaN".into() });
-            }
-            s.push_str(" </DataArray>\n");
+        for (n, v) in &self.point_vectors {
+            let flat: Vec<f64> = v.iter().flatten().copied().collect();
+            let attrs = format!("{} NumberOfComponents=\"3\"", name(n));
+            data_array(&mut s, "        ", &attrs, Values::F64(&flat), encoding);
         }
         s.push_str("      </PointData>\n      <CellData>\n");
-        for (name, v) in &self.cell_data {
-            data_array(&mut s, name, v);
+        for (n, v) in &self.cell_data {
+            data_array(&mut s, "        ", &name(n), Values::F64(v), encoding);
         }
         s.push_str("      </CellData>\n    </Piece>\n  </UnstructuredGrid>\n</VTKFile>\n");
         s
     }
 
-    /// Write the `.vtu` file.
+    /// Write the `.vtu` file in the process's [`default_encoding`] (binary + zlib unless
+    /// changed).
     pub fn write(&self, path: &Path) -> std::io::Result<()> {
+        self.write_with(path, default_encoding())
+    }
+
+    /// Write the `.vtu` file with its arrays in `encoding`.
+    pub fn write_with(&self, path: &Path, encoding: Encoding) -> std::io::Result<()> {
         self.validate().map_err(std::io::Error::other)?;
-        std::fs::write(path, self.to_xml())
+        std::fs::write(path, self.to_xml_with(encoding))
     }
 }
 
@@ -345,6 +492,7 @@ pub fn parse_vtu(text: &str) -> Result<UnstructuredGrid, VtuProblem> {
     let mut section = Section::Other;
     let mut piece: Option<(usize, usize)> = None;
     let mut root = false;
+    let mut layout = Layout::default();
     let (mut points, mut connectivity, mut offsets, mut types) = (None, None, None, None);
     let mut pos = 0;
     while let Some(tag) = next_tag(text, pos)? {
@@ -367,6 +515,7 @@ pub fn parse_vtu(text: &str) -> Result<UnstructuredGrid, VtuProblem> {
                     )));
                 }
                 root = true;
+                layout = Layout::of(&tag)?;
             }
             "Piece" => {
                 if piece.is_some() {
@@ -390,14 +539,12 @@ pub fn parse_vtu(text: &str) -> Result<UnstructuredGrid, VtuProblem> {
                     pos += close + "</DataArray>".len();
                     body
                 };
-                if let Some(format) = tag.attr("format")
-                    && format != "ascii"
-                {
-                    return Err(VtuProblem::Invalid(format!(
-                        "DataArray in `{format}` format: only ascii is read"
-                    )));
-                }
                 let name = tag.attr("Name").map(str::to_string);
+                let label = name.as_deref().unwrap_or(match section {
+                    Section::Points => "Points",
+                    _ => "DataArray",
+                });
+                let body = Payload::of(&tag, body, &layout, label)?;
                 let components = match tag.attr("NumberOfComponents") {
                     None => 1,
                     Some(_) => tag.count("NumberOfComponents")?,
@@ -407,10 +554,10 @@ pub fn parse_vtu(text: &str) -> Result<UnstructuredGrid, VtuProblem> {
                         .ok_or_else(|| VtuProblem::Syntax(format!("DataArray without a Name at byte {}", tag.start)))
                 };
                 match section {
-                    Section::Points => points = Some(floats("Points", body)?),
+                    Section::Points => points = Some(floats("Points", &body)?),
                     Section::Cells => {
                         let name = named()?;
-                        let v = indices(&name, body)?;
+                        let v = indices(&name, &body)?;
                         match name.as_str() {
                             "connectivity" => connectivity = Some(v),
                             "offsets" => offsets = Some(v),
@@ -420,7 +567,7 @@ pub fn parse_vtu(text: &str) -> Result<UnstructuredGrid, VtuProblem> {
                     }
                     Section::FieldData => {
                         let name = named()?;
-                        let v = floats(&name, body)?;
+                        let v = floats(&name, &body)?;
                         if tag.attr("NumberOfTuples").is_some() {
                             let n = tag.count("NumberOfTuples")? * components;
                             if n != v.len() {
@@ -431,7 +578,7 @@ pub fn parse_vtu(text: &str) -> Result<UnstructuredGrid, VtuProblem> {
                     }
                     Section::PointData | Section::CellData => {
                         let name = named()?;
-                        let v = floats(&name, body)?;
+                        let v = floats(&name, &body)?;
                         let (n_points, n_cells) =
                             piece.ok_or_else(|| VtuProblem::Syntax(format!("data array `{name}` outside a Piece")))?;
                         let n = if section == Section::PointData {
@@ -577,26 +724,259 @@ fn shorten(token: &str) -> String {
     }
 }
 
-fn floats(array: &str, body: &str) -> Result<Vec<f64>, VtuProblem> {
-    body.split_ascii_whitespace()
-        .map(|tok| {
-            tok.parse::<f64>().map_err(|_| VtuProblem::BadNumber {
-                array: array.into(),
-                token: shorten(tok),
-            })
-        })
-        .collect()
+/// How the binary arrays of a file are laid out (attributes of `<VTKFile>`).
+#[derive(Debug, Clone, Copy, Default)]
+struct Layout {
+    /// `header_type="UInt64"` (else UInt32, VTK's default).
+    header64: bool,
+    /// `compressor="vtkZLibDataCompressor"`.
+    zlib: bool,
+    /// `byte_order="BigEndian"`.
+    big_endian: bool,
 }
 
-fn indices(array: &str, body: &str) -> Result<Vec<usize>, VtuProblem> {
-    body.split_ascii_whitespace()
-        .map(|tok| {
-            tok.parse::<usize>().map_err(|_| VtuProblem::BadNumber {
-                array: array.into(),
-                token: shorten(tok),
-            })
+impl Layout {
+    fn of(tag: &Tag<'_>) -> Result<Self, VtuProblem> {
+        let header64 = match tag.attr("header_type").unwrap_or("UInt32") {
+            "UInt32" => false,
+            "UInt64" => true,
+            other => {
+                return Err(VtuProblem::Invalid(format!(
+                    "header_type `{other}`: UInt32 or UInt64 are read"
+                )));
+            }
+        };
+        let zlib = match tag.attr("compressor") {
+            None | Some("") => false,
+            Some("vtkZLibDataCompressor") => true,
+            Some(other) => {
+                return Err(VtuProblem::Invalid(format!(
+                    "compressor `{other}`: only vtkZLibDataCompressor is read"
+                )));
+            }
+        };
+        let big_endian = match tag.attr("byte_order").unwrap_or("LittleEndian") {
+            "LittleEndian" => false,
+            "BigEndian" => true,
+            other => return Err(VtuProblem::Invalid(format!("byte_order `{other}`"))),
+        };
+        Ok(Self {
+            header64,
+            zlib,
+            big_endian,
         })
-        .collect()
+    }
+
+    fn header_size(&self) -> usize {
+        if self.header64 { 8 } else { 4 }
+    }
+
+    /// The header integers at the start of `bytes`.
+    fn header(&self, bytes: &[u8], n: usize) -> Option<Vec<u64>> {
+        let w = self.header_size();
+        (bytes.len() >= n * w).then(|| {
+            bytes[..n * w]
+                .chunks_exact(w)
+                .map(|c| match (self.header64, self.big_endian) {
+                    (true, false) => u64::from_le_bytes(c.try_into().unwrap_or_default()),
+                    (true, true) => u64::from_be_bytes(c.try_into().unwrap_or_default()),
+                    (false, false) => u64::from(u32::from_le_bytes(c.try_into().unwrap_or_default())),
+                    (false, true) => u64::from(u32::from_be_bytes(c.try_into().unwrap_or_default())),
+                })
+                .collect()
+        })
+    }
+}
+
+/// The contents of one `<DataArray>`: its text, or its decoded bytes and their VTK type.
+enum Payload<'a> {
+    Text(&'a str),
+    Bytes {
+        bytes: Vec<u8>,
+        kind: String,
+        big_endian: bool,
+    },
+}
+
+/// Base64 characters encoding `n` bytes (with padding).
+fn b64_chars(n: usize) -> usize {
+    n.div_ceil(3) * 4
+}
+
+impl<'a> Payload<'a> {
+    /// Decode the body of a `<DataArray>` of `format` ascii or binary (module docs of
+    /// [`Encoding`]); `array` names it in errors.
+    fn of(tag: &Tag<'_>, body: &'a str, layout: &Layout, array: &str) -> Result<Self, VtuProblem> {
+        use base64::Engine as _;
+        let format = tag.attr("format").unwrap_or("ascii");
+        match format {
+            "ascii" => return Ok(Payload::Text(body)),
+            "binary" => {}
+            other => {
+                return Err(VtuProblem::Invalid(format!(
+                    "DataArray `{array}` in `{other}` format: ascii and binary are read"
+                )));
+            }
+        }
+        let bad = |what: String| VtuProblem::Invalid(format!("binary DataArray `{array}`: {what}"));
+        let text: String = body.chars().filter(|c| !c.is_ascii_whitespace()).collect();
+        let b64 = &base64::engine::general_purpose::STANDARD;
+        let decode = |t: &str| b64.decode(t).map_err(|e| bad(format!("bad base64 ({e})")));
+        let w = layout.header_size();
+        let bytes = if !layout.zlib {
+            let all = decode(&text)?;
+            let n = layout.header(&all, 1).ok_or_else(|| bad("no header".into()))?[0];
+            let data = &all[w..];
+            if (data.len() as u64) < n {
+                return Err(bad(format!("header says {n} bytes, {} follow", data.len())));
+            }
+            data[..n as usize].to_vec()
+        } else {
+            let first = text.get(..b64_chars(w)).ok_or_else(|| bad("no header".into()))?;
+            let blocks = layout
+                .header(&decode(first)?, 1)
+                .ok_or_else(|| bad("no header".into()))?[0] as usize;
+            if blocks > text.len() {
+                return Err(bad(format!("header says {blocks} blocks")));
+            }
+            let head_chars = b64_chars((3 + blocks) * w);
+            let head_text = text.get(..head_chars).ok_or_else(|| bad("short header".into()))?;
+            let head = layout
+                .header(&decode(head_text)?, 3 + blocks)
+                .ok_or_else(|| bad("short header".into()))?;
+            let (block, last) = (head[1] as usize, head[2] as usize);
+            let compressed = decode(&text[head_chars..])?;
+            let mut out = Vec::new();
+            let mut at = 0usize;
+            for (k, &size) in head[3..].iter().enumerate() {
+                let size = size as usize;
+                let chunk = compressed
+                    .get(at..at.saturating_add(size))
+                    .ok_or_else(|| bad(format!("block {k} of {size} bytes runs past the data")))?;
+                at += size;
+                let expect = if k + 1 == blocks { last } else { block };
+                let mut plain = Vec::with_capacity(expect.min(1 << 20));
+                use std::io::Read as _;
+                flate2::read::ZlibDecoder::new(chunk)
+                    .take(expect as u64 + 1)
+                    .read_to_end(&mut plain)
+                    .map_err(|e| bad(format!("block {k}: {e}")))?;
+                if plain.len() != expect {
+                    return Err(bad(format!(
+                        "block {k} holds {} bytes, the header says {expect}",
+                        plain.len()
+                    )));
+                }
+                out.extend(plain);
+            }
+            out
+        };
+        Ok(Payload::Bytes {
+            bytes,
+            kind: tag.attr("type").unwrap_or("").to_string(),
+            big_endian: layout.big_endian,
+        })
+    }
+}
+
+/// The numbers of a binary array of VTK type `kind`, as f64 (integers converted).
+fn binary_numbers(array: &str, bytes: &[u8], kind: &str, big_endian: bool) -> Result<Vec<f64>, VtuProblem> {
+    macro_rules! read {
+        ($t:ty) => {{
+            const W: usize = std::mem::size_of::<$t>();
+            if bytes.len() % W != 0 {
+                return Err(VtuProblem::Invalid(format!(
+                    "binary DataArray `{array}`: {} bytes are not a whole number of {kind} values",
+                    bytes.len()
+                )));
+            }
+            bytes
+                .chunks_exact(W)
+                .map(|c| {
+                    let a: [u8; W] = c.try_into().unwrap_or([0; W]);
+                    (if big_endian {
+                        <$t>::from_be_bytes(a)
+                    } else {
+                        <$t>::from_le_bytes(a)
+                    }) as f64
+                })
+                .collect()
+        }};
+    }
+    Ok(match kind {
+        "Float64" => read!(f64),
+        "Float32" => read!(f32),
+        "Int64" => read!(i64),
+        "UInt64" => read!(u64),
+        "Int32" => read!(i32),
+        "UInt32" => read!(u32),
+        "Int16" => read!(i16),
+        "UInt16" => read!(u16),
+        "Int8" => read!(i8),
+        "UInt8" => read!(u8),
+        other => {
+            return Err(VtuProblem::Invalid(format!(
+                "binary DataArray `{array}` of type `{other}`: not a VTK number type"
+            )));
+        }
+    })
+}
+
+fn floats(array: &str, body: &Payload<'_>) -> Result<Vec<f64>, VtuProblem> {
+    match body {
+        Payload::Text(text) => text
+            .split_ascii_whitespace()
+            .map(|tok| {
+                tok.parse::<f64>().map_err(|_| VtuProblem::BadNumber {
+                    array: array.into(),
+                    token: shorten(tok),
+                })
+            })
+            .collect(),
+        Payload::Bytes {
+            bytes,
+            kind,
+            big_endian,
+        } => binary_numbers(array, bytes, kind, *big_endian),
+    }
+}
+
+fn indices(array: &str, body: &Payload<'_>) -> Result<Vec<usize>, VtuProblem> {
+    match body {
+        Payload::Text(text) => text
+            .split_ascii_whitespace()
+            .map(|tok| {
+                tok.parse::<usize>().map_err(|_| VtuProblem::BadNumber {
+                    array: array.into(),
+                    token: shorten(tok),
+                })
+            })
+            .collect(),
+        Payload::Bytes {
+            bytes,
+            kind,
+            big_endian,
+        } => {
+            if !kind.contains("Int") {
+                return Err(VtuProblem::Invalid(format!(
+                    "binary DataArray `{array}` of type `{kind}`: indices must be integers"
+                )));
+            }
+            binary_numbers(array, bytes, kind, *big_endian)?
+                .into_iter()
+                .map(|v| {
+                    if v >= 0.0 && v < 9.007_199_254_740_992e15 {
+                        Ok(v as usize)
+                    } else {
+                        Err(VtuProblem::BadNumber {
+                            array: array.into(),
+                            token: v.to_string(),
+                        })
+                    }
+                })
+                .collect()
+        }
+    }
 }
 
 /// One XML tag: `<name key="value" ...>`, `</name>` or `<name .../>`.
@@ -864,5 +1244,184 @@ mod tests {
                 .contains("timestep")
         );
         assert!(parse_pvd("<VTKFile type=\"Collection\"><DataSet timestep=\"x\" file=\"a\"/>").is_err());
+    }
+
+    /// Equality to the bit, NaN payloads included.
+    fn bitwise(a: &UnstructuredGrid, b: &UnstructuredGrid) -> bool {
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let scalars = |u: &[(String, Vec<f64>)], v: &[(String, Vec<f64>)]| {
+            u.len() == v.len() && u.iter().zip(v).all(|(p, q)| p.0 == q.0 && bits(&p.1) == bits(&q.1))
+        };
+        let flat = |u: &[[f64; 3]]| bits(&u.iter().flatten().copied().collect::<Vec<_>>());
+        flat(&a.points) == flat(&b.points)
+            && a.cells == b.cells
+            && scalars(&a.point_data, &b.point_data)
+            && scalars(&a.cell_data, &b.cell_data)
+            && scalars(&a.field_data, &b.field_data)
+            && a.point_vectors.len() == b.point_vectors.len()
+            && a.point_vectors
+                .iter()
+                .zip(&b.point_vectors)
+                .all(|(p, q)| p.0 == q.0 && flat(&p.1) == flat(&q.1))
+    }
+
+    /// [`everything`] with values only a binary form keeps (a NaN payload, infinities)
+    /// and, with `big`, arrays of several zlib blocks.
+    fn binary_everything(big: bool) -> UnstructuredGrid {
+        let mut g = everything();
+        g.point_data[1].1[0] = f64::from_bits(0x7ff8_0000_dead_beef);
+        g.point_data[1].1[2] = f64::NEG_INFINITY;
+        g.cell_data[0].1[3] = f64::INFINITY;
+        if big {
+            let n = 3 * ZLIB_BLOCK / 8 + 11;
+            g.field_data
+                .push(("long".into(), (0..n).map(|i| (i as f64).sin()).collect()));
+            g.field_data
+                .push(("exactly_one_block".into(), vec![0.25; ZLIB_BLOCK / 8]));
+        }
+        g
+    }
+
+    #[test]
+    fn every_encoding_reads_back_to_the_bit() {
+        for big in [false, true] {
+            let g = binary_everything(big);
+            for enc in [Encoding::Binary, Encoding::BinaryZlib] {
+                let x = g.to_xml_with(enc);
+                assert!(x.contains("format=\"binary\"") && !x.contains("format=\"ascii\""));
+                assert_eq!(
+                    x.contains("compressor=\"vtkZLibDataCompressor\""),
+                    enc == Encoding::BinaryZlib
+                );
+                let back = parse_vtu(&x).unwrap();
+                assert!(bitwise(&g, &back), "{enc:?}, big = {big}");
+            }
+            // ASCII keeps every finite value to the bit (and writes the others as NaN).
+            let finite = everything();
+            assert!(bitwise(
+                &finite,
+                &parse_vtu(&finite.to_xml_with(Encoding::Ascii)).unwrap()
+            ));
+        }
+        // Through files, with the process default (binary + zlib) and explicitly.
+        let dir = crate::io::output::tests::temp_dir("vtu-binary");
+        let g = binary_everything(true);
+        g.write(&dir.join("default.vtu")).unwrap();
+        assert_eq!(default_encoding(), Encoding::BinaryZlib);
+        assert!(
+            std::fs::read_to_string(dir.join("default.vtu"))
+                .unwrap()
+                .contains("vtkZLibDataCompressor")
+        );
+        assert!(bitwise(&g, &read_vtu(&dir.join("default.vtu")).unwrap()));
+        for (enc, file) in [(Encoding::Ascii, "a.vtu"), (Encoding::Binary, "b.vtu")] {
+            g.write_with(&dir.join(file), enc).unwrap();
+            let back = read_vtu(&dir.join(file)).unwrap();
+            assert_eq!(back.cells, g.cells);
+            assert_eq!(enc == Encoding::Binary, bitwise(&g, &back), "{enc:?}");
+        }
+        // Compression pays: a smooth field of 10⁵ values.
+        let smooth = UnstructuredGrid {
+            point_data: vec![],
+            field_data: vec![("x".into(), (0..100_000).map(|i| (i / 7) as f64 * 0.5).collect())],
+            ..UnstructuredGrid::default()
+        };
+        let (a, z) = (
+            smooth.to_xml_with(Encoding::Ascii),
+            smooth.to_xml_with(Encoding::BinaryZlib),
+        );
+        assert!(z.len() * 5 < a.len(), "{} vs {}", z.len(), a.len());
+    }
+
+    /// A binary payload as VTK writes it with a UInt32 header (and big-endian data when
+    /// asked), built independently of the writer above.
+    fn uint32_payload(bytes: &[u8], zlib: bool, block: usize) -> String {
+        use base64::Engine as _;
+        let b64 = &base64::engine::general_purpose::STANDARD;
+        if !zlib {
+            let mut all = (bytes.len() as u32).to_le_bytes().to_vec();
+            all.extend_from_slice(bytes);
+            return b64.encode(all);
+        }
+        let blocks: Vec<Vec<u8>> = bytes
+            .chunks(block)
+            .map(|c| {
+                use std::io::Write as _;
+                let mut z = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::best());
+                z.write_all(c).unwrap();
+                z.finish().unwrap()
+            })
+            .collect();
+        let last = bytes.len() - block * (blocks.len() - 1);
+        let mut head: Vec<u32> = vec![blocks.len() as u32, block as u32, last as u32];
+        head.extend(blocks.iter().map(|b| b.len() as u32));
+        let head: Vec<u8> = head.iter().flat_map(|h| h.to_le_bytes()).collect();
+        b64.encode(head) + &b64.encode(blocks.concat())
+    }
+
+    #[test]
+    fn uint32_headers_other_types_and_bad_payloads() {
+        let pts: Vec<u8> = [0.0f32, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0]
+            .iter()
+            .flat_map(|v| v.to_le_bytes())
+            .collect();
+        let conn: Vec<u8> = [0i32, 1, 2].iter().flat_map(|v| v.to_le_bytes()).collect();
+        let offs: Vec<u8> = 3i32.to_le_bytes().to_vec();
+        let c: Vec<u8> = [1.5f64, -2.0, 1e-300].iter().flat_map(|v| v.to_le_bytes()).collect();
+        for zlib in [false, true] {
+            let p = |b: &[u8]| uint32_payload(b, zlib, 8);
+            let doc = format!(
+                "<?xml version=\"1.0\"?><VTKFile type=\"UnstructuredGrid\" version=\"0.1\" byte_order=\"LittleEndian\"{}>\
+                 <UnstructuredGrid><Piece NumberOfPoints=\"3\" NumberOfCells=\"1\"><Points>\
+                 <DataArray type=\"Float32\" NumberOfComponents=\"3\" format=\"binary\">\n  {}\n</DataArray></Points><Cells>\
+                 <DataArray type=\"Int32\" Name=\"connectivity\" format=\"binary\">{}</DataArray>\
+                 <DataArray type=\"Int32\" Name=\"offsets\" format=\"binary\">{}</DataArray>\
+                 <DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">5</DataArray></Cells>\
+                 <PointData><DataArray type=\"Float64\" Name=\"c\" format=\"binary\">{}</DataArray></PointData>\
+                 </Piece></UnstructuredGrid></VTKFile>",
+                if zlib {
+                    " compressor=\"vtkZLibDataCompressor\""
+                } else {
+                    ""
+                },
+                p(&pts),
+                p(&conn),
+                p(&offs),
+                p(&c)
+            );
+            let g = parse_vtu(&doc).unwrap_or_else(|e| panic!("zlib = {zlib}: {e}"));
+            assert_eq!(g.points[2], [0.0, 1.0, 0.0]);
+            assert_eq!(g.cells, vec![(CellType::Triangle, vec![0, 1, 2])]);
+            assert_eq!(g.point_data[0].1, vec![1.5, -2.0, 1e-300]);
+            // Every truncation of the payloads is an error, never a panic.
+            for cut in (0..doc.len()).step_by(3) {
+                if doc.is_char_boundary(cut) {
+                    let _ = parse_vtu(&doc[..cut]);
+                }
+            }
+            let e = |d: String| parse_vtu(&d).unwrap_err().to_string();
+            assert!(e(doc.replace(&p(&c), &p(&c[..16]))).contains("`c` has 2 values, expected 3"));
+            assert!(e(doc.replace(&p(&c), "@@@@")).contains("binary DataArray `c`"));
+            assert!(e(doc.replace("type=\"Float64\"", "type=\"Float128\"")).contains("Float128"));
+            assert!(
+                e(doc.replace("type=\"Int32\" Name=\"offsets\"", "type=\"Float32\" Name=\"offsets\""))
+                    .contains("integers")
+            );
+        }
+        // A block whose size disagrees with the header, and unknown compressors.
+        let good = binary_everything(false).to_xml_with(Encoding::BinaryZlib);
+        assert!(
+            parse_vtu(&good.replace("vtkZLibDataCompressor", "vtkLZ4DataCompressor"))
+                .unwrap_err()
+                .to_string()
+                .contains("vtkLZ4")
+        );
+        assert!(parse_vtu(&good.replace("header_type=\"UInt64\"", "header_type=\"UInt32\"")).is_err());
+        assert!(
+            parse_vtu(&good.replace("format=\"binary\"", "format=\"appended\""))
+                .unwrap_err()
+                .to_string()
+                .contains("appended")
+        );
     }
 }
