@@ -6,6 +6,8 @@
 //! foamgrowth converge CASE.toml [--quantity COL] [--cells 16,32,..] [--rtols 1e-4,..] [--out FILE]
 //! foamgrowth verify [--out FILE]
 //! foamgrowth paper [--out DIR] [--cases DIR] [--figures 2,5,..] [--quiet]
+//! foamgrowth completions bash|zsh|fish|elvish|powershell
+//! global options: [--threads N] [--vtu-format zlib|binary|ascii]
 //! ```
 //!
 //! * `run` runs a case (the embedded [`DEFAULT_CASE`] without `CASE`) into `DIR`
@@ -18,7 +20,8 @@
 //!   ([`sweep::load_finished`]); it prints how many members were reused. A
 //!   single case is always run.
 //! * `check` parses and validates the case (every sweep member too) and prints
-//!   it as understood, without running.
+//!   it as understood, without running; with `--json`, as the `input` of
+//!   `summary.json` (every member of a sweep).
 //! * `converge` runs a grid study (cells doubling) and a tolerance study of one
 //!   final value of a case (of every member of a sweep) and prints Markdown
 //!   tables with observed orders ([`crate::study`]).
@@ -28,6 +31,10 @@
 //!   SVG and one CSV per curve, `runs.csv` and `report.md`.
 //! * `verify` runs every known-answer check of SPEC §5–6 ([`crate::verify`])
 //!   and prints them as a Markdown table; exit code 1 if one fails.
+//! * `completions SHELL` prints a completion script for the shell (clap_complete).
+//! * `--threads N` (any command) sizes rayon's global pool, which runs sweep members,
+//!   figures' runs and faer's parallel solves; `summary.json` records it. `--vtu-format`
+//!   chooses how `.vtu` arrays are stored ([`crate::io::vtu::Encoding`]).
 //!
 //! Exit codes: 0 success; 1 an error (unreadable file, unwritable output, or a
 //! run or sweep member that did not complete); 2 invalid input (the case file,
@@ -41,7 +48,7 @@ use crate::io::plot::{self, RunPlot};
 use crate::io::sweep::{self, MemberRun, Sweep};
 use crate::io::{DEFAULT_CASE, Input, load_input, parse_input};
 use crate::model::{Collect, Observer};
-use clap::{Args, Parser, Subcommand};
+use clap::{Args, CommandFactory, Parser, Subcommand, ValueEnum};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::ffi::OsString;
 use std::io::IsTerminal;
@@ -52,9 +59,37 @@ use std::process::ExitCode;
 #[derive(Debug, Parser)]
 #[command(name = "foamgrowth", version, about)]
 pub struct Cli {
+    /// Worker threads for the parallel parts (sweep members, the paper's runs, faer's
+    /// solvers) [default: one per core].
+    #[arg(long, global = true, value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
+    pub threads: Option<u16>,
+    /// How the arrays of .vtu files are written [default: zlib].
+    #[arg(long, global = true, value_enum, value_name = "FORMAT")]
+    pub vtu_format: Option<VtuFormat>,
     /// What to do.
     #[command(subcommand)]
     pub command: Command,
+}
+
+/// `--vtu-format`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum VtuFormat {
+    /// Base64 binary, zlib-compressed (ParaView's own default).
+    Zlib,
+    /// Base64 binary, uncompressed.
+    Binary,
+    /// Text, for reading and diffing.
+    Ascii,
+}
+
+impl From<VtuFormat> for crate::io::vtu::Encoding {
+    fn from(f: VtuFormat) -> Self {
+        match f {
+            VtuFormat::Zlib => Self::BinaryZlib,
+            VtuFormat::Binary => Self::Binary,
+            VtuFormat::Ascii => Self::Ascii,
+        }
+    }
 }
 
 /// The subcommands.
@@ -74,6 +109,16 @@ pub enum Command {
     FemExport(FemExportArgs),
     /// Regenerate every figure of the paper from cases/paper/ and the report on its statements.
     Paper(paper::PaperArgs),
+    /// Print a shell completion script (e.g. `foamgrowth completions bash > /etc/bash_completion.d/foamgrowth`).
+    Completions(CompletionsArgs),
+}
+
+/// Arguments of `foamgrowth completions`.
+#[derive(Debug, Args)]
+pub struct CompletionsArgs {
+    /// The shell.
+    #[arg(value_enum)]
+    pub shell: clap_complete::Shell,
 }
 
 /// Arguments of `foamgrowth fem-convergence`.
@@ -93,8 +138,8 @@ pub struct FemExportArgs {
     /// Element sizes, comma separated (one JSON file each).
     #[arg(long, value_delimiter = ',', default_value = "0.1")]
     pub h: Vec<f64>,
-    /// Output directory.
-    #[arg(short, long, value_name = "DIR", default_value = "out/fem-export")]
+    /// Output directory (where scripts/crosscheck_fem.py looks).
+    #[arg(short, long, value_name = "DIR", default_value = "target/fem-export")]
     pub out: PathBuf,
 }
 
@@ -153,6 +198,9 @@ pub struct RunArgs {
 pub struct CheckArgs {
     /// The case file (TOML); without it, the built-in default case.
     pub case: Option<PathBuf>,
+    /// Print the case as understood as JSON (the `input` of summary.json; every member of a sweep).
+    #[arg(long)]
+    pub json: bool,
 }
 
 /// `println!` that ignores a closed stdout (e.g. piped into `head`) instead of panicking.
@@ -204,6 +252,14 @@ where
             return ExitCode::from(if e.use_stderr() { INVALID } else { 0 });
         }
     };
+    if let Some(n) = cli.threads
+        && let Err(e) = rayon::ThreadPoolBuilder::new().num_threads(n.into()).build_global()
+    {
+        err!("warning: --threads {n}: {e}");
+    }
+    if let Some(f) = cli.vtu_format {
+        crate::io::vtu::set_default_encoding(f.into());
+    }
     let result = match cli.command {
         Command::Run(a) => run(&a, &command_line),
         Command::Check(a) => check(&a),
@@ -212,6 +268,13 @@ where
         Command::FemConvergence(a) => fem_convergence(&a),
         Command::FemExport(a) => fem_export(&a),
         Command::Paper(a) => paper::paper(&a, &command_line),
+        Command::Completions(a) => {
+            use std::io::Write as _;
+            let mut stdout = std::io::stdout();
+            clap_complete::generate(a.shell, &mut Cli::command(), "foamgrowth", &mut stdout);
+            let _ = stdout.flush();
+            Ok(ExitCode::SUCCESS)
+        }
     };
     match result {
         Ok(code) => code,
@@ -266,6 +329,9 @@ fn input_failure(what: &str, e: &CaseError) -> Failure {
 
 fn check(args: &CheckArgs) -> Result<ExitCode, Failure> {
     let (input, _) = read_input(args.case.as_deref())?;
+    if args.json {
+        return check_json(&input);
+    }
     let name = args
         .case
         .as_ref()
@@ -302,6 +368,48 @@ fn check(args: &CheckArgs) -> Result<ExitCode, Failure> {
             }
         }
     }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `check --json`: `{title, model, input}` of a single case, `{title, sweep: {keys,
+/// members: [{index, label, parameters, title, model, input}]}}` of a sweep, `input` being
+/// that of `summary.json` ([`output::InputSummary`]).
+fn check_json(input: &Input) -> Result<ExitCode, Failure> {
+    use crate::io::case::model_name;
+    use serde_json::json;
+    let case_json = |c: &CaseFile| -> Result<serde_json::Value, Failure> {
+        let input = serde_json::to_value(output::JsonSafe(&output::InputSummary::of(c))).map_err(Failure::new)?;
+        Ok(json!({ "title": c.title, "model": model_name(&c.case), "input": input }))
+    };
+    let value = match input {
+        Input::Single(c) => case_json(c)?,
+        Input::Sweep(s) => {
+            let mut members = vec![];
+            for m in &s.members {
+                let mut v = case_json(&m.case)?;
+                let params: serde_json::Map<String, serde_json::Value> = m
+                    .info
+                    .params
+                    .iter()
+                    .map(|(k, v)| {
+                        (
+                            k.clone(),
+                            serde_json::to_value(output::JsonSafe(v)).unwrap_or(serde_json::Value::Null),
+                        )
+                    })
+                    .collect();
+                if let Some(o) = v.as_object_mut() {
+                    o.insert("index".into(), m.info.index.into());
+                    o.insert("label".into(), m.info.label.clone().into());
+                    o.insert("parameters".into(), params.into());
+                }
+                members.push(v);
+            }
+            let keys: Vec<&str> = s.keys.iter().map(|k| k.key.as_str()).collect();
+            json!({ "title": s.title, "sweep": { "keys": keys, "members": members } })
+        }
+    };
+    out!("{}", serde_json::to_string_pretty(&value).map_err(Failure::new)?);
     Ok(ExitCode::SUCCESS)
 }
 

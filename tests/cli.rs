@@ -580,3 +580,176 @@ fn paper_refuses_unknown_figures_and_bad_resolutions() {
     assert!(stderr(&o).contains("--hex-h = -0.1"), "{}", stderr(&o));
     assert!(!dir.join("out").exists(), "nothing is written for bad input");
 }
+
+/// `foamgrowth paper` takes its case files from the binary: from a directory without
+/// `cases/`, Fig. 13 (1-D runs only) is drawn; `--cases` with a missing directory is
+/// refused, naming it.
+#[test]
+fn paper_uses_the_embedded_cases_anywhere_and_refuses_a_missing_cases_dir() {
+    let dir = temp_dir("paper-embedded");
+    assert!(!dir.join("cases").exists());
+    let o = foamgrowth(&dir, &["paper", "--figures", "13", "--out", "X", "--quiet"]);
+    assert!(o.status.success(), "{}{}", stdout(&o), stderr(&o));
+    assert!(dir.join("X/fig13/fig13.png").is_file());
+    assert!(dir.join("X/report.md").is_file());
+    assert!(stdout(&o).contains("Fig. 13"), "{}", stdout(&o));
+    let o = foamgrowth(&dir, &["paper", "--figures", "13", "--cases", "no/such/dir", "--quiet"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("--cases: `no/such/dir` is not a directory"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+/// The global options: `--threads` sizes the pool and is recorded with the build's
+/// revision, the time stamp and the host's cores in summary.json.
+#[test]
+fn summary_records_threads_revision_time_and_cores() {
+    let dir = temp_dir("provenance");
+    let f = case(
+        &dir,
+        "two.toml",
+        &format!("{SPHERES}[numerics]\nt_end = 1\nsampling = {{ kind = \"linear\", n = 4 }}\n"),
+    );
+    let o = foamgrowth(&dir, &["--threads", "1", "run", &f, "-q", "--out", "one"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = foamgrowth(&dir, &["run", &f, "-q", "--out", "two", "--threads=2"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let read = |d: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(dir.join(d).join("summary.json")).unwrap()).unwrap()
+    };
+    let (one, two) = (read("one"), read("two"));
+    assert_eq!(one["threads"], 1);
+    assert_eq!(two["threads"], 2);
+    let cores = one["host_cores"].as_u64().unwrap();
+    assert_eq!(cores as usize, std::thread::available_parallelism().unwrap().get());
+    let rev = one["git_revision"].as_str().unwrap();
+    let hex = rev.trim_end_matches("-dirty");
+    assert!(
+        rev == "unknown" || (hex.len() == 40 && hex.chars().all(|c| c.is_ascii_hexdigit())),
+        "{rev}"
+    );
+    let t = one["written_utc"].as_str().unwrap();
+    let b = t.as_bytes();
+    assert!(
+        t.len() == 20 && t.ends_with('Z') && b[4] == b'-' && b[7] == b'-' && b[10] == b'T' && b[13] == b':',
+        "{t}"
+    );
+    assert!(t[..4].parse::<i32>().unwrap() >= 2024, "{t}");
+    let o = foamgrowth(&dir, &["--threads", "0", "check"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--threads"), "{}", stderr(&o));
+}
+
+#[test]
+fn completions_for_three_shells() {
+    let dir = temp_dir("completions");
+    for (shell, mark) in [
+        ("bash", "_foamgrowth()"),
+        ("zsh", "#compdef foamgrowth"),
+        ("fish", "complete -c foamgrowth"),
+    ] {
+        let o = foamgrowth(&dir, &["completions", shell]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let s = stdout(&o);
+        assert!(
+            s.contains(mark) && s.contains("fem-export") && s.contains("threads"),
+            "{shell}: {}",
+            &s[..s.len().min(300)]
+        );
+    }
+    assert_eq!(foamgrowth(&dir, &["completions", "tcsh"]).status.code(), Some(2));
+}
+
+#[test]
+fn check_json_prints_the_case_as_understood() {
+    let dir = temp_dir("check_json");
+    let o = foamgrowth(&dir, &["check", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("JSON");
+    assert_eq!(v["model"], "hex");
+    assert_eq!(v["input"]["dimensionless"]["De"], 9.0);
+    assert_eq!(v["input"]["dimensionless"]["beta"], 0.5);
+    assert_eq!(v["input"]["numerics"]["t_end"], 10.0);
+    // The same `input` as a run's summary.json records.
+    let f = case(
+        &dir,
+        "two.toml",
+        &format!("{SPHERES}[numerics]\nt_end = 1\nsampling = {{ kind = \"linear\", n = 4 }}\n"),
+    );
+    let o = foamgrowth(&dir, &["check", &f, "--json"]);
+    let checked: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("JSON");
+    assert!(foamgrowth(&dir, &["run", &f, "-q", "--out", "r"]).status.success());
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("r/summary.json")).unwrap()).unwrap();
+    assert_eq!(checked["input"], summary["input"]);
+    assert_eq!(checked["input"]["dimensionless"]["N"], "inf");
+    let s = case(
+        &dir,
+        "sweep.toml",
+        &format!(
+            "{SPHERES}[sweep]\n\"fluid.beta,fluid.De\" = [[0.0, 9.0], [0.5, 1.5]]\n\"bubbles.reservoir\" = [5, 10, 20]\n"
+        ),
+    );
+    let o = foamgrowth(&dir, &["check", &s, "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("JSON");
+    let members = v["sweep"]["members"].as_array().unwrap();
+    assert_eq!(members.len(), 6);
+    assert_eq!(members[5]["label"], "beta=0.5_De=1.5_reservoir=20");
+    assert_eq!(members[5]["parameters"]["bubbles.reservoir"], 20);
+    assert_eq!(members[5]["input"]["dimensionless"]["beta"], 0.5);
+    // Invalid input still exits 2.
+    let bad = case(&dir, "bad.toml", &SPHERES.replace("De = 1.5", "De = -1"));
+    assert_eq!(foamgrowth(&dir, &["check", &bad, "--json"]).status.code(), Some(2));
+}
+
+/// `fem-export` writes where `scripts/crosscheck_fem.py` reads: `target/fem-export`.
+#[test]
+fn fem_export_writes_to_target_fem_export() {
+    let dir = temp_dir("fem_export");
+    let o = foamgrowth(&dir, &["fem-export", "--h", "0.4"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(dir.join("target/fem-export/hex_h0.4.json").is_file());
+    let script =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("scripts/crosscheck_fem.py")).unwrap();
+    assert!(script.contains("ROOT / \"target\" / \"fem-export\""));
+}
+
+/// A hex run writes its frames as binary + zlib by default, ASCII with `--vtu-format
+/// ascii`, and a foam patch beside every field frame; both read back the same.
+#[test]
+fn hex_frames_in_each_vtu_format_with_foam_patches() {
+    let dir = temp_dir("vtu_formats");
+    let f = case(
+        &dir,
+        "hex.toml",
+        "model = \"hex\"\n[fluid]\nDe = 9\nbeta = 0.5\nN = 10\n[bubbles]\nlattice = \"2L1S\"\n\
+         [numerics]\nh = 0.3\nt_end = 0.02\nsampling = { kind = \"linear\", n = 2 }\n",
+    );
+    let mut sizes = vec![];
+    for (format, marker) in [
+        ("zlib", "vtkZLibDataCompressor"),
+        ("ascii", "format=\"ascii\""),
+        ("binary", "format=\"binary\""),
+    ] {
+        let o = foamgrowth(&dir, &["--vtu-format", format, "run", &f, "-q", "--out", format]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let out = dir.join(format);
+        for file in ["fields/field_0000.vtu", "foam/foam_0000.vtu"] {
+            let text = std::fs::read_to_string(out.join(file)).unwrap();
+            assert!(text.contains(marker), "{format}: {file}");
+            sizes.push((format, file, text.len()));
+        }
+        let pvd = std::fs::read_to_string(out.join("foam.pvd")).unwrap();
+        assert!(pvd.contains("file=\"foam/foam_0000.vtu\""), "{pvd}");
+    }
+    // The compressed frames are the smallest, the ASCII ones the largest.
+    let size = |fmt: &str, file: &str| sizes.iter().find(|s| s.0 == fmt && s.1 == file).unwrap().2;
+    for file in ["fields/field_0000.vtu", "foam/foam_0000.vtu"] {
+        assert!(
+            size("zlib", file) < size("binary", file) && size("binary", file) < size("ascii", file),
+            "{sizes:?}"
+        );
+    }
+}

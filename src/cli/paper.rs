@@ -20,9 +20,10 @@ pub struct PaperArgs {
     /// Output directory: one directory per figure, `runs/`, `runs.csv`, `report.md`.
     #[arg(short, long, value_name = "DIR", default_value = "out/paper")]
     pub out: PathBuf,
-    /// Where the case files are.
-    #[arg(long, value_name = "DIR", default_value = "cases/paper")]
-    pub cases: PathBuf,
+    /// Read the case files from DIR (`<stem>.toml` each) instead of the ones built into the
+    /// binary (cases/paper/ of the source it was built from).
+    #[arg(long, value_name = "DIR")]
+    pub cases: Option<PathBuf>,
     /// Only these figures (numbers or ids, comma separated) [default: all].
     #[arg(long, value_delimiter = ',')]
     pub figures: Vec<String>,
@@ -130,6 +131,14 @@ pub fn paper(args: &PaperArgs, command_line: &[String]) -> Result<ExitCode, Fail
         if !figures.contains(&f) {
             figures.push(f);
         }
+    }
+    if let Some(dir) = &args.cases
+        && !dir.is_dir()
+    {
+        return Err(Failure {
+            message: format!("--cases: `{}` is not a directory of case files", dir.display()),
+            code: INVALID,
+        });
     }
     let visible = show_progress(args.quiet);
     let multi = MultiProgress::with_draw_target(if visible {

@@ -586,6 +586,48 @@ pub struct InputSummary<'a> {
     pub plot: &'a PlotSpec,
 }
 
+impl<'a> InputSummary<'a> {
+    /// The inputs of `case` as understood.
+    pub fn of(case: &'a CaseFile) -> Self {
+        InputSummary {
+            case: &case.case,
+            numerics: &case.numerics,
+            dimensionless: Entries(group_entries(&case.groups)),
+            physical: case.physical.as_ref().map(PhysicalSummary::from),
+            hex_cell: case.cell.as_ref(),
+            plot: &case.plot,
+        }
+    }
+}
+
+/// The git revision of the build: `git rev-parse HEAD`, with `-dirty` if tracked files
+/// had changes, or `unknown` when not built from a git checkout (see `build.rs`).
+pub const GIT_REVISION: &str = env!("FOAMGROWTH_GIT_REVISION");
+
+/// `t` as an RFC 3339 UTC time stamp to the second, `2024-02-29T12:34:56Z` (times before
+/// 1970 as 1970-01-01T00:00:00Z). The calendar date of day `z` since 1970-01-01 is
+/// found by the era arithmetic of the proleptic Gregorian calendar (400-year eras of
+/// 146097 days, years starting on 1 March so that the leap day comes last).
+pub fn utc_timestamp(t: std::time::SystemTime) -> String {
+    let secs = t.duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    let (days, rem) = (secs / 86_400, secs % 86_400);
+    let z = days as i64 + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}-{month:02}-{day:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        rem % 3600 / 60,
+        rem % 60
+    )
+}
+
 /// A sweep member, as recorded in its summary.
 #[derive(serde::Serialize)]
 pub struct MemberSummary<'a> {
@@ -607,6 +649,14 @@ fn ser_params<S: Serializer>(p: &&[(String, toml::Value)], s: S) -> Result<S::Ok
 pub struct Summary<'a> {
     /// Version of the crate that wrote the file.
     pub foamgrowth_version: &'static str,
+    /// The git revision the binary was built from ([`GIT_REVISION`]).
+    pub git_revision: &'static str,
+    /// When the summary was written, UTC, RFC 3339 ([`utc_timestamp`]).
+    pub written_utc: String,
+    /// Cores of the host (`std::thread::available_parallelism`; 0 if unknown).
+    pub host_cores: usize,
+    /// Worker threads of the run's parallel parts (rayon's pool, which faer also uses).
+    pub threads: usize,
     /// The command line.
     pub command_line: &'a [String],
     /// The case title.
@@ -633,6 +683,10 @@ impl<'a> Summary<'a> {
         let message = record.message();
         Summary {
             foamgrowth_version: env!("CARGO_PKG_VERSION"),
+            git_revision: GIT_REVISION,
+            written_utc: utc_timestamp(std::time::SystemTime::now()),
+            host_cores: std::thread::available_parallelism().map_or(0, |n| n.get()),
+            threads: rayon::current_num_threads(),
             command_line: ctx.command_line,
             title: case.title.as_deref(),
             model: model_name(&case.case),
@@ -641,14 +695,7 @@ impl<'a> Summary<'a> {
                 label: &m.label,
                 parameters: &m.params,
             }),
-            input: InputSummary {
-                case: &case.case,
-                numerics: &case.numerics,
-                dimensionless: Entries(group_entries(&case.groups)),
-                physical: case.physical.as_ref().map(PhysicalSummary::from),
-                hex_cell: case.cell.as_ref(),
-                plot: &case.plot,
-            },
+            input: InputSummary::of(case),
             status: record.status(),
             message: (!message.is_empty()).then_some(message),
             outcome: record.outcome.as_ref().ok(),
@@ -772,6 +819,43 @@ pub(crate) mod tests {
             },
             status: RunStatus::Completed,
         })
+    }
+
+    #[test]
+    fn utc_time_stamps() {
+        use std::time::{Duration, UNIX_EPOCH};
+        let at = |s: u64| utc_timestamp(UNIX_EPOCH + Duration::from_secs(s));
+        assert_eq!(at(0), "1970-01-01T00:00:00Z");
+        assert_eq!(at(951_782_400), "2000-02-29T00:00:00Z");
+        assert_eq!(at(1_000_000_000), "2001-09-09T01:46:40Z");
+        assert_eq!(at(1_709_210_096), "2024-02-29T12:34:56Z");
+        assert_eq!(at(4_102_444_799), "2099-12-31T23:59:59Z");
+        // Day by day over four centuries, each date follows the previous one.
+        let mut last = (1969, 12, 31);
+        for d in 0..146_097u64 {
+            let s = at(d * 86_400 + 86_399);
+            let ymd = (
+                s[..4].parse::<i32>().unwrap(),
+                s[5..7].parse::<u32>().unwrap(),
+                s[8..10].parse::<u32>().unwrap(),
+            );
+            let leap = |y: i32| (y % 4 == 0 && y % 100 != 0) || y % 400 == 0;
+            let len = |y: i32, m: u32| match m {
+                2 => 28 + u32::from(leap(y)),
+                4 | 6 | 9 | 11 => 30,
+                _ => 31,
+            };
+            let next = if last.2 < len(last.0, last.1) {
+                (last.0, last.1, last.2 + 1)
+            } else if last.1 < 12 {
+                (last.0, last.1 + 1, 1)
+            } else {
+                (last.0 + 1, 1, 1)
+            };
+            assert_eq!(ymd, next, "{s}");
+            assert!(s.ends_with("T23:59:59Z"));
+            last = ymd;
+        }
     }
 
     #[test]

@@ -68,8 +68,9 @@ pub enum ReproduceError {
 /// What to reproduce, and how.
 #[derive(Debug, Clone, Default)]
 pub struct Options {
-    /// Where the case files are (`cases/paper`).
-    pub cases_dir: PathBuf,
+    /// Where the case files are; `None`: those built into the binary
+    /// ([`plan::EMBEDDED_CASES`], the `cases/paper/` of the build).
+    pub cases_dir: Option<PathBuf>,
     /// The figures; all of [`plan::FIGURES`] when empty.
     pub figures: Vec<&'static Figure>,
     /// The output directory.
@@ -96,7 +97,7 @@ pub fn reproduce(
         options.figures.clone()
     };
     options.resolution.validate().map_err(|message| PlanError {
-        path: options.cases_dir.clone(),
+        path: options.cases_dir.clone().unwrap_or_else(|| "cases/paper".into()),
         message,
     })?;
     let compare = options
@@ -105,7 +106,10 @@ pub fn reproduce(
         .map(|dir| claims::Stored::read(dir).map(|c| (dir.clone(), c)))
         .collect::<Result<Vec<_>, String>>()
         .map_err(ReproduceError::Compare)?;
-    let mut plan = Plan::load(&options.cases_dir, &all)?;
+    let mut plan = match &options.cases_dir {
+        Some(dir) => Plan::load(dir, &all)?,
+        None => Plan::load_embedded(&all)?,
+    };
     plan.override_hex(&options.resolution);
     std::fs::create_dir_all(out).map_err(OutputError::at(out))?;
     let executed = execute::execute(&plan, out, command_line, runner, hooks)?;

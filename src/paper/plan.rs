@@ -9,6 +9,10 @@
 //! of the runs of Fig. 5, and the N = 10 curves of Figs 2 and 3 are the β = 0 curves
 //! of Figs 5 and 8, so 27 hex members are 21 runs.
 //!
+//! The case files are those of `cases/paper/` built into the binary
+//! ([`EMBEDDED_CASES`], [`Plan::load_embedded`]), so the reproduction runs from any
+//! directory, or those of another directory ([`Plan::load`], `foamgrowth paper --cases`).
+//!
 //! Each run gets a directory `runs/<name>` under the output directory, named after
 //! the first figure and member that use it (`fig5-beta=0.5`), with the files of
 //! `foamgrowth run` (`timeseries.csv`, `summary.json`, hex field snapshots and a
@@ -17,8 +21,11 @@
 use crate::io::case::CaseFile;
 use crate::io::output::{self, MemberInfo};
 use crate::io::sweep::Member;
-use crate::io::{Input, load_input};
+use crate::io::{Input, load_input, parse_input};
 use std::path::{Path, PathBuf};
+
+// `EMBEDDED_CASES`: every `cases/paper/*.toml` at build time (written by build.rs).
+include!(concat!(env!("OUT_DIR"), "/paper_cases.rs"));
 
 /// How a figure is drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -264,6 +271,37 @@ pub struct PlanError {
 impl Plan {
     /// Load the case files of `figures` from `cases_dir` (`<stem>.toml` each).
     pub fn load(cases_dir: &Path, figures: &[&'static Figure]) -> Result<Plan, PlanError> {
+        if !cases_dir.is_dir() {
+            return Err(PlanError {
+                path: cases_dir.to_path_buf(),
+                message: "not a directory of case files".into(),
+            });
+        }
+        Self::load_with(figures, |stem| {
+            let path = cases_dir.join(format!("{stem}.toml"));
+            let input = load_input(&path).map_err(|e| e.to_string());
+            (path, input)
+        })
+    }
+
+    /// Load the case files of `figures` from those built into the binary
+    /// ([`EMBEDDED_CASES`]); they are named `cases/paper/<stem>.toml` in errors and plans.
+    pub fn load_embedded(figures: &[&'static Figure]) -> Result<Plan, PlanError> {
+        Self::load_with(figures, |stem| {
+            let path = Path::new("cases/paper").join(format!("{stem}.toml"));
+            let input = match EMBEDDED_CASES.iter().find(|(s, _)| *s == stem) {
+                Some((_, text)) => parse_input(text).map_err(|e| e.to_string()),
+                None => Err("not among the case files built into this binary".into()),
+            };
+            (path, input)
+        })
+    }
+
+    /// Load the case files of `figures`, `read(stem)` giving each file's path and input.
+    fn load_with(
+        figures: &[&'static Figure],
+        read: impl Fn(&str) -> (PathBuf, Result<Input, String>),
+    ) -> Result<Plan, PlanError> {
         let mut plan = Plan {
             figures: vec![],
             runs: vec![],
@@ -271,10 +309,10 @@ impl Plan {
         for &figure in figures {
             let mut cases = vec![];
             for stem in figure.cases {
-                let path = cases_dir.join(format!("{stem}.toml"));
-                let input = load_input(&path).map_err(|e| PlanError {
+                let (path, input) = read(stem);
+                let input = input.map_err(|message| PlanError {
                     path: path.clone(),
-                    message: e.to_string(),
+                    message,
                 })?;
                 let (title, members): (Option<String>, Vec<Member>) = match input {
                     Input::Single(case) => {
@@ -505,6 +543,42 @@ mod tests {
     #[test]
     fn a_missing_case_file_names_the_file() {
         let err = Plan::load(Path::new("/nonexistent"), &[&FIGURES[0]]).unwrap_err();
+        assert!(err.to_string().contains("`/nonexistent`: not a directory"), "{err}");
+        let empty = crate::io::output::tests::temp_dir("plan-empty");
+        let err = Plan::load(&empty, &[&FIGURES[0]]).unwrap_err();
         assert!(err.to_string().contains("fig2.toml"), "{err}");
+    }
+
+    #[test]
+    fn the_embedded_cases_are_the_case_files() {
+        let mut on_disk: Vec<(String, String)> = std::fs::read_dir(cases_dir())
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+            .map(|p| {
+                let stem = p.file_stem().unwrap().to_string_lossy().into_owned();
+                (stem, std::fs::read_to_string(&p).unwrap())
+            })
+            .collect();
+        on_disk.sort();
+        let embedded: Vec<(String, String)> = EMBEDDED_CASES
+            .iter()
+            .map(|(s, t)| (s.to_string(), t.to_string()))
+            .collect();
+        assert_eq!(embedded, on_disk);
+        // Every figure's files are there, and the plan is the same as from the directory.
+        let all: Vec<&Figure> = FIGURES.iter().collect();
+        let (a, b) = (
+            Plan::load_embedded(&all).unwrap(),
+            Plan::load(&cases_dir(), &all).unwrap(),
+        );
+        let keys = |p: &Plan| {
+            p.runs
+                .iter()
+                .map(|r| (r.name.clone(), r.key.clone()))
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(keys(&a), keys(&b));
+        assert_eq!(a.figures[0].cases[0].path, Path::new("cases/paper/fig2.toml"));
     }
 }
