@@ -8,8 +8,9 @@
 //! (x = r), so that ParaView's *Plot Data* shows each field against radius.
 //!
 //! Arrays are written in one of three [`Encoding`]s: ASCII, VTK's inline base64 binary,
-//! or the same zlib-compressed (the default of [`UnstructuredGrid::write`], about a
-//! fifth of the ASCII size for a hex snapshot; see [`Encoding`] for the byte layout).
+//! or the same zlib-compressed (the default of [`UnstructuredGrid::write`]: a default
+//! run's cell frame is 2.2 times smaller than in ASCII, its foam frame 3 times,
+//! docs/paraview.md; see [`Encoding`] for the byte layout).
 //!
 //! [`read_vtu`] and [`read_pvd`] read back what [`UnstructuredGrid::write`] and
 //! [`write_pvd`] write (one piece; ASCII or inline binary arrays, UInt32 or UInt64
@@ -79,7 +80,7 @@ pub struct UnstructuredGrid {
 /// How the arrays of a `.vtu` file are stored.
 ///
 /// * `Ascii`: numbers as text (`{:e}`, NaN for non-finite values): easy to read and diff,
-///   about 2.5 times the bytes of the binary forms and slower to read.
+///   about twice the bytes of the binary forms and slower to read.
 /// * `Binary`: VTK's inline binary, `format="binary"`: the little-endian bytes of the array
 ///   after a `UInt64` header holding their number, the whole base64-encoded as one stream.
 /// * `BinaryZlib`: the same with `compressor="vtkZLibDataCompressor"`: the bytes are cut
@@ -884,7 +885,7 @@ fn binary_numbers(array: &str, bytes: &[u8], kind: &str, big_endian: bool) -> Re
     macro_rules! read {
         ($t:ty) => {{
             const W: usize = std::mem::size_of::<$t>();
-            if bytes.len() % W != 0 {
+            if !bytes.len().is_multiple_of(W) {
                 return Err(VtuProblem::Invalid(format!(
                     "binary DataArray `{array}`: {} bytes are not a whole number of {kind} values",
                     bytes.len()
@@ -965,7 +966,7 @@ fn indices(array: &str, body: &Payload<'_>) -> Result<Vec<usize>, VtuProblem> {
             binary_numbers(array, bytes, kind, *big_endian)?
                 .into_iter()
                 .map(|v| {
-                    if v >= 0.0 && v < 9.007_199_254_740_992e15 {
+                    if (0.0..9.007_199_254_740_992e15).contains(&v) {
                         Ok(v as usize)
                     } else {
                         Err(VtuProblem::BadNumber {
