@@ -21,6 +21,8 @@
 //! * [`study`] — refinement studies: observed orders, Richardson extrapolation.
 //! * [`verify`] — every known answer as a check (docs/model.md §6–7).
 //! * [`paper`] — the paper's figures regenerated and its statements checked.
+//! * [`geom`] — plane isometries and the p6mm images of the hex cell, shared by
+//!   remeshing, the field maps and the foam frames.
 //! * [`io`] — case files (TOML), sweeps, time series (CSV), summaries (JSON), plots.
 //! * [`cli`] — the `foamgrowth` command line.
 //!
@@ -33,6 +35,7 @@
 
 pub mod cli;
 pub mod fem;
+pub mod geom;
 pub mod hex;
 pub mod io;
 pub mod model;

@@ -31,25 +31,8 @@ impl FieldWriter {
     /// frames beyond them (written after the checkpoint, before the run stopped) are
     /// removed, so the collection never lists a frame of a state the run did not continue.
     pub fn new(dir: &Path, kept: usize, every_seconds: f64) -> std::io::Result<Self> {
-        let mut entries = read_pvd(&dir.join(FIELDS_PVD));
-        entries.truncate(kept);
-        let frames = dir.join(FIELDS_DIR);
-        if let Ok(list) = std::fs::read_dir(&frames) {
-            for f in list.flatten() {
-                let name = format!("{FIELDS_DIR}/{}", f.file_name().to_string_lossy());
-                if !entries.iter().any(|(_, e)| *e == name) {
-                    std::fs::remove_file(f.path())?;
-                }
-            }
-        }
-        if entries.is_empty() {
-            match std::fs::remove_file(dir.join(FIELDS_PVD)) {
-                Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(e),
-                _ => {}
-            }
-        } else {
-            write_pvd(&dir.join(FIELDS_PVD), &entries)?;
-        }
+        let entries = prune(dir, FIELDS_PVD, FIELDS_DIR, kept)?;
+        prune(dir, super::foam::FOAM_PVD, super::foam::FOAM_DIR, kept)?;
         Ok(Self {
             dir: dir.to_path_buf(),
             entries,
@@ -82,6 +65,7 @@ impl Observer for FieldWriter {
         let name = frame_name(index);
         let path = self.dir.join(&name);
         grid.write(&path)?;
+        super::foam::write_frame(&self.dir, index, t, grid)?;
         let mut entries = self.entries[..index.min(self.entries.len())].to_vec();
         entries.push((t, name));
         // A frame the collection cannot list is not kept (a full disk leaves no orphan).
@@ -95,6 +79,30 @@ impl Observer for FieldWriter {
     fn checkpoint(&self) -> Option<CheckpointSpec> {
         self.checkpoint.clone()
     }
+}
+
+/// Keep the first `kept` entries of the collection `dir/pvd` and the frames they list
+/// in `dir/frames`; remove every other frame (and the collection, if nothing is kept).
+fn prune(dir: &Path, pvd: &str, frames: &str, kept: usize) -> std::io::Result<Vec<(f64, String)>> {
+    let mut entries = read_pvd(&dir.join(pvd));
+    entries.truncate(kept);
+    if let Ok(list) = std::fs::read_dir(dir.join(frames)) {
+        for f in list.flatten() {
+            let name = format!("{frames}/{}", f.file_name().to_string_lossy());
+            if !entries.iter().any(|(_, e)| *e == name) {
+                std::fs::remove_file(f.path())?;
+            }
+        }
+    }
+    if entries.is_empty() {
+        match std::fs::remove_file(dir.join(pvd)) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(e),
+            _ => {}
+        }
+    } else {
+        write_pvd(&dir.join(pvd), &entries)?;
+    }
+    Ok(entries)
 }
 
 /// The `(time, file)` entries of a `.pvd` written by [`write_pvd`] (empty if absent or
