@@ -726,7 +726,7 @@ fn hex_frames_in_each_vtu_format_with_foam_patches() {
         &dir,
         "hex.toml",
         "model = \"hex\"\n[fluid]\nDe = 9\nbeta = 0.5\nN = 10\n[bubbles]\nlattice = \"2L1S\"\n\
-         [numerics]\nh = 0.3\nt_end = 0.02\nsampling = { kind = \"linear\", n = 2 }\n",
+         [numerics]\nh = 0.25\nt_end = 0.02\nsampling = { kind = \"linear\", n = 2 }\n",
     );
     let mut sizes = vec![];
     for (format, marker) in [

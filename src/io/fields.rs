@@ -65,11 +65,12 @@ impl Observer for FieldWriter {
         let name = frame_name(index);
         let path = self.dir.join(&name);
         grid.write(&path)?;
-        super::foam::write_frame(&self.dir, index, t, grid)?;
         let mut entries = self.entries[..index.min(self.entries.len())].to_vec();
         entries.push((t, name));
         // A frame the collection cannot list is not kept (a full disk leaves no orphan).
-        if let Err(e) = write_pvd(&self.dir.join(FIELDS_PVD), &entries) {
+        let listed = super::foam::write_frame(&self.dir, index, t, grid)
+            .and_then(|()| write_pvd(&self.dir.join(FIELDS_PVD), &entries));
+        if let Err(e) = listed {
             let _ = std::fs::remove_file(&path);
             return Err(e);
         }

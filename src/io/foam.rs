@@ -303,8 +303,11 @@ pub fn write_frame(dir: &Path, index: usize, t: f64, cell: &UnstructuredGrid) ->
             .unwrap_or_default()
     };
     entries.truncate(index);
-    entries.push((t, name));
-    write_pvd(&pvd, &entries)
+    entries.push((t, name.clone()));
+    // A frame the collection cannot list is not kept (a full disk leaves no orphan).
+    write_pvd(&pvd, &entries).inspect_err(|_| {
+        let _ = std::fs::remove_file(dir.join(&name));
+    })
 }
 
 #[cfg(test)]

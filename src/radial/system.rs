@@ -440,7 +440,9 @@ impl RadialSystem {
         let n = self.bubbles();
         let mut g = vec![0.0; self.couplings_len()];
         self.couplings(y, &mut g);
-        let pg = g[2 * n];
+        // The gas pressure of a bubble that has dissolved to nothing is undefined (NaN, an
+        // empty cell), not infinite.
+        let pg = if g[2 * n].is_finite() { g[2 * n] } else { f64::NAN };
         let mut row: Vec<f64> = g[..n].to_vec();
         row.extend(std::iter::repeat_n(pg, n));
         row.extend((0..n).map(|k| self.cells[k].dimension.radius(g[k])));
