@@ -463,7 +463,10 @@ fn converge(args: &ConvergeArgs) -> Result<ExitCode, Failure> {
     };
     // The study varies numerics.cells and numerics.rtol; a model that does not use cells
     // would report a "converged grid" that nothing varied.
-    if let Some((_, c)) = members.iter().find(|(_, c)| matches!(c.case, crate::model::Case::Hex(_))) {
+    if let Some((_, c)) = members
+        .iter()
+        .find(|(_, c)| matches!(c.case, crate::model::Case::Hex(_)))
+    {
         return Err(Failure {
             message: format!(
                 "`converge` varies numerics.cells, which the {} model does not use: study its resolution with a \

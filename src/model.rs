@@ -453,7 +453,9 @@ impl Case {
                 self.name()
             ))),
         }?;
-        if matches!(out.status, RunStatus::Completed) && !(out.t_final >= numerics.t_end * (1.0 - 1e-12)) {
+        // (False for a NaN time too.)
+        let reached = out.t_final >= numerics.t_end * (1.0 - 1e-12);
+        if matches!(out.status, RunStatus::Completed) && !reached {
             out.status = RunStatus::Failed {
                 t: out.t_final,
                 message: format!(

@@ -17,8 +17,24 @@ const SEEDS: &[&str] = &[
 
 /// Replacement values a mutation may put in place of a number.
 const VALUES: &[&str] = &[
-    "0", "-1", "1e-300", "1e300", "nan", "inf", "-inf", "\"inf\"", "1e-6", "3", "0.5", "1000000", "\"x\"", "[]",
-    "[1, 2, 3]", "{}", "true", "99999999999999999999",
+    "0",
+    "-1",
+    "1e-300",
+    "1e300",
+    "nan",
+    "inf",
+    "-inf",
+    "\"inf\"",
+    "1e-6",
+    "3",
+    "0.5",
+    "1000000",
+    "\"x\"",
+    "[]",
+    "[1, 2, 3]",
+    "{}",
+    "true",
+    "99999999999999999999",
 ];
 
 /// A mutated seed: some numbers replaced, some lines dropped or duplicated, some bytes garbled.

@@ -53,13 +53,21 @@ fn assert_finite_outputs(dir: &Path) {
     for (path, bytes) in files(dir) {
         let name = path.to_string_lossy().into_owned();
         let body = text(&bytes);
-        let bad = |tok: &str| matches!(tok.trim().to_ascii_lowercase().as_str(), "inf" | "-inf" | "nan" | "+inf");
+        let bad = |tok: &str| {
+            matches!(
+                tok.trim().to_ascii_lowercase().as_str(),
+                "inf" | "-inf" | "nan" | "+inf"
+            )
+        };
         if name.ends_with(".csv") {
             for (i, line) in body.lines().enumerate().skip(1) {
                 assert!(!line.split(',').any(bad), "{name}, line {}: {line}", i + 1);
             }
         } else if name.ends_with(".vtu") && body.contains("format=\"ascii\"") {
-            assert!(!body.split_ascii_whitespace().any(bad), "{name} holds a non-finite value");
+            assert!(
+                !body.split_ascii_whitespace().any(bad),
+                "{name} holds a non-finite value"
+            );
         } else if name.ends_with("summary.json") {
             let v: serde_json::Value = serde_json::from_str(&body).unwrap();
             let outcome = v["outcome"].to_string();
@@ -93,7 +101,10 @@ fn interrupted_run(dir: &Path, after: usize) -> (std::process::ExitStatus, Outpu
     let start = Instant::now();
     while rows(&csv) < after {
         assert!(start.elapsed() < Duration::from_secs(300), "the run never got going");
-        assert!(child.try_wait().unwrap().is_none(), "the run ended before it could be interrupted");
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the run ended before it could be interrupted"
+        );
         std::thread::sleep(Duration::from_millis(5));
     }
     // A second process asks for the same directory while the first writes it.
@@ -122,11 +133,18 @@ fn an_interrupted_run_keeps_its_results_refuses_damaged_checkpoints_and_resumes_
         "{}",
         text(&second.stderr)
     );
-    assert_eq!(status.code(), Some(130), "SIGTERM ends the run with the interrupted status");
+    assert_eq!(
+        status.code(),
+        Some(130),
+        "SIGTERM ends the run with the interrupted status"
+    );
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("out/summary.json")).unwrap()).unwrap();
     assert_eq!(summary["status"], "interrupted");
-    assert!(dir.join("out/checkpoint.json").exists(), "a checkpoint is written at the signal");
+    assert!(
+        dir.join("out/checkpoint.json").exists(),
+        "a checkpoint is written at the signal"
+    );
     assert_finite_outputs(&dir.join("out"));
     let before = files(&dir.join("out"));
 
@@ -140,8 +158,16 @@ fn an_interrupted_run_keeps_its_results_refuses_damaged_checkpoints_and_resumes_
         foamgrowth::model::checkpoint::seal(&body).unwrap().into_bytes()
     };
     let mut flipped = cp.clone();
-    let digit = flipped.len() / 2 + flipped[flipped.len() / 2..].iter().position(u8::is_ascii_digit).unwrap();
-    flipped[digit] = if flipped[digit] == b'9' { b'1' } else { flipped[digit] + 1 };
+    let digit = flipped.len() / 2
+        + flipped[flipped.len() / 2..]
+            .iter()
+            .position(u8::is_ascii_digit)
+            .unwrap();
+    flipped[digit] = if flipped[digit] == b'9' {
+        b'1'
+    } else {
+        flipped[digit] + 1
+    };
     let variants: Vec<(&str, Vec<u8>, &str)> = vec![
         ("truncated", cp[..cp.len() / 2].to_vec(), "truncated"),
         ("empty", vec![], "not a foamgrowth checkpoint"),
@@ -190,7 +216,11 @@ fn an_interrupted_run_keeps_its_results_refuses_damaged_checkpoints_and_resumes_
     // The intact checkpoint resumes, to the uninterrupted result bit for bit.
     let o = foamgrowth(&dir, &["run", "hex.toml", "--out", "out", "-q", "--resume"]);
     assert!(o.status.success(), "{}", text(&o.stderr));
-    assert!(text(&o.stdout).contains("continued from the checkpoint"), "{}", text(&o.stdout));
+    assert!(
+        text(&o.stdout).contains("continued from the checkpoint"),
+        "{}",
+        text(&o.stdout)
+    );
     assert_eq!(std::fs::read(dir.join("out/timeseries.csv")).unwrap(), full);
     assert_finite_outputs(&dir.join("out"));
     // Frames are those of the uninterrupted run: no stale frame beyond the collection.
@@ -230,7 +260,11 @@ fn oversized_inputs_are_refused_within_a_second_without_large_allocations() {
         std::fs::write(dir.join(name), body).unwrap();
         for cmd in ["check", "run"] {
             let start = Instant::now();
-            let out = if cmd == "run" { format!("--out o_{name}") } else { String::new() };
+            let out = if cmd == "run" {
+                format!("--out o_{name}")
+            } else {
+                String::new()
+            };
             let o = Command::new("bash")
                 .args(["-c", &format!("ulimit -v 1000000; exec '{BIN}' {cmd} {name} {out}")])
                 .current_dir(&dir)
@@ -346,7 +380,11 @@ fn bad_bytes_and_huge_values_are_refused_with_short_messages() {
     let start = Instant::now();
     let o = foamgrowth(&dir, &["check", "title.toml"]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(text(&o.stderr).contains("at most 200 characters"), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stderr).contains("at most 200 characters"),
+        "{}",
+        text(&o.stderr)
+    );
     assert!(start.elapsed() < Duration::from_secs(10));
 }
 
@@ -355,7 +393,10 @@ fn check_refuses_what_would_fail_later() {
     let dir = temp_dir("check-refuses");
     let spheres = "model = \"spheres\"\n[bubbles]\nradii = [1.0, 0.5]\nreservoir = 10\n";
     let cases = [
-        (HEX.replace("h = 0.2", "h = 0.2\nelements_across = 0.5"), "numerics.elements_across"),
+        (
+            HEX.replace("h = 0.2", "h = 0.2\nelements_across = 0.5"),
+            "numerics.elements_across",
+        ),
         (HEX.replace("h = 0.2", "h = 0.2\ndt_max = 1e-10"), "numerics.dt_max"),
         (HEX.replace("N = 10.0", "N = 10.0\nPhi = 0"), "fluid.Phi"),
         (HEX.replace("h = 0.2", "h = 5"), "numerics.h"),

@@ -16,6 +16,10 @@
 //!   round-off) and within 1e-3 of the initial one, A is positive definite at every
 //!   material point, and every triangle has positive area.
 
+// The checks are written `!(x <= limit)` on purpose: they are true for NaN, so a
+// number that is not a number never passes.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use super::case::HexCase;
 use super::run::{Target, initial_mesh, targets};
 use super::state::{HexState, diagnostics};

@@ -9,6 +9,10 @@
 //! invariant or a failed step stops the run with [`RunStatus::Failed`], after the samples
 //! so far have been delivered and the last accepted state written.
 
+// The checks are written `!(x <= limit)` on purpose: they are true for NaN, so a
+// defect that is not a number never passes.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub use super::case::{CellChoice, HexCase, HexMesh};
 use super::checkpoint::{Checkpoint, MeshRecord, Progress, input_json};
 use super::state::{Diagnostics, HexState, diagnostics, eigenvalues};
@@ -507,7 +511,7 @@ impl<'a> Run<'a> {
             return Ok(Some(status));
         }
         // Mesh quality: checked every few steps; a poor mesh is replaced.
-        if self.progress.stats.steps % 10 == 0
+        if self.progress.stats.steps.is_multiple_of(10)
             && let Some(reason) =
                 crate::fem::remesh::needs_remesh(&self.stepper.mesh, &remesh_check(self.case, &self.state))
         {

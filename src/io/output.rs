@@ -805,7 +805,7 @@ pub fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
 /// What a run does with its directory, decided before anything is written.
 enum Plan {
     /// Nothing to run: the directory holds a finished run of the same input.
-    Reuse(RunRecord),
+    Reuse(Box<RunRecord>),
     /// Run, from the start or from a verified checkpoint.
     Run(Option<Resume>),
 }
@@ -825,7 +825,7 @@ fn plan(case: &CaseFile, dir: &Path, mode: WriteMode) -> Result<Plan, OutputErro
         }
         WriteMode::Resume { or_replace } => {
             if let Ok(record) = crate::io::reuse::load_completed(case, dir, true) {
-                return Ok(Plan::Reuse(record));
+                return Ok(Plan::Reuse(Box::new(record)));
             }
             let checkpoint = dir.join(crate::io::fields::CHECKPOINT_FILE);
             match case.case.load_checkpoint(&case.numerics, &checkpoint) {
@@ -867,7 +867,7 @@ pub fn run_to_dir(
 ) -> Result<RunRecord, OutputError> {
     let _lock = rundir::lock(dir, ctx.command_line)?;
     let resume = match plan(case, dir, ctx.mode)? {
-        Plan::Reuse(record) => return Ok(record),
+        Plan::Reuse(record) => return Ok(*record),
         Plan::Run(resume) => resume,
     };
     let origin = match &resume {
