@@ -15,7 +15,7 @@ def limit(lattice_note, spacing, r1, r2):
     af = spacing * spacing * math.sqrt(3) / 8 - gas0
     return 10 * gas0 + 9 * PHI * af
 
-print("| figure | member | status | t_end | P_g (1, 2) | a1 | a2 | ratio | gas area | limit | deviation | gas invariant | identities | remeshes | wall s |")
+print("| figure | member | status | t_end | P_g (1, 2) | a1 | a2 | ratio | gas area | limit | deviation | gas_defect | identity_defect | remeshes | wall s |")
 print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 paths = glob.glob("docs/results/paper/runs/*/summary.json")
 def fig_number(p):
@@ -43,5 +43,5 @@ for d in sorted(paths, key=lambda p: (fig_number(p), p)):
     print(f"| {fig} | {member} | {s['status']} | {o.get('t_final', float('nan')):g} | "
           f"{v.get('pg_1', float('nan')):.1e}, {v.get('pg_2', float('nan')):.1e} | {v.get('area_1', 0):.4f} | "
           f"{v.get('area_2', 0):.4f} | {v.get('area_ratio', 0):.4f} | {gas:.4f} | {lim:.4f} | "
-          f"{100 * (gas - lim) / lim:+.3f} % | {inv.get('gas', float('nan')):.1e} | {inv.get('identities', float('nan')):.1e} | "
+          f"{100 * (gas - lim) / lim:+.3f} % | {inv.get('gas_defect', float('nan')):.1e} | {inv.get('identity_defect', float('nan')):.1e} | "
           f"{remeshes} | {s.get('wall_time_s', float('nan')):.0f} |")

@@ -116,7 +116,7 @@ impl Observer for Tee<'_> {
 /// The largest violation seen of one invariant over a run.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct InvariantReport {
-    /// Name, e.g. `gas_conservation`.
+    /// Name, e.g. `gas_defect` (the vocabulary is in `docs/outputs.md`).
     pub name: String,
     /// What is measured, in words.
     pub description: String,

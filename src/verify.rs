@@ -484,8 +484,8 @@ pub fn shell_gas_conservation_and_limit() -> Vec<Check> {
             fluid_size: x,
         });
         let (_, out) = run(&case, &numerics(48, 1e-7, 400.0));
-        gas_err = gas_err.max(out.invariant("gas_conservation").unwrap_or(f64::INFINITY));
-        min_eig = min_eig.min(out.invariant("min_eigenvalue_A").unwrap_or(f64::NAN));
+        gas_err = gas_err.max(out.invariant("gas_defect").unwrap_or(f64::INFINITY));
+        min_eig = min_eig.min(out.invariant("min_eig_a").unwrap_or(f64::NAN));
         let s_inf = 10.0 * dimension.size(1.0) + 9.0 * 0.32 * x;
         let s = out.final_value("size_1").unwrap_or(f64::NAN);
         limit_err = limit_err.max((s - s_inf).abs() / s_inf);
@@ -552,7 +552,7 @@ pub fn ostwald_ripening() -> Check {
     let r = out.final_value("radius_1").unwrap_or(f64::NAN);
     let err = (9.0 * pg - 2.0 / (2.0 * r))
         .abs()
-        .max(out.invariant("gas_conservation").unwrap_or(f64::INFINITY));
+        .max(out.invariant("gas_defect").unwrap_or(f64::INFINITY));
     let t = out.events.first().map_or(f64::NAN, |e| e.t);
     let mut c = Check::below(
         "ostwald_ripening",

@@ -49,8 +49,8 @@ fn gas_and_the_identities_hold_at_every_step() {
     for conf in [Configuration::TwoLargeOneSmall, Configuration::OneLargeTwoSmall] {
         let c = case(CellChoice::paper(conf, 3.0), fluid(9.0, 0.5, 10.0), 0.2);
         let (out, obs) = go(&c, &numerics(0.3, 6));
-        assert!(out.invariant("gas").unwrap() < 1e-12, "{:?}", out.invariants);
-        assert!(out.invariant("identities").unwrap() < 1e-10, "{:?}", out.invariants);
+        assert!(out.invariant("gas_defect").unwrap() < 1e-12, "{:?}", out.invariants);
+        assert!(out.invariant("identity_defect").unwrap() < 1e-10, "{:?}", out.invariants);
         assert!(out.invariant("min_eig_a").unwrap() > 0.0);
         // The bubbles grew and the gas pressure fell.
         let a1 = obs.column("area_1").unwrap();
@@ -197,7 +197,7 @@ fn dense_sample_times_do_not_break_conservation() {
         ..numerics(0.05, 1)
     };
     let (out, _) = go(&c, &n);
-    assert!(out.invariant("gas").unwrap() < 1e-12, "{:?}", out.invariants);
+    assert!(out.invariant("gas_defect").unwrap() < 1e-12, "{:?}", out.invariants);
 }
 
 #[test]
@@ -208,7 +208,7 @@ fn the_monodisperse_cell_and_finite_capillary_numbers_run() {
         radius: 1.0,
     };
     let (out, obs) = go(&case(mono, fluid(9.0, 0.5, 1.0), 0.2), &numerics(0.2, 4));
-    assert!(out.invariant("gas").unwrap() < 1e-12 && out.invariant("identities").unwrap() < 1e-10);
+    assert!(out.invariant("gas_defect").unwrap() < 1e-12 && out.invariant("identity_defect").unwrap() < 1e-10);
     let a = obs.column("area_1").unwrap();
     assert!(a.last().unwrap() > &(1.5 * a[0]), "{a:?}");
     // Surface tension slows the small bubble most: with Γ = 2 its growth lags Γ = ∞.
@@ -218,7 +218,7 @@ fn the_monodisperse_cell_and_finite_capillary_numbers_run() {
         ..fluid(9.0, 0.5, 1.0)
     };
     let (out, with_tension) = go(&case(cell.clone(), capillary, 0.2), &numerics(0.1, 2));
-    assert!(out.invariant("gas").unwrap() < 1e-12 && out.invariant("identities").unwrap() < 1e-10);
+    assert!(out.invariant("gas_defect").unwrap() < 1e-12 && out.invariant("identity_defect").unwrap() < 1e-10);
     let (_, without) = go(&case(cell, fluid(9.0, 0.5, 1.0), 0.2), &numerics(0.1, 2));
     let (s, s0) = (
         with_tension.column("area_1").unwrap(),

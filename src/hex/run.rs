@@ -750,12 +750,12 @@ pub fn run(case: &HexCase, numerics: &Numerics, observer: &mut dyn Observer) -> 
         final_values: last_row,
         invariants: vec![
             InvariantReport {
-                name: "gas".into(),
+                name: "gas_defect".into(),
                 description: "relative change of the total gas Σ w_i a_i π_i + ∫c".into(),
                 max_abs: inv[0],
             },
             InvariantReport {
-                name: "identities".into(),
+                name: "identity_defect".into(),
                 description: "relative defect of the trace identity and eq (22) (SPEC §4)".into(),
                 max_abs: inv[1],
             },

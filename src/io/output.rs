@@ -756,7 +756,7 @@ pub(crate) mod tests {
             t_final: *times.last().unwrap_or(&0.0),
             final_values: last,
             invariants: vec![InvariantReport {
-                name: "gas_conservation".into(),
+                name: "gas_defect".into(),
                 description: "relative change of total gas".into(),
                 max_abs: 1e-12,
             }],
@@ -931,7 +931,7 @@ pub(crate) mod tests {
         assert_eq!(v["input"]["dimensionless"]["N"], "inf");
         assert_eq!(v["input"]["case"]["model"], "spheres");
         assert_eq!(v["outcome"]["final_values"][3], "inf");
-        assert_eq!(v["outcome"]["invariants"][0]["name"], "gas_conservation");
+        assert_eq!(v["outcome"]["invariants"][0]["name"], "gas_defect");
         assert!(v["wall_time_s"].as_f64().is_some());
         assert!(v["input"]["physical"].is_null());
     }

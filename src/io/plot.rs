@@ -901,7 +901,7 @@ mod tests {
         let mut s2 = sweep.clone();
         s2.plot.y = Some("nope".into());
         assert!(sweep_panel(&s2, &run.table).unwrap_err().to_string().contains("nope"));
-        s2.plot.y = Some("gas_conservation_max_abs".into());
+        s2.plot.y = Some("gas_defect_max_abs".into());
         s2.plot.series = Some("fluid.beta".into());
         assert_eq!(sweep_panel(&s2, &run.table).unwrap().series.len(), 3);
         s2.plot.x = Some("t".into());

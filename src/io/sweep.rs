@@ -1352,12 +1352,12 @@ mod tests {
         assert!(run.members[1].message().contains("boom"));
         let t = &run.table;
         assert_eq!(t.columns, vec!["size_1", "size_2", "pg_1", "pg_2"]);
-        assert_eq!(t.invariants, vec!["gas_conservation"]);
+        assert_eq!(t.invariants, vec!["gas_defect"]);
         let text = std::fs::read_to_string(dir.join(TABLE_FILE)).unwrap();
         let lines: Vec<&str> = text.lines().collect();
         assert_eq!(
             lines[0],
-            "index,label,fluid.beta,status,message,t_final,size_1,size_2,pg_1,pg_2,gas_conservation_max_abs,wall_time_s"
+            "index,label,fluid.beta,status,message,t_final,size_1,size_2,pg_1,pg_2,gas_defect_max_abs,wall_time_s"
         );
         assert_eq!(lines.len(), 4);
         assert!(
@@ -1381,7 +1381,7 @@ mod tests {
         assert_eq!(t.column("fluid.beta").unwrap(), vec![0.0, 0.5, 0.75]);
         assert_eq!(t.column("size_1").unwrap()[0], 201.0);
         assert!(t.column("size_1").unwrap()[1].is_nan());
-        assert!(t.column("gas_conservation_max_abs").is_some());
+        assert!(t.column("gas_defect_max_abs").is_some());
         assert!(t.column("nope").is_none());
     }
 
@@ -1439,7 +1439,7 @@ mod tests {
             (oa.t_final, &oa.columns, &oa.size_label),
             (ob.t_final, &ob.columns, &ob.size_label)
         );
-        assert_eq!(oa.invariant("gas_conservation"), Some(1e-12));
+        assert_eq!(oa.invariant("gas_defect"), Some(1e-12));
         assert_eq!(oa.solver.rhs_evaluations, 40);
         assert_eq!(a.wall_time_s, b.wall_time_s);
         assert_eq!(

@@ -211,7 +211,7 @@ fn figure_section(s: &mut String, ctx: &Section<'_>, f: &PlannedFigure) {
     let _ = writeln!(s, "**Runs.**\n");
     let _ = writeln!(
         s,
-        "| case | member | run | resolution | t_end | status | gas defect | identities | wall s |"
+        "| case | member | run | resolution | t_end | status | gas_defect | identity_defect | wall s |"
     );
     let _ = writeln!(s, "|---|---|---|---|---|---|---|---|---|");
     for case in &f.cases {
@@ -237,7 +237,7 @@ fn figure_section(s: &mut String, ctx: &Section<'_>, f: &PlannedFigure) {
                 results
                     .run_outcome(m.run)
                     .ok()
-                    .and_then(|o| o.invariants.iter().find(|i| i.name.contains(name)))
+                    .and_then(|o| o.invariants.iter().find(|i| i.name == name))
                     .map_or("–".to_string(), |i| claims::sig(i.max_abs))
             };
             let wall = rec
@@ -253,8 +253,8 @@ fn figure_section(s: &mut String, ctx: &Section<'_>, f: &PlannedFigure) {
                 resolution,
                 numerics.t_end,
                 rec.status(),
-                inv("gas"),
-                inv("ident"),
+                inv("gas_defect"),
+                inv("identity_defect"),
                 wall
             );
         }

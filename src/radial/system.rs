@@ -395,8 +395,8 @@ fn columns(n: usize, diffusive: bool) -> Vec<String> {
         c.push("c_surface".into());
         c.push("dissolved_gas".into());
     }
-    c.push("gas_error".into());
-    c.push("min_eig_A".into());
+    c.push("gas_defect".into());
+    c.push("min_eig_a".into());
     c
 }
 
@@ -602,12 +602,12 @@ pub(crate) fn integrate(
     let solver = it.map(|i| i.stats().clone()).unwrap_or_default();
     let invariants = vec![
         InvariantReport {
-            name: "gas_conservation".into(),
+            name: "gas_defect".into(),
             description: "max over steps of |total gas − initial| / initial (bubbles + solution)".into(),
             max_abs: gas_error,
         },
         InvariantReport {
-            name: "min_eigenvalue_A".into(),
+            name: "min_eig_a".into(),
             description: "smallest eigenvalue of A over all cells and steps (must stay > 0)".into(),
             max_abs: min_eig,
         },
