@@ -50,7 +50,11 @@ fn gas_and_the_identities_hold_at_every_step() {
         let c = case(CellChoice::paper(conf, 3.0), fluid(9.0, 0.5, 10.0), 0.2);
         let (out, obs) = go(&c, &numerics(0.3, 6));
         assert!(out.invariant("gas_defect").unwrap() < 1e-12, "{:?}", out.invariants);
-        assert!(out.invariant("identity_defect").unwrap() < 1e-10, "{:?}", out.invariants);
+        assert!(
+            out.invariant("identity_defect").unwrap() < 1e-10,
+            "{:?}",
+            out.invariants
+        );
         assert!(out.invariant("min_eig_a").unwrap() > 0.0);
         // The bubbles grew and the gas pressure fell.
         let a1 = obs.column("area_1").unwrap();
