@@ -6,6 +6,7 @@
 //! foamgrowth converge CASE.toml [--quantity COL] [--cells 16,32,..] [--rtols 1e-4,..] [--out FILE]
 //! foamgrowth verify [--out FILE]
 //! foamgrowth paper [--out DIR] [--cases DIR] [--figures 2,5,..] [--quiet]
+//! foamgrowth schema [--markdown] [--out FILE]
 //! ```
 //!
 //! * `run` runs a case (the embedded [`DEFAULT_CASE`] without `CASE`) into `DIR`
@@ -74,6 +75,8 @@ pub enum Command {
     FemExport(FemExportArgs),
     /// Regenerate every figure of the paper from cases/paper/ and the report on its statements.
     Paper(paper::PaperArgs),
+    /// Print the JSON Schema of the case file (with --markdown, the reference docs/cases.md).
+    Schema(SchemaArgs),
 }
 
 /// Arguments of `foamgrowth fem-convergence`.
@@ -179,6 +182,35 @@ macro_rules! err {
     }};
 }
 
+/// Arguments of `foamgrowth schema`.
+#[derive(Debug, Args)]
+pub struct SchemaArgs {
+    /// Print the Markdown reference of the case file (docs/cases.md) instead of the JSON Schema.
+    #[arg(long)]
+    pub markdown: bool,
+    /// Write to this file instead of stdout.
+    #[arg(short, long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+}
+
+/// `foamgrowth schema`: the case file's JSON Schema (for editors with TOML schema
+/// support, e.g. taplo) or its Markdown reference.
+fn schema(args: &SchemaArgs) -> Result<ExitCode, Failure> {
+    let mut text = if args.markdown {
+        crate::io::schema::case_markdown()
+    } else {
+        serde_json::to_string_pretty(&crate::io::schema::case_schema()).map_err(Failure::new)?
+    };
+    if !text.ends_with('\n') {
+        text.push('\n');
+    }
+    match &args.out {
+        Some(p) => std::fs::write(p, &text).map_err(|e| Failure::new(format!("writing `{}`: {e}", p.display())))?,
+        None => out_raw!("{text}"),
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 /// Exit code for invalid input.
 const INVALID: u8 = 2;
 
@@ -212,6 +244,7 @@ where
         Command::FemConvergence(a) => fem_convergence(&a),
         Command::FemExport(a) => fem_export(&a),
         Command::Paper(a) => paper::paper(&a, &command_line),
+        Command::Schema(a) => schema(&a),
     };
     match result {
         Ok(code) => code,

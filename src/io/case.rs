@@ -1,58 +1,18 @@
 //! The TOML case file: one run of one model.
 //!
-//! ```toml
-//! model = "spheres"            # required: "spheres" | "circles" | "shell"
-//! title = "free text"          # optional
+//! The format — every table and key, with units, ranges and defaults — is described
+//! in `docs/cases.md`, which is generated from the doc comments of the raw types
+//! below (`foamgrowth schema --markdown`, [`crate::io::schema`]); the prose around
+//! its tables is `src/io/case_format.md`.
 //!
-//! [fluid]                      # dimensionless groups (Table 1); each defaults to
-//! De = 1.5                     # physics::params::Dimensionless::default()
-//! beta = 0.8333333333333334
-//! N = "inf"                    # "inf" (string) or inf (TOML float) for N and Gamma
-//! Gamma = inf
-//! Phi = 0.32
-//! pa_over_pg0 = 0.1
-//!
-//! # ... or, instead of [fluid], the physical parameters in SI units (Table 2),
-//! # converted with Physical::to_dimensionless():
-//! # [physical]  G, tau, mu, D, R0, S, pa, pg0, H, T, R
-//!
-//! [bubbles]                    # depends on the model:
-//! # spheres: volumes = [..] OR radii = [..] (v = r³); reservoir = X (required, > 0);
-//! #          elastic_extent = x (optional: polymer stress only within fluid volume x)
-//! # circles: areas = [..] OR radii = [..] (a = π r²), and either
-//! #            fluid_areas = [..] with optional weights = [..] (default all 1), or
-//! #            lattice = "2L1S" | "1L2S", spacing = 3.0, partition = "area" | "circumference"
-//! #            (the paper's hexagonal cell; radii, fluid areas and weights come from it)
-//! # shell:   geometry = "sphere" | "circle" (default sphere), radius = 1.0, fluid_size = X (required)
-//! # hex:     lattice = "2L1S" | "1L2S" (the paper's radii 1 and 1/2) OR radii = [r1, r2] (bidisperse
-//! #          cell of Fig. 1, r1 the less frequent bubble) OR radius = r (monodisperse cell of ref. [5]);
-//! #          spacing = d (default 3)
-//! radii = [1.0, 0.6]
-//! reservoir = 20.0
-//!
-//! [numerics]                   # radial::Numerics; each key defaults to Numerics::default()
-//! cells = 64
-//! rtol = 1e-6
-//! atol = 1e-9
-//! t_end = 200.0
-//! max_steps = 200000
-//! far_field = 1e4
-//! cluster = 1.0
-//! sampling = { kind = "log", n = 200, t_first = 1e-3 }
-//! # or { kind = "linear", n = 100 } or { kind = "times", times = [1.0, 10.0] };
-//! # n defaults to 200 (log) / 100 (linear), t_first to 1e-3
-//! # hex only: h (element size, default 0.08), elements_across (4), dt_init (1e-3), dt_max (0.1),
-//! #   dt_min (1e-9); rtol is the step error tolerance (default 1e-3 for hex), t_end defaults to 10;
-//! #   profile_times are the VTU snapshot times. cells, atol, far_field, cluster are 1-D only.
-//!
-//! [sweep]                      # optional: several values of some keys, see io::sweep
-//! [plot]                       # optional: x, y, series, logx, logy, title, see io::plot
-//! ```
-//!
-//! Unknown keys are errors, so typos are caught. Every invalid value gives an
-//! error that names the dotted field (`bubbles.reservoir`), the value and what
-//! would be allowed; errors of TOML syntax or type keep toml's line and column.
-//! Parsing never panics.
+//! Reading goes in two steps. The document is first deserialized into the raw
+//! types (`RawCase` and its tables: every key optional, numbers as `Num` so that
+//! `"inf"` is accepted, unknown keys refused), which catches syntax, types and typos
+//! with toml's line and column. `build` then turns the raw form into a validated
+//! [`CaseFile`]: defaults filled in, radii converted to sizes, `[physical]` converted
+//! to the groups of `[fluid]`, and every value checked, an error naming the dotted
+//! field (`bubbles.reservoir`), the value and what would be allowed. Parsing never
+//! panics.
 //!
 //! [`parse_case`] reads a file without `[sweep]`; files with one are read by
 //! [`crate::io::parse_input`] (or [`crate::io::sweep::parse_sweep`]).
@@ -62,6 +22,7 @@ use crate::io::output::format_f64;
 use crate::physics::geometry::{Configuration, DOMAIN_WEIGHTS, HexCell};
 use crate::physics::params::{Dimensionless, ParamError, Physical, Scales, require};
 use crate::radial::{Case, CirclesCase, Dimension, Numerics, Sampling, ShellCase, SpheresCase};
+use schemars::JsonSchema;
 use serde::de::{self, Deserializer, Unexpected, Visitor};
 use serde::{Deserialize, Serialize};
 use std::fmt;
@@ -106,7 +67,7 @@ pub struct PhysicalInput {
 }
 
 /// The `[plot]` table: what the plot of a run or a sweep shows.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PlotSpec {
     /// Horizontal axis: a swept key (a dotted path) or `"t"` (time series of every member).
@@ -294,8 +255,57 @@ impl<'de> Deserialize<'de> for Num {
     }
 }
 
+impl JsonSchema for Num {
+    fn inline_schema() -> bool {
+        true
+    }
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "Number".into()
+    }
+    fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        schemars::json_schema!({
+            "anyOf": [
+                { "type": "number" },
+                { "type": "string", "pattern": "^\\s*[+-]?[Ii][Nn][Ff]([Ii][Nn][Ii][Tt][Yy])?\\s*$" }
+            ]
+        })
+    }
+}
+
+/// The schema of `[sweep]` (read as a TOML table, expanded by `io::sweep`).
+pub(crate) struct SweepSchema;
+
+impl JsonSchema for SweepSchema {
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "Sweep".into()
+    }
+    fn json_schema(_: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        schemars::json_schema!({
+            "type": "object",
+            "description": "Each key is a dotted path into the case file (`fluid.beta`, `bubbles.volumes[1]`; quoted when it holds `[`, `]` or `,`), or several paths joined by commas, zipped. Each value is an array of values (of tuples, for zipped paths), or a range `{ from, to, n, spacing = \"linear\" | \"log\" }`. Several keys give the Cartesian product, the first varying slowest.",
+            "additionalProperties": {
+                "anyOf": [
+                    { "type": "array", "minItems": 1 },
+                    {
+                        "type": "object",
+                        "properties": {
+                            "from": { "type": "number" },
+                            "to": { "type": "number" },
+                            "n": { "type": "integer", "minimum": 1 },
+                            "spacing": { "enum": ["linear", "log"] }
+                        },
+                        "required": ["from", "to", "n"],
+                        "additionalProperties": false
+                    },
+                    { "type": "object", "description": "an unquoted dotted key: nested tables of the same form" }
+                ]
+            }
+        })
+    }
+}
+
 /// Which model a case runs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub(crate) enum ModelKind {
     Spheres,
@@ -315,99 +325,209 @@ impl ModelKind {
     }
 }
 
-#[derive(Debug, Deserialize)]
+/// A foamgrowth case file: one run of one model, or with `[sweep]` many.
+#[derive(Debug, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
+#[schemars(title = "foamgrowth case file")]
 pub(crate) struct RawCase {
+    /// The model: `spheres` (N spherical bubbles in unbounded fluid sharing one gas
+    /// reservoir), `circles` (N circular bubbles in annuli of fluid), `shell` (one bubble in a
+    /// finite shell with gas diffusion) or `hex` (the 2-D hexagonal array).
     model: Option<ModelKind>,
+    /// Free text: the title of plots and reports.
     pub(crate) title: Option<String>,
+    /// The fluid as dimensionless groups (Table 1 of the paper). Give `[fluid]` or
+    /// `[physical]`, not both; without either the defaults of `[fluid]` apply.
     fluid: Option<RawFluid>,
+    /// The fluid and process as physical parameters in SI units (Table 2), converted to
+    /// the groups of `[fluid]`. With it, times may also be given in seconds and the
+    /// outputs gain SI columns.
     physical: Option<RawPhysical>,
+    /// The bubbles; which keys apply depends on `model`.
     bubbles: Option<RawBubbles>,
+    /// Discretisation, tolerances, time span and sampling; every key is optional.
     numerics: Option<RawNumerics>,
+    /// Several values of some keys: one run per combination (see the section on sweeps).
+    #[schemars(with = "Option<SweepSchema>")]
     pub(crate) sweep: Option<toml::Table>,
+    /// What the plot of the run (or of the sweep) shows.
     pub(crate) plot: Option<PlotSpec>,
 }
 
-#[derive(Debug, Default, Deserialize)]
+/// The dimensionless groups of Table 1.
+#[derive(Debug, Default, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct RawFluid {
+    /// Deborah number De = (p_g0 − p_a)τ/(μ + Gτ): a finite number > 0. Default 9.
     #[serde(rename = "De")]
     de: Option<Num>,
+    /// Polymer fraction of the zero-shear viscosity, β = Gτ/(μ + Gτ): 0 ≤ β < 1 (0 is
+    /// Newtonian). Default 0.
     beta: Option<Num>,
+    /// Dimensionless diffusivity N = 𝒟τ/R0²: a number > 0, or `"inf"` for instantaneous
+    /// diffusion. Default inf. The `shell` model needs a finite N.
     #[serde(rename = "N")]
     n: Option<Num>,
+    /// Capillary number Γ = R0(μ + Gτ)/(Sτ): a number > 0, or `"inf"` for no surface
+    /// tension. Default inf.
     #[serde(rename = "Gamma")]
     gamma: Option<Num>,
+    /// Dimensionless solubility Φ = RTH: a finite number ≥ 0. Default 0.32.
     #[serde(rename = "Phi")]
     phi: Option<Num>,
+    /// Ambient over initial gas pressure, p_a/p_g0: 0 < p_a/p_g0 < 1. Default 0.1.
     pa_over_pg0: Option<Num>,
 }
 
-#[derive(Debug, Default, Deserialize)]
+/// The physical parameters of Table 2, SI units.
+#[derive(Debug, Default, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct RawPhysical {
+    /// Elastic modulus G, Pa: finite, ≥ 0 (0 is Newtonian). Default 0.
     #[serde(rename = "G")]
     g: Option<Num>,
+    /// Polymer relaxation time τ, s: finite, > 0; the unit of time of the model. Default 1.
     tau: Option<Num>,
+    /// Solvent viscosity μ, Pa s: finite, > 0. Default 1e5.
     mu: Option<Num>,
+    /// Gas diffusivity 𝒟, m²/s: > 0, or `"inf"`. Default inf.
     #[serde(rename = "D")]
     d: Option<Num>,
+    /// Initial radius of the largest bubble R0, m: finite, > 0; the unit of length of the
+    /// model. Default 1e-6.
     #[serde(rename = "R0")]
     r0: Option<Num>,
+    /// Surface tension S, N/m: finite, ≥ 0 (0: no surface tension). Default 0.
     #[serde(rename = "S")]
     s: Option<Num>,
+    /// Ambient pressure p_a, Pa: finite, > 0. Default 1e5.
     pa: Option<Num>,
+    /// Initial gas pressure p_g0, Pa: finite, above `pa`. Default 1e6.
     pg0: Option<Num>,
+    /// Henry's law constant H, mol/(N m): finite, ≥ 0. Default 10.5e-5.
     #[serde(rename = "H")]
     h: Option<Num>,
+    /// Temperature T, K: finite, > 0. Default 370.
     #[serde(rename = "T")]
     t: Option<Num>,
+    /// Gas constant R, J/(mol K): finite, > 0. Default 8.3 (the paper's value).
     #[serde(rename = "R")]
     r: Option<Num>,
 }
 
 /// How the fluid of a lattice is split between the bubbles.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 enum Partition {
     Area,
     Circumference,
 }
 
-#[derive(Debug, Default, Deserialize)]
+/// The lattice configurations (the case-file form of [`Configuration`]).
+#[derive(JsonSchema)]
+#[allow(dead_code)]
+enum LatticeSchema {
+    #[serde(rename = "2L1S")]
+    TwoLargeOneSmall,
+    #[serde(rename = "1L2S")]
+    OneLargeTwoSmall,
+}
+
+/// The radial geometries (the case-file form of [`Dimension`]).
+#[derive(JsonSchema)]
+#[serde(rename_all = "snake_case")]
+#[allow(dead_code)]
+enum GeometrySchema {
+    Sphere,
+    Circle,
+}
+
+/// The bubbles. Lengths are in units of R0, the initial radius of the largest bubble;
+/// volumes in units of 4π R0³/3 (a sphere of radius R has volume R³), areas in R0².
+#[derive(Debug, Default, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct RawBubbles {
+    /// spheres: the initial volumes v_k = R_k³, finite and > 0. Give `volumes` or `radii`.
     volumes: Option<Vec<Num>>,
+    /// spheres, circles: the initial radii (R0), finite and > 0, instead of `volumes` or
+    /// `areas`. hex: `[r1, r2]`, the radii of the bidisperse cell of Fig. 1 (r1 the less
+    /// frequent bubble), instead of `lattice`.
     radii: Option<Vec<Num>>,
+    /// spheres, required: the fluid volume X of the gas reservoir (volume unit), finite, > 0.
     reservoir: Option<Num>,
+    /// spheres: polymer stress only within this fluid volume around each bubble (volume
+    /// unit), finite, > 0. Default: all of the unbounded fluid.
     elastic_extent: Option<Num>,
+    /// circles: the initial areas a_k = π R_k² (R0²), finite and > 0. Give `areas`,
+    /// `radii` or `lattice`.
     areas: Option<Vec<Num>>,
+    /// circles (without `lattice`), required: the fluid area of each bubble's annulus (R0²),
+    /// one per bubble, finite and > 0.
     fluid_areas: Option<Vec<Num>>,
+    /// circles (without `lattice`): the weight of each bubble in the gas balance, one per
+    /// bubble, finite and > 0. Default all 1.
     weights: Option<Vec<Num>>,
+    /// circles, hex: the paper's hexagonal cell with radii 1 and 1/2: `"2L1S"` (bubble 2,
+    /// twice as frequent, is the larger) or `"1L2S"` (bubble 1 is the larger). For circles
+    /// it sets the radii, the fluid areas and the weights.
+    #[schemars(with = "Option<LatticeSchema>")]
     lattice: Option<Configuration>,
+    /// circles (with `lattice`), hex: the lattice spacing d (R0), large enough that the
+    /// bubbles do not touch. Default 3.
     spacing: Option<Num>,
+    /// circles (with `lattice`): how the cell's fluid is split between the bubbles, by
+    /// `"area"` (default) or by `"circumference"`.
     partition: Option<Partition>,
+    /// shell: `"sphere"` (default) or `"circle"`.
+    #[schemars(with = "Option<GeometrySchema>")]
     geometry: Option<Dimension>,
+    /// shell: the initial radius (R0), finite, > 0; default 1. hex: the radius of the
+    /// monodisperse cell of ref. [5], instead of `lattice` or `radii`.
     radius: Option<Num>,
+    /// shell, required: the fluid volume (sphere, volume unit) or area (circle, R0²) of the
+    /// shell, finite, > 0.
     fluid_size: Option<Num>,
 }
 
-#[derive(Debug, Default, Deserialize)]
+/// Discretisation and integration. Times are in units of τ.
+#[derive(Debug, Default, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 struct RawNumerics {
+    /// 1-D models: Lagrangian cells across the fluid around each bubble, 4 to 100000.
+    /// Default 64.
     cells: Option<usize>,
+    /// Relative tolerance of the integrator, in (1e-14, 1). Default 1e-6; hex: the error
+    /// tolerance of a time step, default 1e-3.
     rtol: Option<Num>,
+    /// 1-D models: absolute tolerance, in (0, 1). Default 1e-9.
     atol: Option<Num>,
+    /// Final time (τ), finite, > 0. Default 200; hex: 10.
     t_end: Option<Num>,
+    /// Step budget, ≥ 1: a run that uses it up stops with a diagnostic. Default 200000.
     max_steps: Option<usize>,
+    /// spheres (unbounded fluid): the grid reaches this multiple of the largest size a
+    /// bubble can reach, and the tail beyond is closed analytically; finite, ≥ 10.
+    /// Default 1e4.
     far_field: Option<Num>,
+    /// 1-D models: grid clustering at the bubble surface, in (0, 1]: the first cell is about
+    /// `cluster` times a uniform one (1 is uniform in the logarithmic coordinate). Default 1.
     cluster: Option<Num>,
+    /// When the time series is sampled. Default `{ kind = "log", n = 200, t_first = 1e-3 }`.
     sampling: Option<RawSampling>,
+    /// Times in [0, t_end] at which the radial fields (1-D models: profiles.csv and
+    /// profiles/*.vtu) or the 2-D fields (hex: fields/*.vtu) are written, besides the end.
+    /// Default none.
     profile_times: Option<Vec<Num>>,
+    /// hex: element size of the initial mesh (R0), finite, > 0. Default 0.08.
     h: Option<Num>,
+    /// hex: elements across the thinnest film when remeshing, finite, > 0. Default 4.
     elements_across: Option<Num>,
+    /// hex: first time step (τ), finite, > 0. Default 1e-3.
     dt_init: Option<Num>,
+    /// hex: largest time step (τ), finite, > 0. Default 0.1.
     dt_max: Option<Num>,
+    /// hex: smallest time step (τ) before the run is declared failed, finite, > 0, at most
+    /// `dt_init`. Default 1e-9.
     dt_min: Option<Num>,
 }
 
@@ -442,12 +562,28 @@ impl RawNumerics {
     }
 }
 
-#[derive(Debug, Deserialize)]
+/// When the time series is sampled: always at t = 0 and at `t_end`, and in between by one
+/// of three rules.
+#[derive(Debug, Deserialize, JsonSchema)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 enum RawSampling {
-    Log { n: Option<usize>, t_first: Option<Num> },
-    Linear { n: Option<usize> },
-    Times { times: Vec<Num> },
+    /// `n` logarithmically spaced times from `t_first` to `t_end`.
+    Log {
+        /// Number of samples after t = 0, 1 to 1000000. Default 200.
+        n: Option<usize>,
+        /// First sample time after 0 (τ), in (0, t_end). Default 1e-3.
+        t_first: Option<Num>,
+    },
+    /// `n` + 1 equally spaced times from 0 to `t_end`.
+    Linear {
+        /// Number of intervals, 1 to 1000000. Default 100.
+        n: Option<usize>,
+    },
+    /// Exactly the given times.
+    Times {
+        /// The sample times (τ), ascending, in [0, t_end].
+        times: Vec<Num>,
+    },
 }
 
 /// Deserialize the whole document (syntax, types and unknown keys).

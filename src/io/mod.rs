@@ -1,6 +1,7 @@
 //! Input and output: case files, sweeps, time series, summaries, plots.
 //!
 //! * [`case`] — the TOML case file of one run ([`case::CaseFile`]).
+//! * [`schema`] — the JSON Schema of the case file and the reference `docs/cases.md`.
 //! * [`sweep`] — a case with a `[sweep]` table: many members, run in parallel,
 //!   tabulated in `sweep.csv`.
 //! * [`output`] — the files of one run: `timeseries.csv` (streamed by
@@ -15,6 +16,7 @@ pub mod fields;
 pub mod output;
 pub mod plot;
 pub mod profiles;
+pub mod schema;
 pub mod sweep;
 pub mod vtu;
 
