@@ -34,6 +34,13 @@ pub trait Observer {
     fn checkpoint(&self) -> Option<CheckpointSpec> {
         None
     }
+
+    /// Values that hold for the whole run and that every frame (`.vtu` file) written
+    /// from now on carries as field data, such as `length_scale_m` (R0 in metres, see
+    /// `io::units`). Given before the first sample. Ignored unless overridden.
+    fn run_constants(&mut self, _constants: &[(String, f64)]) -> std::io::Result<()> {
+        Ok(())
+    }
 }
 
 /// Checkpointing of a long run.
@@ -110,6 +117,9 @@ impl Observer for Tee<'_> {
     }
     fn checkpoint(&self) -> Option<CheckpointSpec> {
         self.0.iter().find_map(|o| o.checkpoint())
+    }
+    fn run_constants(&mut self, constants: &[(String, f64)]) -> std::io::Result<()> {
+        self.0.iter_mut().try_for_each(|o| o.run_constants(constants))
     }
 }
 

@@ -147,7 +147,7 @@ impl Found {
     }
 }
 
-const CASES: [(&str, &str); 4] = [
+const CASES: [(&str, &str); 6] = [
     (
         "spheres",
         "model = \"spheres\"\n[fluid]\nDe = 1.5\nbeta = 0.5\n[bubbles]\nradii = [1.0, 0.6]\nreservoir = 20\n\
@@ -166,6 +166,16 @@ const CASES: [(&str, &str); 4] = [
     (
         "hex",
         "model = \"hex\"\n[fluid]\nDe = 9\nbeta = 0.5\nN = 10\n[bubbles]\nlattice = \"2L1S\"\n\
+         [numerics]\nh = 0.3\nt_end = 0.05\nsampling = { kind = \"linear\", n = 3 }\nprofile_times = [0.02]\n",
+    ),
+    (
+        "physical_shell",
+        "model = \"shell\"\n[physical]\nG = 1e5\ntau = 2.0\nmu = 1e5\nD = 1e-12\nR0 = 1e-6\n[bubbles]\n\
+         fluid_size = 10\n[numerics]\nt_end_s = 2\nsampling = { kind = \"linear\", n = 4 }\nprofile_times_s = [1.0]\n",
+    ),
+    (
+        "physical_hex",
+        "model = \"hex\"\n[physical]\nG = 1e5\nmu = 1e5\nD = 1e-11\n[bubbles]\nlattice = \"2L1S\"\n\
          [numerics]\nh = 0.3\nt_end = 0.05\nsampling = { kind = \"linear\", n = 3 }\nprofile_times = [0.02]\n",
     ),
 ];
@@ -202,6 +212,21 @@ fn every_output_column_array_and_summary_key_is_documented() {
     assert_eq!(member_dirs.len(), 2, "two sweep members");
     found.run_dir("sweep/members/*", &member_dirs[0]);
 
+    // The physical cases did produce the things the document promises.
+    for (file, column) in [
+        ("physical_shell/timeseries.csv", "t [s]"),
+        ("physical_shell/timeseries.csv", "volume_k [m^3]"),
+        ("physical_hex/timeseries.csv", "area_k [m^2]"),
+        ("physical_hex/summary.json final_si", "pg_k [Pa]"),
+    ] {
+        assert!(
+            found.columns.contains(&(file.into(), column.into())),
+            "no `{column}` in {file}"
+        );
+    }
+    for file in ["physical_shell/profiles/*.vtu", "physical_hex/fields/*.vtu"] {
+        assert!(found.arrays.contains(&(file.into(), "length_scale_m".into())), "{file}");
+    }
     assert!(found.keys.contains("sweep_member.parameters"));
 
     let mut missing: Vec<String> = vec![];

@@ -503,6 +503,9 @@ struct RawNumerics {
     atol: Option<Num>,
     /// Final time (τ), finite, > 0. Default 200; hex: 10.
     t_end: Option<Num>,
+    /// The final time in seconds, instead of `t_end` (needs `[physical]`: converted with
+    /// its τ, `t_end = t_end_s/τ`).
+    t_end_s: Option<Num>,
     /// Step budget, ≥ 1: a run that uses it up stops with a diagnostic. Default 200000.
     max_steps: Option<usize>,
     /// spheres (unbounded fluid): the grid reaches this multiple of the largest size a
@@ -518,6 +521,8 @@ struct RawNumerics {
     /// profiles/*.vtu) or the 2-D fields (hex: fields/*.vtu) are written, besides the end.
     /// Default none.
     profile_times: Option<Vec<Num>>,
+    /// The same times in seconds, instead of `profile_times` (needs `[physical]`).
+    profile_times_s: Option<Vec<Num>>,
     /// hex: element size of the initial mesh (R0), finite, > 0. Default 0.08.
     h: Option<Num>,
     /// hex: elements across the thinnest film when remeshing, finite, > 0. Default 4.
@@ -573,6 +578,8 @@ enum RawSampling {
         n: Option<usize>,
         /// First sample time after 0 (τ), in (0, t_end). Default 1e-3.
         t_first: Option<Num>,
+        /// The first sample time in seconds, instead of `t_first` (needs `[physical]`).
+        t_first_s: Option<Num>,
     },
     /// `n` + 1 equally spaced times from 0 to `t_end`.
     Linear {
@@ -581,8 +588,10 @@ enum RawSampling {
     },
     /// Exactly the given times.
     Times {
-        /// The sample times (τ), ascending, in [0, t_end].
-        times: Vec<Num>,
+        /// The sample times (τ), ascending, in [0, t_end]. Give `times` or `times_s`.
+        times: Option<Vec<Num>>,
+        /// The sample times in seconds, instead of `times` (needs `[physical]`).
+        times_s: Option<Vec<Num>>,
     },
 }
 
@@ -728,32 +737,123 @@ fn physical_params(p: &RawPhysical) -> Physical {
     }
 }
 
-fn numerics(n: &RawNumerics) -> Result<Numerics, CaseError> {
+/// A time given in units of τ under `key` or in seconds under `key_s`: at most one of
+/// them, the second only with `[physical]`, whose τ converts it (`t = t_s/τ`).
+fn time_in_tau<T: Clone>(
+    key: &str,
+    in_tau: &Option<T>,
+    in_seconds: &Option<T>,
+    tau: Option<f64>,
+    convert: impl Fn(&T, f64) -> T,
+) -> Result<Option<T>, CaseError> {
+    match (in_tau, in_seconds) {
+        (Some(_), Some(_)) => Err(CaseError::Conflict {
+            first: key.into(),
+            second: format!("{key}_s"),
+            why: "give the time in units of tau or in seconds, not both".into(),
+        }),
+        (Some(v), None) => Ok(Some(v.clone())),
+        (None, Some(v)) => match tau {
+            Some(tau) => Ok(Some(convert(v, tau))),
+            None => Err(CaseError::NotApplicable {
+                field: format!("{key}_s"),
+                why: format!(
+                    "times in seconds need [physical], whose tau converts them; without it give `{key}` in units of tau"
+                ),
+            }),
+        },
+        (None, None) => Ok(None),
+    }
+}
+
+fn seconds(v: &Num, tau: f64) -> Num {
+    Num(v.0 / tau)
+}
+
+/// An error about a time that was given in seconds, renamed to the key that was given
+/// (`numerics.t_end` → `numerics.t_end_s`) with its value in seconds.
+fn in_seconds(e: CaseError, given: &[&str], tau: Option<f64>) -> CaseError {
+    match (e, tau) {
+        (CaseError::Param(mut p), Some(tau)) => {
+            let (base, index) = p.field.split_at(p.field.find('[').unwrap_or(p.field.len()));
+            if given.contains(&base) {
+                let field = format!("{base}_s{index}");
+                if let Ok(v) = p.value.parse::<f64>() {
+                    p.value = format!("{} s", format_f64(v * tau));
+                }
+                p.field = field;
+            }
+            CaseError::Param(p)
+        }
+        (e, _) => e,
+    }
+}
+
+/// The numerics of `[numerics]`; `tau` (seconds) when the case gave `[physical]`.
+fn numerics(n: &RawNumerics, tau: Option<f64>) -> Result<Numerics, CaseError> {
+    let mut given = vec![];
+    for (key, is) in [
+        ("numerics.t_end", n.t_end_s.is_some()),
+        ("numerics.profile_times", n.profile_times_s.is_some()),
+        (
+            "numerics.sampling.t_first",
+            matches!(n.sampling, Some(RawSampling::Log { t_first_s: Some(_), .. })),
+        ),
+        (
+            "numerics.sampling.times",
+            matches!(n.sampling, Some(RawSampling::Times { times_s: Some(_), .. })),
+        ),
+    ] {
+        if is {
+            given.push(key);
+        }
+    }
+    numerics_in_tau(n, tau).map_err(|e| in_seconds(e, &given, tau))
+}
+
+fn numerics_in_tau(n: &RawNumerics, tau: Option<f64>) -> Result<Numerics, CaseError> {
     let d = Numerics::default();
     let sampling = match &n.sampling {
         None => d.sampling.clone(),
-        Some(RawSampling::Log { n, t_first }) => Sampling::Log {
+        Some(RawSampling::Log { n, t_first, t_first_s }) => Sampling::Log {
             n: n.unwrap_or(200),
-            t_first: or(*t_first, 1e-3),
+            t_first: or(
+                time_in_tau("numerics.sampling.t_first", t_first, t_first_s, tau, seconds)?,
+                1e-3,
+            ),
         },
         Some(RawSampling::Linear { n }) => Sampling::Linear { n: n.unwrap_or(100) },
-        Some(RawSampling::Times { times }) => Sampling::Times {
-            times: times.iter().map(|t| t.0).collect(),
-        },
+        Some(RawSampling::Times { times, times_s }) => {
+            let times = time_in_tau("numerics.sampling.times", times, times_s, tau, |v: &Vec<Num>, tau| {
+                v.iter().map(|t| seconds(t, tau)).collect()
+            })?
+            .ok_or_else(|| CaseError::Missing {
+                field: "numerics.sampling.times".into(),
+                allowed: "the sample times of kind = \"times\" (or times_s, in seconds, with [physical])".into(),
+            })?;
+            Sampling::Times {
+                times: times.iter().map(|t| t.0).collect(),
+            }
+        }
     };
+    let t_end = time_in_tau("numerics.t_end", &n.t_end, &n.t_end_s, tau, seconds)?;
+    let profile_times = time_in_tau(
+        "numerics.profile_times",
+        &n.profile_times,
+        &n.profile_times_s,
+        tau,
+        |v: &Vec<Num>, tau| v.iter().map(|t| seconds(t, tau)).collect(),
+    )?;
     let out = Numerics {
         cells: n.cells.unwrap_or(d.cells),
         rtol: or(n.rtol, d.rtol),
         atol: or(n.atol, d.atol),
-        t_end: or(n.t_end, d.t_end),
+        t_end: or(t_end, d.t_end),
         sampling,
         max_steps: n.max_steps.unwrap_or(d.max_steps),
         far_field: or(n.far_field, d.far_field),
         cluster: or(n.cluster, d.cluster),
-        profile_times: n
-            .profile_times
-            .as_ref()
-            .map_or(d.profile_times, |v| v.iter().map(|t| t.0).collect()),
+        profile_times: profile_times.map_or(d.profile_times, |v| v.iter().map(|t| t.0).collect()),
     };
     out.validate("numerics")?;
     match &out.sampling {
@@ -840,12 +940,13 @@ pub(crate) fn build(raw: RawCase) -> Result<CaseFile, CaseError> {
     let default_numerics = RawNumerics::default();
     let raw_numerics = raw.numerics.as_ref().unwrap_or(&default_numerics);
     raw_numerics.check_keys(model)?;
-    let mut numerics = numerics(raw_numerics)?;
+    let tau = physical.as_ref().map(|p| p.scales.time);
+    let mut numerics = numerics(raw_numerics, tau)?;
     if model == ModelKind::Hex {
         if raw_numerics.rtol.is_none() {
             numerics.rtol = 1e-3;
         }
-        if raw_numerics.t_end.is_none() {
+        if raw_numerics.t_end.is_none() && raw_numerics.t_end_s.is_none() {
             numerics.t_end = 10.0;
         }
     }
@@ -1224,7 +1325,31 @@ impl fmt::Display for CaseFile {
             Sampling::Linear { n } => write!(f, "sampling: linear, n = {n}")?,
             Sampling::Times { times } => write!(f, "sampling: {} given times", times.len())?,
         }
-        writeln!(f, " ({samples} samples including t = 0 and t_end)")
+        writeln!(f, " ({samples} samples including t = 0 and t_end)")?;
+        if let Some(p) = &self.physical {
+            // Every time also in seconds: t_s = t·τ.
+            let both = |t: f64| format!("{} = {} s", format_f64(t), format_f64(t * p.scales.time));
+            let times = n.sampling.times(n.t_end);
+            let first = times.get(1).map_or("none".to_string(), |&t| both(t));
+            writeln!(f, "times (tau = {} s):", format_f64(p.scales.time))?;
+            writeln!(f, "  t_end = {}", both(n.t_end))?;
+            writeln!(f, "  first sample after t = 0 at t = {first}")?;
+            if let Sampling::Times { times } = &n.sampling {
+                let all: Vec<String> = times.iter().map(|&t| both(t)).collect();
+                writeln!(f, "  sample times: {}", all.join(", "))?;
+            }
+            let profiles: Vec<String> = n.profile_times.iter().map(|&t| both(t)).collect();
+            writeln!(
+                f,
+                "  profile times: {}",
+                if profiles.is_empty() {
+                    "none (only the end)".to_string()
+                } else {
+                    profiles.join(", ")
+                }
+            )?;
+        }
+        Ok(())
     }
 }
 

@@ -8,6 +8,7 @@
 //!   [`output::CsvObserver`]) and `summary.json`.
 //! * [`plot`] — PNG and SVG plots of runs and sweeps.
 //! * [`vtu`] — VTK XML files (`.vtu`, `.pvd`) of fields for ParaView.
+//! * [`units`] — SI columns for cases given with `[physical]` inputs.
 //!
 //! [`parse_input`] and [`load_input`] read either kind of case file.
 
@@ -18,6 +19,7 @@ pub mod plot;
 pub mod profiles;
 pub mod schema;
 pub mod sweep;
+pub mod units;
 pub mod vtu;
 
 pub use case::{CaseError, CaseFile, DEFAULT_CASE, load_case, parse_case};

@@ -19,6 +19,7 @@
 //! [`run_to_dir`] runs a case and writes both files.
 
 use crate::io::case::{CaseFile, PhysicalInput, PlotSpec, group_entries, model_name, physical_entries};
+use crate::io::units::SiColumns;
 use crate::model::{Collect, Observer, RunOutcome, RunStatus, Tee};
 use crate::physics::geometry::HexCell;
 use crate::physics::params::Scales;
@@ -623,8 +624,24 @@ pub struct Summary<'a> {
     pub message: Option<String>,
     /// The outcome, if the model returned one.
     pub outcome: Option<&'a RunOutcome>,
+    /// With `[physical]`: the final values in SI units, by SI column name (`io::units`).
+    pub final_si: Option<Named>,
     /// Wall-clock time of the run, seconds.
     pub wall_time_s: f64,
+}
+
+/// Named numbers with owned names, serialized as a JSON object in order.
+#[derive(Debug, Clone)]
+pub struct Named(pub Vec<(String, f64)>);
+
+impl Serialize for Named {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let mut m = s.serialize_map(Some(self.0.len()))?;
+        for (k, v) in &self.0 {
+            m.serialize_entry(k, v)?;
+        }
+        m.end()
+    }
 }
 
 impl<'a> Summary<'a> {
@@ -652,6 +669,12 @@ impl<'a> Summary<'a> {
             status: record.status(),
             message: (!message.is_empty()).then_some(message),
             outcome: record.outcome.as_ref().ok(),
+            final_si: record
+                .outcome
+                .as_ref()
+                .ok()
+                .and_then(|o| crate::io::units::si_final(case, o))
+                .map(Named),
             wall_time_s: record.wall_time_s,
         }
     }
@@ -698,7 +721,7 @@ pub fn run_to_dir(
         if let Some(e) = extra {
             observers.push(e);
         }
-        let mut tee = Tee(observers);
+        let mut tee = SiColumns::new(case, Tee(observers));
         catch_unwind(AssertUnwindSafe(|| runner(case, &mut tee)))
     };
     let wall_time_s = start.elapsed().as_secs_f64();

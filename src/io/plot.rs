@@ -488,11 +488,25 @@ fn column_series(t: &[f64], columns: &[String], rows: &[Vec<f64>], pick: impl Fn
 }
 
 /// The panels of a run's plot from its time series: sizes, then gas pressures
-/// (or the one column `plot.y`; or every column if there are no `size_i`).
+/// (or the one column `plot.y`; or every column if there are no `size_i`). A case
+/// given with `[physical]` has SI columns (`t [s]`, `pg_1 [Pa]`, …, `io::units`):
+/// then those are drawn, against `t [s]`.
 pub fn run_panels(plot: &RunPlot, t: &[f64], columns: &[String], rows: &[Vec<f64>]) -> Result<Vec<Panel>, PlotError> {
+    let si_time = columns.iter().position(|c| c == "t [s]");
+    let seconds: Vec<f64>;
+    let (t, x_label) = match si_time {
+        Some(i) => {
+            seconds = rows.iter().map(|r| r.get(i).copied().unwrap_or(f64::NAN)).collect();
+            (&seconds[..], "t [s]")
+        }
+        None => (t, "t (units of tau)"),
+    };
+    let si = si_time.is_some();
+    // An SI column names its unit in brackets; draw the SI ones or the others.
+    let kind = |c: &str| c.ends_with(']') == si;
     let panel = |title: &str, y_label: &str, series| Panel {
         title: title.to_string(),
-        x_label: "t (units of tau)".into(),
+        x_label: x_label.into(),
         y_label: y_label.to_string(),
         logx: plot.logx,
         logy: plot.logy,
@@ -508,22 +522,36 @@ pub fn run_panels(plot: &RunPlot, t: &[f64], columns: &[String], rows: &[Vec<f64
         }
         return Ok(vec![panel(&plot.title, y, column_series(t, columns, rows, |c| c == y))]);
     }
-    let areas = column_series(t, columns, rows, |c| c.starts_with("area_") && c != "area_ratio");
-    if !areas.is_empty() {
+    let pressures = column_series(t, columns, rows, |c| c.starts_with("pg_") && kind(c));
+    let pressure_label = if si { "p_g − p_a [Pa]" } else { "P_g" };
+    let one_d = columns.iter().any(|c| c.starts_with("size_"));
+    let areas = column_series(t, columns, rows, |c| {
+        c.starts_with("area_") && c != "area_ratio" && kind(c)
+    });
+    if !one_d && !areas.is_empty() {
         // The hex model: areas, their ratio (Figs 2, 3, 5, 8, 10), gas pressures (Fig. 7).
-        let mut panels = vec![panel(&plot.title, "bubble area a_i", areas)];
+        let label = if si { "bubble area [m^2]" } else { "bubble area a_i" };
+        let mut panels = vec![panel(&plot.title, label, areas)];
         let ratio = column_series(t, columns, rows, |c| c == "area_ratio");
         if !ratio.is_empty() {
             panels.push(panel("area ratio (initially larger / smaller)", "ratio", ratio));
         }
-        panels.push(panel(
-            "bubble gas pressure",
-            "P_g",
-            column_series(t, columns, rows, |c| c.starts_with("pg_")),
-        ));
+        panels.push(panel("bubble gas pressure", pressure_label, pressures));
         return Ok(panels);
     }
-    let sizes = column_series(t, columns, rows, |c| c.starts_with("size_"));
+    let (sizes, size_label) = if si {
+        let volumes = column_series(t, columns, rows, |c| c.starts_with("volume_") && kind(c));
+        if volumes.is_empty() {
+            (areas, "bubble area [m^2]".to_string())
+        } else {
+            (volumes, "bubble volume [m^3]".to_string())
+        }
+    } else {
+        (
+            column_series(t, columns, rows, |c| c.starts_with("size_")),
+            plot.size_label.clone(),
+        )
+    };
     if sizes.is_empty() {
         return Ok(vec![panel(
             &plot.title,
@@ -531,10 +559,9 @@ pub fn run_panels(plot: &RunPlot, t: &[f64], columns: &[String], rows: &[Vec<f64
             column_series(t, columns, rows, |_| true),
         )]);
     }
-    let mut panels = vec![panel(&plot.title, &plot.size_label, sizes)];
-    let pressures = column_series(t, columns, rows, |c| c.starts_with("pg_"));
+    let mut panels = vec![panel(&plot.title, &size_label, sizes)];
     if !pressures.is_empty() {
-        panels.push(panel("bubble gas pressure", "P_g", pressures));
+        panels.push(panel("bubble gas pressure", pressure_label, pressures));
     }
     Ok(panels)
 }
@@ -665,8 +692,15 @@ pub fn sweep_time_panel(sweep: &Sweep, members: &[(&str, &Collect)]) -> Result<P
             .ok_or_else(|| PlotError::Spec("no member has results to plot".into()))?,
     };
     let names: Vec<&str> = y.split(',').map(str::trim).filter(|s| !s.is_empty()).collect();
+    // Members of a case with [physical] carry `t [s]` (`io::units`): time in seconds then.
+    let si = !members.is_empty() && members.iter().all(|(_, c)| c.columns.iter().any(|n| n == "t [s]"));
     let mut series = vec![];
     for (label, c) in members {
+        let t = if si {
+            c.column("t [s]").unwrap_or_default()
+        } else {
+            c.t.clone()
+        };
         for name in &names {
             if let Some(v) = c.column(name) {
                 let label = if names.len() > 1 {
@@ -676,7 +710,7 @@ pub fn sweep_time_panel(sweep: &Sweep, members: &[(&str, &Collect)]) -> Result<P
                 };
                 series.push(Series {
                     label,
-                    points: c.t.iter().copied().zip(v).collect(),
+                    points: t.iter().copied().zip(v).collect(),
                     ..Default::default()
                 });
             }
@@ -693,7 +727,7 @@ pub fn sweep_time_panel(sweep: &Sweep, members: &[(&str, &Collect)]) -> Result<P
         .is_some_and(|m| matches!(m.case.numerics.sampling, Sampling::Log { .. }));
     Ok(Panel {
         title: sweep_title(sweep),
-        x_label: "t (units of tau)".into(),
+        x_label: if si { "t [s]" } else { "t (units of tau)" }.into(),
         y_label: y,
         y_range: (spec.ymin, spec.ymax),
         logx: spec.logx.unwrap_or(log_sampling),

@@ -1,7 +1,8 @@
 //! Radial fields of a run: `profiles.csv` (long format: one row per time,
 //! bubble and cell) and, for ParaView, `profiles/profile_NNNN.vtu` collected
 //! in `profiles.pvd`. Written by [`ProfileWriter`], an [`Observer`] that acts
-//! on [`Observer::profiles`] only.
+//! on [`Observer::profiles`] (and keeps the [`Observer::run_constants`], which
+//! every `.vtu` carries as field data).
 
 use super::output::format_f64;
 use super::vtu::{profiles_grid, write_pvd};
@@ -21,6 +22,7 @@ pub struct ProfileWriter {
     dir: PathBuf,
     csv: Option<std::io::BufWriter<std::fs::File>>,
     entries: Vec<(f64, String)>,
+    constants: Vec<(String, Vec<f64>)>,
 }
 
 impl ProfileWriter {
@@ -30,6 +32,7 @@ impl ProfileWriter {
             dir: dir.to_path_buf(),
             csv: None,
             entries: vec![],
+            constants: vec![],
         }
     }
 
@@ -49,6 +52,11 @@ impl Observer for ProfileWriter {
     }
 
     fn sample(&mut self, _t: f64, _values: &[f64]) -> std::io::Result<()> {
+        Ok(())
+    }
+
+    fn run_constants(&mut self, constants: &[(String, f64)]) -> std::io::Result<()> {
+        self.constants = constants.iter().map(|(k, v)| (k.clone(), vec![*v])).collect();
         Ok(())
     }
 
@@ -83,7 +91,9 @@ impl Observer for ProfileWriter {
         }
         w.flush()?;
         let file = format!("{PROFILES_DIR}/profile_{:04}.vtu", self.entries.len());
-        profiles_grid(profiles).write(&self.dir.join(&file))?;
+        let mut grid = profiles_grid(profiles);
+        grid.field_data.extend(self.constants.iter().cloned());
+        grid.write(&self.dir.join(&file))?;
         self.entries.push((t, file));
         write_pvd(&self.dir.join(PROFILES_PVD), &self.entries)
     }

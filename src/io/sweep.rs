@@ -895,7 +895,11 @@ pub fn load_finished(member: &Member, dir: &Path, with_series: bool) -> Result<M
         .and_then(|w| de_f64(w).map_err(|e| corrupt(format!("`wall_time_s`: {e}"))))?;
     let series = if with_series {
         let csv_path = dir.join(TIMESERIES_FILE);
-        read_series(&csv_path, &outcome).map_err(|why| NotReusable::Series { path: csv_path, why })?
+        let si: Vec<String> = crate::io::units::si_columns(&member.case, &outcome.columns)
+            .into_iter()
+            .map(|c| c.name)
+            .collect();
+        read_series(&csv_path, &outcome, &si).map_err(|why| NotReusable::Series { path: csv_path, why })?
     } else {
         Collect::default()
     };
@@ -922,13 +926,14 @@ fn same_json<T: serde::Serialize>(stored: Option<&serde_json::Value>, value: &T)
 }
 
 /// Read a `timeseries.csv` written by [`output::CsvObserver`] for a run whose
-/// outcome is `outcome`: the header must be `t` and its columns, every cell a
-/// number, and the last row the final time and values.
-fn read_series(path: &Path, outcome: &RunOutcome) -> Result<Collect, String> {
+/// outcome is `outcome`: the header must be `t`, its columns and the SI columns `si`
+/// (`io::units`), every cell a number, and the last row the final time and values.
+fn read_series(path: &Path, outcome: &RunOutcome, si: &[String]) -> Result<Collect, String> {
     let mut reader = csv::Reader::from_path(path).map_err(|e| e.to_string())?;
     let header = reader.headers().map_err(|e| e.to_string())?.clone();
     let expected: Vec<&str> = std::iter::once("t")
         .chain(outcome.columns.iter().map(String::as_str))
+        .chain(si.iter().map(String::as_str))
         .collect();
     if !header.iter().eq(expected.iter().copied()) {
         return Err(format!(
@@ -938,7 +943,7 @@ fn read_series(path: &Path, outcome: &RunOutcome) -> Result<Collect, String> {
         ));
     }
     let mut series = Collect {
-        columns: outcome.columns.clone(),
+        columns: expected[1..].iter().map(|c| c.to_string()).collect(),
         ..Collect::default()
     };
     for (i, record) in reader.records().enumerate() {
@@ -966,7 +971,7 @@ fn read_series(path: &Path, outcome: &RunOutcome) -> Result<Collect, String> {
     let same = |a: f64, b: f64| a == b || (a.is_nan() && b.is_nan());
     let ends_at_final = series.t.last().is_some_and(|&t| same(t, outcome.t_final))
         && series.rows.last().is_some_and(|r| {
-            r.len() == outcome.final_values.len() && r.iter().zip(&outcome.final_values).all(|(&a, &b)| same(a, b))
+            r.len() >= outcome.final_values.len() && r.iter().zip(&outcome.final_values).all(|(&a, &b)| same(a, b))
         });
     if !ends_at_final {
         return Err(format!(
