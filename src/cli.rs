@@ -8,6 +8,7 @@
 //! foamgrowth paper [--out DIR] [--cases DIR] [--figures 2,5,..] [--quiet]
 //! foamgrowth completions bash|zsh|fish|elvish|powershell
 //! global options: [--threads N] [--vtu-format zlib|binary|ascii]
+//! foamgrowth schema [--markdown] [--out FILE]
 //! ```
 //!
 //! * `run` runs a case (the embedded [`DEFAULT_CASE`] without `CASE`) into `DIR`
@@ -112,6 +113,8 @@ pub enum Command {
     Paper(paper::PaperArgs),
     /// Print a shell completion script (e.g. `foamgrowth completions bash > /etc/bash_completion.d/foamgrowth`).
     Completions(CompletionsArgs),
+    /// Print the JSON Schema of the case file (with --markdown, the reference docs/cases.md).
+    Schema(SchemaArgs),
 }
 
 /// Arguments of `foamgrowth completions`.
@@ -250,6 +253,35 @@ macro_rules! err {
     }};
 }
 
+/// Arguments of `foamgrowth schema`.
+#[derive(Debug, Args)]
+pub struct SchemaArgs {
+    /// Print the Markdown reference of the case file (docs/cases.md) instead of the JSON Schema.
+    #[arg(long)]
+    pub markdown: bool,
+    /// Write to this file instead of stdout.
+    #[arg(short, long, value_name = "FILE")]
+    pub out: Option<PathBuf>,
+}
+
+/// `foamgrowth schema`: the case file's JSON Schema (for editors with TOML schema
+/// support, e.g. taplo) or its Markdown reference.
+fn schema(args: &SchemaArgs) -> Result<ExitCode, Failure> {
+    let mut text = if args.markdown {
+        crate::io::schema::case_markdown()
+    } else {
+        serde_json::to_string_pretty(&crate::io::schema::case_schema()).map_err(Failure::new)?
+    };
+    if !text.ends_with('\n') {
+        text.push('\n');
+    }
+    match &args.out {
+        Some(p) => std::fs::write(p, &text).map_err(|e| Failure::new(format!("writing `{}`: {e}", p.display())))?,
+        None => out_raw!("{text}"),
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
 /// Exit code for invalid input.
 const INVALID: u8 = 2;
 
@@ -303,6 +335,7 @@ where
             let _ = stdout.flush();
             Ok(ExitCode::SUCCESS)
         }
+        Command::Schema(a) => schema(&a),
     };
     match result {
         Ok(code) => code,

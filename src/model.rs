@@ -50,6 +50,13 @@ pub trait Observer {
     fn checkpoint(&self) -> Option<CheckpointSpec> {
         None
     }
+
+    /// Values that hold for the whole run and that every frame (`.vtu` file) written
+    /// from now on carries as field data, such as `length_scale_m` (R0 in metres, see
+    /// `io::units`). Given before the first sample. Ignored unless overridden.
+    fn run_constants(&mut self, _constants: &[(String, f64)]) -> std::io::Result<()> {
+        Ok(())
+    }
 }
 
 /// Checkpointing of a long run (where, and how often); resuming is decided before the
@@ -130,12 +137,15 @@ impl Observer for Tee<'_> {
     fn checkpoint(&self) -> Option<CheckpointSpec> {
         self.0.iter().find_map(|o| o.checkpoint())
     }
+    fn run_constants(&mut self, constants: &[(String, f64)]) -> std::io::Result<()> {
+        self.0.iter_mut().try_for_each(|o| o.run_constants(constants))
+    }
 }
 
 /// The largest violation seen of one invariant over a run.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct InvariantReport {
-    /// Name, e.g. `gas_conservation`.
+    /// Name, e.g. `gas_defect` (the vocabulary is in `docs/outputs.md`).
     pub name: String,
     /// What is measured, in words.
     pub description: String,

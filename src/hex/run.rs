@@ -648,12 +648,12 @@ impl<'a> Run<'a> {
             final_values: p.last_row,
             invariants: vec![
                 InvariantReport {
-                    name: "gas".into(),
+                    name: "gas_defect".into(),
                     description: "relative change of the total gas Σ w_i a_i π_i + ∫c".into(),
                     max_abs: p.invariants[0],
                 },
                 InvariantReport {
-                    name: "identities".into(),
+                    name: "identity_defect".into(),
                     description: "relative defect of the trace identity and eq (22) (docs/model.md §5)".into(),
                     max_abs: p.invariants[1],
                 },

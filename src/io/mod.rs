@@ -1,6 +1,7 @@
 //! Input and output: case files, sweeps, time series, summaries, plots.
 //!
 //! * [`case`] — the TOML case file of one run ([`case::CaseFile`]).
+//! * [`schema`] — the JSON Schema of the case file and the reference `docs/cases.md`.
 //! * [`sweep`] — a case with a `[sweep]` table: many members, run in parallel,
 //!   tabulated in `sweep.csv`.
 //! * [`output`] — the files of one run: `timeseries.csv` (streamed by
@@ -10,6 +11,7 @@
 //! * [`plot`] — PNG and SVG plots of runs and sweeps.
 //! * [`vtu`] — VTK XML files (`.vtu`, `.pvd`) of fields for ParaView.
 //! * [`foam`] — the hex cell's snapshots reflected over a patch of the foam (`foam.pvd`).
+//! * [`units`] — SI columns for cases given with `[physical]` inputs.
 //!
 //! [`parse_input`] and [`load_input`] read either kind of case file.
 
@@ -21,7 +23,9 @@ pub mod plot;
 pub mod profiles;
 pub mod reuse;
 pub mod rundir;
+pub mod schema;
 pub mod sweep;
+pub mod units;
 pub mod vtu;
 
 pub use case::{CaseError, CaseFile, DEFAULT_CASE, load_case, parse_case};

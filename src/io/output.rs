@@ -20,6 +20,7 @@
 
 use crate::io::case::{CaseFile, PhysicalInput, PlotSpec, group_entries, model_name, physical_entries};
 use crate::io::rundir::{self, RunDirError, WriteMode};
+use crate::io::units::SiColumns;
 use crate::model::{Collect, Observer, Resume, RunOutcome, Tee};
 use crate::physics::geometry::HexCell;
 use crate::physics::params::Scales;
@@ -536,7 +537,7 @@ pub struct RunRecord {
 }
 
 impl RunRecord {
-    /// `completed`, `dissolved`, `interrupted`, `failed` (see [`RunStatus`]), `error` (no
+    /// `completed`, `dissolved`, `interrupted`, `failed` (see [`crate::model::RunStatus`]), `error` (no
     /// outcome) or `panic`.
     pub fn status(&self) -> &'static str {
         match &self.outcome {
@@ -750,12 +751,28 @@ pub struct Summary<'a> {
     pub message: Option<String>,
     /// The outcome, if the model returned one.
     pub outcome: Option<&'a RunOutcome>,
+    /// With `[physical]`: the final values in SI units, by SI column name (`io::units`).
+    pub final_si: Option<Named>,
     /// Wall-clock time of the run, seconds.
     pub wall_time_s: f64,
     /// How the run came about: `ran`, `resumed` (from a checkpoint), or `reused`.
     pub origin: &'static str,
     /// The files of the run, with their digests.
     pub files: FileDigests,
+}
+
+/// Named numbers with owned names, serialized as a JSON object in order.
+#[derive(Debug, Clone)]
+pub struct Named(pub Vec<(String, f64)>);
+
+impl Serialize for Named {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        let mut m = s.serialize_map(Some(self.0.len()))?;
+        for (k, v) in &self.0 {
+            m.serialize_entry(k, v)?;
+        }
+        m.end()
+    }
 }
 
 impl<'a> Summary<'a> {
@@ -780,6 +797,12 @@ impl<'a> Summary<'a> {
             status: record.status(),
             message: (!message.is_empty()).then_some(message),
             outcome: record.outcome.as_ref().ok(),
+            final_si: record
+                .outcome
+                .as_ref()
+                .ok()
+                .and_then(|o| crate::io::units::si_final(case, o))
+                .map(Named),
             wall_time_s: record.wall_time_s,
             origin: match record.origin {
                 Origin::Ran => "ran",
@@ -897,7 +920,7 @@ pub fn run_to_dir(
         if let Some(e) = extra {
             observers.push(e);
         }
-        let mut tee = Tee(observers);
+        let mut tee = SiColumns::new(case, Tee(observers));
         catch_unwind(AssertUnwindSafe(|| runner(case, &mut tee, resume)))
     };
     let wall_time_s = start.elapsed().as_secs_f64();
@@ -982,7 +1005,7 @@ pub(crate) mod tests {
             t_final: *times.last().unwrap_or(&0.0),
             final_values: last,
             invariants: vec![InvariantReport {
-                name: "gas_conservation".into(),
+                name: "gas_defect".into(),
                 description: "relative change of total gas".into(),
                 max_abs: 1e-12,
             }],
@@ -1222,7 +1245,7 @@ pub(crate) mod tests {
         assert_eq!(v["outcome"]["final_values"][3], 2.0 / 202.0);
         let digest = sha256_hex(&std::fs::read(dir.join(TIMESERIES_FILE)).unwrap());
         assert_eq!(v["files"]["timeseries.csv"]["sha256"], digest.as_str());
-        assert_eq!(v["outcome"]["invariants"][0]["name"], "gas_conservation");
+        assert_eq!(v["outcome"]["invariants"][0]["name"], "gas_defect");
         assert!(v["wall_time_s"].as_f64().is_some());
         assert!(v["input"]["physical"].is_null());
     }

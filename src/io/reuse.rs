@@ -158,7 +158,11 @@ pub fn load_completed(case: &CaseFile, dir: &Path, with_series: bool) -> Result<
             "its SHA-256 differs from the one summary.json recorded: the file changed after the run wrote it".into(),
         ));
     }
-    let series = read_series(&bytes, &outcome).map_err(series_err)?;
+    let si: Vec<String> = crate::io::units::si_columns(case, &outcome.columns)
+        .into_iter()
+        .map(|c| c.name)
+        .collect();
+    let series = read_series(&bytes, &outcome, &si).map_err(series_err)?;
     Ok(RunRecord {
         outcome: Ok(outcome),
         series: if with_series { series } else { Collect::default() },
@@ -181,11 +185,12 @@ fn same_json<T: serde::Serialize>(stored: Option<&serde_json::Value>, value: &T)
 /// outcome is `outcome`: the header must be `t` and its columns, every cell a
 /// number (or empty: a value that is undefined, read as NaN), and the last row the final
 /// time and values.
-fn read_series(bytes: &[u8], outcome: &RunOutcome) -> Result<Collect, String> {
+fn read_series(bytes: &[u8], outcome: &RunOutcome, si: &[String]) -> Result<Collect, String> {
     let mut reader = csv::Reader::from_reader(bytes);
     let header = reader.headers().map_err(|e| e.to_string())?.clone();
     let expected: Vec<&str> = std::iter::once("t")
         .chain(outcome.columns.iter().map(String::as_str))
+        .chain(si.iter().map(String::as_str))
         .collect();
     if !header.iter().eq(expected.iter().copied()) {
         return Err(format!(
@@ -195,7 +200,7 @@ fn read_series(bytes: &[u8], outcome: &RunOutcome) -> Result<Collect, String> {
         ));
     }
     let mut series = Collect {
-        columns: outcome.columns.clone(),
+        columns: expected[1..].iter().map(|c| c.to_string()).collect(),
         ..Collect::default()
     };
     for (i, record) in reader.records().enumerate() {
@@ -226,7 +231,7 @@ fn read_series(bytes: &[u8], outcome: &RunOutcome) -> Result<Collect, String> {
     let same = |a: f64, b: f64| a == b || (a.is_nan() && b.is_nan());
     let ends_at_final = series.t.last().is_some_and(|&t| same(t, outcome.t_final))
         && series.rows.last().is_some_and(|r| {
-            r.len() == outcome.final_values.len() && r.iter().zip(&outcome.final_values).all(|(&a, &b)| same(a, b))
+            r.len() >= outcome.final_values.len() && r.iter().zip(&outcome.final_values).all(|(&a, &b)| same(a, b))
         });
     if !ends_at_final {
         return Err(format!(

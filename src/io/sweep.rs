@@ -35,7 +35,7 @@
 //! does not stop the others; `sweep.csv` is written once all members are done,
 //! whether they completed or not.
 //!
-//! Resuming ([`run_sweep_with`] with [`SweepOptions::resume`], `foamgrowth run
+//! Resuming ([`run_sweep_with`] with [`SweepOptions::mode`], `foamgrowth run
 //! --resume`): a member whose directory already holds a `summary.json` of a
 //! completed run of the same input — its `input.case` and `input.numerics`
 //! equal, as JSON with exact numbers, to the member's — is not run again
@@ -619,7 +619,7 @@ pub struct MemberRun {
     /// The run, or why it could not be made (output not writable, or a panic outside the model).
     pub record: Result<RunRecord, String>,
     /// True when the run was not made now but read back from its directory
-    /// ([`load_finished`], with [`SweepOptions::resume`]).
+    /// ([`load_finished`], with [`SweepOptions::mode`]).
     pub reused: bool,
 }
 
@@ -650,7 +650,7 @@ pub struct SweepRun {
     pub table: SweepTable,
     /// Wall-clock time of the whole sweep, seconds.
     pub wall_time_s: f64,
-    /// With [`SweepOptions::resume`], each member that was run because its
+    /// With [`SweepOptions::mode`], each member that was run because its
     /// directory held nothing reusable, with the reason (index order).
     pub not_reused: Vec<(usize, NotReusable)>,
 }
@@ -1188,12 +1188,12 @@ mod tests {
         assert!(run.members[1].message().contains("boom"));
         let t = &run.table;
         assert_eq!(t.columns, vec!["size_1", "size_2", "pg_1", "pg_2"]);
-        assert_eq!(t.invariants, vec!["gas_conservation"]);
+        assert_eq!(t.invariants, vec!["gas_defect"]);
         let text = std::fs::read_to_string(dir.join(TABLE_FILE)).unwrap();
         let lines: Vec<&str> = text.lines().collect();
         assert_eq!(
             lines[0],
-            "index,label,fluid.beta,status,message,t_final,size_1,size_2,pg_1,pg_2,gas_conservation_max_abs,wall_time_s"
+            "index,label,fluid.beta,status,message,t_final,size_1,size_2,pg_1,pg_2,gas_defect_max_abs,wall_time_s"
         );
         assert_eq!(lines.len(), 4);
         assert!(
@@ -1217,7 +1217,7 @@ mod tests {
         assert_eq!(t.column("fluid.beta").unwrap(), vec![0.0, 0.5, 0.75]);
         assert_eq!(t.column("size_1").unwrap()[0], 201.0);
         assert!(t.column("size_1").unwrap()[1].is_nan());
-        assert!(t.column("gas_conservation_max_abs").is_some());
+        assert!(t.column("gas_defect_max_abs").is_some());
         assert!(t.column("nope").is_none());
     }
 
@@ -1284,7 +1284,7 @@ mod tests {
             (oa.t_final, &oa.columns, &oa.size_label),
             (ob.t_final, &ob.columns, &ob.size_label)
         );
-        assert_eq!(oa.invariant("gas_conservation"), Some(1e-12));
+        assert_eq!(oa.invariant("gas_defect"), Some(1e-12));
         assert_eq!(oa.solver.rhs_evaluations, 40);
         assert_eq!(a.wall_time_s, b.wall_time_s);
         assert_eq!(
