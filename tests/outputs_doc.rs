@@ -166,7 +166,7 @@ const CASES: [(&str, &str); 6] = [
     (
         "hex",
         "model = \"hex\"\n[fluid]\nDe = 9\nbeta = 0.5\nN = 10\n[bubbles]\nlattice = \"2L1S\"\n\
-         [numerics]\nh = 0.3\nt_end = 0.05\nsampling = { kind = \"linear\", n = 3 }\nprofile_times = [0.02]\n",
+         [numerics]\nh = 0.25\nt_end = 0.05\nsampling = { kind = \"linear\", n = 3 }\nprofile_times = [0.02]\n",
     ),
     (
         "physical_shell",
@@ -176,7 +176,7 @@ const CASES: [(&str, &str); 6] = [
     (
         "physical_hex",
         "model = \"hex\"\n[physical]\nG = 1e5\nmu = 1e5\nD = 1e-11\n[bubbles]\nlattice = \"2L1S\"\n\
-         [numerics]\nh = 0.3\nt_end = 0.05\nsampling = { kind = \"linear\", n = 3 }\nprofile_times = [0.02]\n",
+         [numerics]\nh = 0.25\nt_end = 0.05\nsampling = { kind = \"linear\", n = 3 }\nprofile_times = [0.02]\n",
     ),
 ];
 
