@@ -536,7 +536,7 @@ pub struct RunRecord {
 }
 
 impl RunRecord {
-    /// `completed`, `dissolved`, `interrupted`, `failed` (see [`RunStatus`]), `error` (no
+    /// `completed`, `dissolved`, `interrupted`, `failed` (see [`crate::model::RunStatus`]), `error` (no
     /// outcome) or `panic`.
     pub fn status(&self) -> &'static str {
         match &self.outcome {

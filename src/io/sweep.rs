@@ -35,7 +35,7 @@
 //! does not stop the others; `sweep.csv` is written once all members are done,
 //! whether they completed or not.
 //!
-//! Resuming ([`run_sweep_with`] with [`SweepOptions::resume`], `foamgrowth run
+//! Resuming ([`run_sweep_with`] with [`SweepOptions::mode`], `foamgrowth run
 //! --resume`): a member whose directory already holds a `summary.json` of a
 //! completed run of the same input — its `input.case` and `input.numerics`
 //! equal, as JSON with exact numbers, to the member's — is not run again
@@ -619,7 +619,7 @@ pub struct MemberRun {
     /// The run, or why it could not be made (output not writable, or a panic outside the model).
     pub record: Result<RunRecord, String>,
     /// True when the run was not made now but read back from its directory
-    /// ([`load_finished`], with [`SweepOptions::resume`]).
+    /// ([`load_finished`], with [`SweepOptions::mode`]).
     pub reused: bool,
 }
 
@@ -650,7 +650,7 @@ pub struct SweepRun {
     pub table: SweepTable,
     /// Wall-clock time of the whole sweep, seconds.
     pub wall_time_s: f64,
-    /// With [`SweepOptions::resume`], each member that was run because its
+    /// With [`SweepOptions::mode`], each member that was run because its
     /// directory held nothing reusable, with the reason (index order).
     pub not_reused: Vec<(usize, NotReusable)>,
 }
