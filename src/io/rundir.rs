@@ -3,7 +3,7 @@
 //!
 //! Two rules protect what a directory holds:
 //!
-//! 1. **One writer.** A run (or sweep, or `paper`) takes an exclusive lock on
+//! 1. **One writer.** A run (or sweep, or each run of `paper`) takes an exclusive lock on
 //!    `DIR/.foamgrowth.lock` for as long as it writes (an advisory `flock`, released by
 //!    the kernel when the process ends, however it ends). A second process that wants
 //!    the same directory gets [`RunDirError::Busy`], naming the holder's pid and command,
