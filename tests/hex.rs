@@ -225,3 +225,56 @@ fn the_monodisperse_cell_and_finite_capillary_numbers_run() {
     );
     assert!(s.last().unwrap() < s0.last().unwrap(), "{s:?} vs {s0:?}");
 }
+
+/// Final area ratio and bubble areas of a run with the fixed step `dt` (the error test never
+/// rejects, and `dt_max = dt_init = dt`), and the number of remeshes.
+fn fixed_step(fluid: Dimensionless, t_end: f64, dt: f64) -> (Vec<f64>, usize) {
+    let mut c = case(CellChoice::paper(Configuration::TwoLargeOneSmall, 3.0), fluid, 0.25);
+    c.mesh.dt_init = dt;
+    c.mesh.dt_max = dt;
+    c.mesh.remesh = false;
+    let n = Numerics {
+        rtol: 10.0,
+        ..numerics(t_end, 1)
+    };
+    let (out, obs) = go(&c, &n);
+    assert_eq!(out.solver.rejected, 0, "{:?}", out.solver);
+    let remeshes = out.events.iter().filter(|e| e.what.starts_with("remeshed")).count();
+    let cols = ["area_1", "area_2", "area_ratio"];
+    (
+        cols.iter().map(|c| *obs.column(c).unwrap().last().unwrap()).collect(),
+        remeshes,
+    )
+}
+
+/// Observed orders `log2(e(2Δt)/e(Δt))` of the largest difference to a reference run.
+fn observed_orders(fluid: Dimensionless, t_end: f64, dts: &[f64], reference: f64) -> Vec<f64> {
+    let (exact, r0) = fixed_step(fluid, t_end, reference);
+    let errors: Vec<f64> = dts
+        .iter()
+        .map(|&dt| {
+            let (v, r) = fixed_step(fluid, t_end, dt);
+            assert_eq!(r, r0, "the runs must remesh alike to compare");
+            v.iter()
+                .zip(&exact)
+                .map(|(a, b)| ((a - b) / b).abs())
+                .fold(0.0, f64::max)
+        })
+        .collect();
+    eprintln!("Δt = {dts:?}: errors {errors:?}");
+    errors.windows(2).map(|e| (e[0] / e[1]).log2()).collect()
+}
+
+#[test]
+fn the_time_integration_is_third_order() {
+    // Kinematics and A alone (N = ∞, the gas pressure follows the geometry): the
+    // Runge–Kutta pair's third order, in the viscoelastic fluid whose stress builds up
+    // over the run (β = 4/5, the paper's most elastic).
+    let orders = observed_orders(fluid(9.0, 0.8, f64::INFINITY), 0.12, &[0.012, 0.006, 0.003], 0.00075);
+    eprintln!("N = ∞: observed orders {orders:?}");
+    assert!(orders.iter().all(|&p| p > 2.7), "{orders:?}");
+    // With diffusion (N = 10): the implicit gas step and the extrapolated stage pressures.
+    let orders = observed_orders(fluid(9.0, 0.8, 10.0), 0.12, &[0.012, 0.006, 0.003], 0.00075);
+    eprintln!("N = 10: observed orders {orders:?}");
+    assert!(orders.iter().all(|&p| p > 2.2), "{orders:?}");
+}

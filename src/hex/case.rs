@@ -99,6 +99,19 @@ pub struct HexMesh {
     pub dt_max: f64,
     /// Smallest time step before the run is declared failed.
     pub dt_min: f64,
+    /// Replace a poor mesh during the run (always, except in studies of the time
+    /// integration, where remeshing at step-dependent times would mix spatial error into
+    /// the comparison). Not a case-file field.
+    #[serde(default = "remesh_default", skip_serializing_if = "is_true")]
+    pub remesh: bool,
+}
+
+fn remesh_default() -> bool {
+    true
+}
+
+fn is_true(b: &bool) -> bool {
+    *b
 }
 
 impl Default for HexMesh {
@@ -109,6 +122,7 @@ impl Default for HexMesh {
             dt_init: 1e-3,
             dt_max: 0.1,
             dt_min: 1e-9,
+            remesh: true,
         }
     }
 }

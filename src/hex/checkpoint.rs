@@ -23,7 +23,7 @@
 use super::case::HexCase;
 use super::run::{Target, initial_mesh, targets};
 use super::state::{HexState, diagnostics};
-use super::step::History;
+use super::step::{GasRates, History};
 use crate::fem::mesh::Mesh;
 use crate::fem::quality::signed_area;
 use crate::model::checkpoint::{read_sealed, write_sealed};
@@ -117,6 +117,11 @@ pub struct Progress {
     pub invariants: [f64; 2],
     /// Smallest eigenvalue of A so far.
     pub min_eig: f64,
+    /// Largest relative loss of the peak of λ_max − λ_min of A over one remesh so far.
+    pub remesh_peak_loss: f64,
+    /// Error estimate of the last accepted step (0 after a rejection or at the start): the
+    /// memory of the step controller.
+    pub last_error: f64,
     /// The samples so far, `(t, row)`.
     pub rows: Vec<(f64, Vec<f64>)>,
     /// The row of the last accepted step.
@@ -136,6 +141,8 @@ pub struct Checkpoint {
     pub mesh: MeshRecord,
     /// The BDF2 history.
     pub history: Option<History>,
+    /// The bubbles' gas rates the stage pressures are extrapolated from.
+    pub gas_rates: GasRates,
     /// Where the run is.
     pub progress: Progress,
 }
@@ -204,12 +211,25 @@ fn verify(case: &HexCase, numerics: &Numerics, cp: &Checkpoint) -> Result<(), St
         && all_finite(s.pi.iter())
         && all_finite(s.offsets.iter())
         && all_finite(s.centres.iter().flatten())
-        && all_finite([s.t, s.scale, p.dt, p.min_eig].iter())
+        && all_finite([s.t, s.scale, p.dt, p.min_eig, p.remesh_peak_loss, p.last_error].iter())
+        && cp
+            .gas_rates
+            .points
+            .iter()
+            .all(|(t, f)| t.is_finite() && all_finite(f.iter()))
         && all_finite(p.invariants.iter())
         && all_finite(p.last_row.iter())
         && p.rows.iter().all(|(t, r)| t.is_finite() && all_finite(r.iter()));
     if !numbers {
         return Err("it holds a number that is not finite".into());
+    }
+    let rates = &cp.gas_rates.points;
+    if rates.len() > 2 || rates.iter().any(|(t, f)| f.len() != nb || !(*t <= s.t)) {
+        return Err(format!(
+            "its gas rates ({} points) are not at most two rates of the {nb} bubbles at times up to t = {}",
+            rates.len(),
+            s.t
+        ));
     }
     if !(p.dt > 0.0) || !(s.scale > 0.0) {
         return Err(format!("step {} or lattice scale {} is not positive", p.dt, s.scale));

@@ -211,6 +211,34 @@ fn remesh_state(
     Ok((new_mesh, next, note))
 }
 
+/// The step-size factor after a step with error estimate `err` (O(h^(order+1))) against
+/// the tolerance `tol`: Gustafsson's PI controller after an accepted step that followed an
+/// accepted step (`previous > 0`), `0.9 (tol/err)^(0.7/k) (previous/tol)^(0.4/k)` with
+/// k = order + 1 — it damps the oscillation of the plain controller where the step is
+/// limited by stability rather than accuracy (docs/hex.md) — and the plain
+/// `0.9 (tol/err)^(1/k)` otherwise; always within [0.2, 2].
+fn step_factor(err: f64, previous: f64, tol: f64, order: u32, accepted: bool) -> f64 {
+    let k = f64::from(order + 1);
+    let err = err.max(1e-300);
+    let f = if accepted && previous > 0.0 {
+        0.9 * (tol / err).powf(0.7 / k) * (previous / tol).powf(0.4 / k)
+    } else {
+        0.9 * (tol / err).powf(1.0 / k)
+    };
+    if f.is_finite() { f.clamp(0.2, 2.0) } else { 0.2 }
+}
+
+/// The largest eigenvalue difference λ_max − λ_min of A over the material points: the
+/// stress peak a remesh must not smear (docs/hex.md, "Mesh care").
+fn peak_eig_diff(a: &[super::state::Sym2]) -> f64 {
+    a.iter()
+        .map(|a| {
+            let (lo, hi) = eigenvalues(a);
+            hi - lo
+        })
+        .fold(0.0, f64::max)
+}
+
 /// The remesh triggers.
 fn remesh_check(case: &HexCase, _state: &HexState) -> crate::fem::remesh::RemeshOptions {
     crate::fem::remesh::RemeshOptions {
@@ -336,6 +364,7 @@ impl<'a> Run<'a> {
                 let mut stepper = Stepper::new(mesh, case.fluid, &cp.state);
                 stepper.set_reference(reference.0, reference.1);
                 stepper.set_history(cp.history);
+                stepper.set_gas_rates(cp.gas_rates);
                 for (t, r) in &cp.progress.rows {
                     observer.sample(*t, r)?;
                 }
@@ -364,6 +393,8 @@ impl<'a> Run<'a> {
                     stats: SolverStats::default(),
                     invariants: [0.0; 2],
                     min_eig: d0.min_eig_a,
+                    remesh_peak_loss: 0.0,
+                    last_error: 0.0,
                     rows: vec![],
                     last_row,
                     events: vec![],
@@ -416,11 +447,20 @@ impl<'a> Run<'a> {
                     for k in 0..3 {
                         self.cost[k] += report.seconds[k];
                     }
-                    let factor = (0.9 * (numerics.rtol / report.error.max(1e-300)).sqrt()).clamp(0.2, 2.0);
-                    if !(report.error <= numerics.rtol) {
+                    let accepted = report.error <= numerics.rtol;
+                    let factor = step_factor(
+                        report.error,
+                        self.progress.last_error,
+                        numerics.rtol,
+                        report.order,
+                        accepted,
+                    );
+                    if !accepted {
                         self.progress.stats.rejected += 1;
                         self.progress.dt = step * factor;
+                        self.progress.last_error = 0.0;
                     } else {
+                        self.progress.last_error = report.error;
                         let state = if landing { HexState { t: target.t, ..new } } else { new };
                         // Grow dt from the step actually taken, unless it was cut short to land.
                         if !landing || factor < 1.0 {
@@ -462,7 +502,7 @@ impl<'a> Run<'a> {
         step: f64,
         landed: Option<Target>,
     ) -> Result<Option<RunStatus>, ModelError> {
-        self.stepper.accept();
+        self.stepper.accept(state.t);
         self.state = state;
         let p = &mut self.progress;
         p.stats.steps += 1;
@@ -511,7 +551,8 @@ impl<'a> Run<'a> {
             return Ok(Some(status));
         }
         // Mesh quality: checked every few steps; a poor mesh is replaced.
-        if self.progress.stats.steps.is_multiple_of(10)
+        if self.case.mesh.remesh
+            && self.progress.stats.steps.is_multiple_of(10)
             && let Some(reason) =
                 crate::fem::remesh::needs_remesh(&self.stepper.mesh, &remesh_check(self.case, &self.state))
         {
@@ -581,13 +622,25 @@ impl<'a> Run<'a> {
         self.cost[3] += clock.elapsed().as_secs_f64();
         let (mesh, next_state, note) =
             remeshed.map_err(|e| self.failed(format!("remeshing failed ({reason}): {e}")))?;
+        let (before, after) = (peak_eig_diff(&self.state.a), peak_eig_diff(&next_state.a));
+        let loss = if before > 0.0 {
+            (1.0 - after / before).max(0.0)
+        } else {
+            0.0
+        };
+        self.progress.remesh_peak_loss = self.progress.remesh_peak_loss.max(loss);
         self.progress.events.push(ModelEvent {
             t: self.state.t,
-            what: format!("remeshed ({reason}): {note}"),
+            what: format!(
+                "remeshed ({reason}): {note}; peak λ_max − λ_min {before:.6} → {after:.6} (loss {:.3} %)",
+                100.0 * loss
+            ),
         });
         self.state = next_state;
+        let rates = self.stepper.gas_rates().clone();
         self.stepper = Stepper::new(mesh, self.case.fluid, &self.state);
         self.stepper.set_reference(self.reference.0, self.reference.1);
+        self.stepper.set_gas_rates(rates);
         Ok(())
     }
 
@@ -609,6 +662,7 @@ impl<'a> Run<'a> {
                 state: self.state.clone(),
                 mesh: MeshRecord::of(&self.stepper.mesh),
                 history: self.stepper.history().cloned(),
+                gas_rates: self.stepper.gas_rates().clone(),
                 progress: self.progress.clone(),
             },
         )
@@ -661,6 +715,11 @@ impl<'a> Run<'a> {
                     name: "min_eig_a".into(),
                     description: "smallest eigenvalue of A met (must stay > 0)".into(),
                     max_abs: p.min_eig,
+                },
+                InvariantReport {
+                    name: "remesh_peak_loss".into(),
+                    description: "largest relative loss of the peak of λ_max − λ_min over one remesh".into(),
+                    max_abs: p.remesh_peak_loss,
                 },
             ],
             events: p.events,

@@ -1,27 +1,63 @@
 //! One time step of the hex problem: Stokes, mesh motion, the exact Oldroyd-B update on
-//! material points, and conservative gas diffusion, as a second-order
-//! predictor–corrector whose two stages give the error estimate.
+//! material points, and conservative gas diffusion, as an embedded Runge–Kutta pair of
+//! orders 3 and 2 whose difference is the error estimate.
 //!
-//! # The step from tⁿ to tⁿ⁺¹ = tⁿ + Δt
+//! # The system
 //!
-//! 1. **Stokes** on the mesh at tⁿ with Aⁿ and P_gⁿ: velocity uⁿ, expansion rate εⁿ
-//!    (eqs 12, 16 and the ε equation of docs/model.md §5, [`StokesSystem`]).
-//! 2. **Predictor.** Nodes `x* = xⁿ + Δt uⁿ` (the mesh moves with the fluid, so the
-//!    upper-convected derivative of (13) is a time derivative at fixed reference
-//!    coordinates); `A* = Φ_Δt(Aⁿ; Lⁿ)` with Φ the exact flow of (13) for a constant
-//!    velocity gradient ([`advance`], SPD for any Δt); gas by one backward-Euler
-//!    step on the mesh at x* ([`DiffusionSystem`]), or by the global balance when N = ∞.
-//! 3. **Stokes** on the predicted state: u*, ε*.
-//! 4. **Corrector.** Nodes `xⁿ⁺¹ = xⁿ + Δt (uⁿ + u*)/2`; `Aⁿ⁺¹ = Φ_Δt(Aⁿ; (Lⁿ + L*)/2)`;
-//!    gas by a BDF2 step (backward Euler on the first step and after a remesh) on the
-//!    corrected mesh. Mirror offsets follow the same average of ε, and the lattice (the
-//!    bubble centres) scales with them about O1.
-//! 5. **Error estimate**: the largest difference between predictor and corrector in node
-//!    positions (relative to the cell size), in π_i, and in A (relative to 1 + |A|).
+//! The state y = (node positions x, mirror offsets, A at the material points, the gas)
+//! evolves by
 //!
-//! Gas is conserved exactly whatever the step (see [`crate::fem::diffusion`]): both
-//! stages start from the same conserved state and each diffusion step conserves
-//! `∫c + Σ w_i a_i π_i` to round-off.
+//! ```text
+//! ẋ = u(y),    Ȧ = L A + A Lᵀ − (A − I)  (eq 13, L = ∇uᵀ at the material point),
+//! d/dt (M c) = −N K c + (bubble exchange),    d/dt (w_i a_i π_i) = F_i  (eqs 14, 17–19)
+//! ```
+//!
+//! where u (and the expansion rate ε) is the Stokes solution for the current geometry,
+//! A and gas pressures (eqs 12, 16 and the ε equation of docs/model.md §5,
+//! [`StokesSystem`]): the velocity is an instantaneous function of the state, so the
+//! kinematics and A form an ODE whose right-hand side costs one Stokes solve; the gas is
+//! stiff and is integrated implicitly.
+//!
+//! # The step from tⁿ to tⁿ + h
+//!
+//! **Kinematics and A: Ralston's third-order method** (the third-order member of the
+//! Bogacki–Shampine pair), stages at `c = (0, 1/2, 3/4)`:
+//!
+//! ```text
+//! k₁ = f(yⁿ),   Y₂ = yⁿ + (h/2) k₁,   k₂ = f(Y₂),   Y₃ = yⁿ + (3h/4) k₂,   k₃ = f(Y₃)
+//! x̃ = xⁿ + h (2/9 u₁ + 1/3 u₂ + 4/9 u₃)          (third order, propagated)
+//! x̂ = xⁿ + h u₂                                   (midpoint rule, second order)
+//! ```
+//!
+//! The stage values of A are the same linear combinations (they only feed the stage Stokes
+//! solves). The propagated A is not: it is the flow of (13) for the velocity gradient L(t)
+//! interpolated quadratically through the three stage values, integrated by the fourth-order
+//! commutator-free Magnus method of Blanes and Moan — two exact constant-L flows of h/2,
+//!
+//! ```text
+//! Aⁿ⁺¹ = Φ_{h/2}( Φ_{h/2}(Aⁿ; 2(α₂ L_a + α₁ L_b)); 2(α₁ L_a + α₂ L_b) ),
+//! α₁,₂ = 1/4 ∓ √3/6,   L_a, L_b = L(tⁿ + (1/2 ∓ √3/6) h),
+//! ```
+//!
+//! with Φ the exact solution of (13) for a constant gradient ([`advance_sym2`]). Each Φ
+//! maps SPD tensors to SPD tensors for any step, so Aⁿ⁺¹ is SPD for any h; and because the
+//! quadrature the interpolant implies has Ralston's weights (2/9, 1/3, 4/9), the stage errors
+//! cancel as they do for the position, so A is third order too. The embedded A is
+//! `Φ_h(Aⁿ; L₂)`. The derivation and the observed orders are in docs/hex.md.
+//!
+//! **Gas.** The stage Stokes solves need only the bubbles' gas pressures. With N finite each
+//! bubble's gas content `G_i = w_i a_i π_i` is extrapolated from its rate (`F = dG/dt`,
+//! known exactly from the previous implicit steps, linear in t when two are known) and
+//! divided by the stage's bubble area, so the stage pressure sees the bubble's expansion
+//! exactly; with N = ∞ the pressure is the instantaneous balance on the stage geometry. The
+//! propagated gas is one variable-step BDF2 step (backward Euler on the first step and after a
+//! remesh) on the final mesh, in conservative form, so total gas is conserved to round-off
+//! whatever the step (see [`crate::fem::diffusion`]). Its error estimate is the difference
+//! between the implicit π and the extrapolated one (Milne's device).
+//!
+//! **Error estimate**: the largest of the differences between the third- and second-order
+//! node positions (relative to the cell size), A (relative to 1 + |A|), and π. It is
+//! O(h³), so the run loop scales the step by (tol/err)^{1/3} ([`StepReport::order`]).
 
 use super::state::{HexState, Sym2};
 use crate::fem::basis::ElementValues;
@@ -35,6 +71,16 @@ use crate::fem::stokes::{Forcing, StokesError, StokesInput, StokesParams, Stokes
 use crate::physics::gas::GasLaw;
 use crate::physics::oldroyd_b::advance;
 use crate::physics::params::Dimensionless;
+
+/// A velocity gradient `L[i][j] = ∂u_i/∂x_j`.
+type Grad = [[f64; 2]; 2];
+
+/// Stage times of Ralston's method, in units of the step.
+const C: [f64; 3] = [0.0, 0.5, 0.75];
+/// Its weights (third order).
+const B: [f64; 3] = [2.0 / 9.0, 1.0 / 3.0, 4.0 / 9.0];
+/// Order of the error estimate: err = O(h^(ORDER + 1)).
+pub const ORDER: u32 = 2;
 
 /// Errors of a step.
 #[derive(Debug, thiserror::Error)]
@@ -77,18 +123,64 @@ pub struct History {
     pub dt: f64,
 }
 
+/// The rates `F_i = dG_i/dt` of the bubbles' gas contents at the ends of the last (up to
+/// two) accepted steps, newest last, from the implicit gas equations themselves: what the
+/// stage pressures are extrapolated from. Unlike [`History`] they survive a remesh (the
+/// transfer keeps every bubble's gas content), and they are part of a checkpoint.
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct GasRates {
+    /// `(t, F)` pairs.
+    pub points: Vec<(f64, Vec<f64>)>,
+}
+
+impl GasRates {
+    /// Gas content of bubble `b` at `t0 + s` from its content `g0` at `t0`: the rate
+    /// integrated, linear in t when two rates are known and not too far apart.
+    fn extrapolate(&self, b: usize, g0: f64, t0: f64, s: f64) -> f64 {
+        match self.points.as_slice() {
+            [] => g0,
+            [.., (t1, f1)] if (t1 - t0).abs() > 1e-12 * t0.abs().max(1.0) => {
+                // The newest rate is not at the start of this step (cannot happen in a
+                // run; be safe): use no rate at all.
+                let _ = f1;
+                g0
+            }
+            [(ta, fa), (tb, fb)] if usable_spacing(tb - ta, s) => {
+                let slope = (fb[b] - fa[b]) / (tb - ta);
+                g0 + s * fb[b] + 0.5 * s * s * slope
+            }
+            [.., (_, f)] => g0 + s * f[b],
+        }
+    }
+
+    fn push(&mut self, t: f64, f: Vec<f64>) {
+        self.points.push((t, f));
+        if self.points.len() > 2 {
+            self.points.remove(0);
+        }
+    }
+}
+
+/// A slope from points `dt_prev` apart is used over `s` only when the two are comparable:
+/// far outside, the extrapolation amplifies the rates' own errors.
+fn usable_spacing(dt_prev: f64, s: f64) -> bool {
+    dt_prev > 0.0 && s <= 5.0 * dt_prev
+}
+
 /// What one step reports besides the new state.
 #[derive(Debug, Clone)]
 pub struct StepReport {
-    /// Error estimate (dimensionless, compare with the tolerance).
+    /// Error estimate (dimensionless, compare with the tolerance); O(h^(order+1)).
     pub error: f64,
+    /// Order of the embedded solution the estimate compares with ([`ORDER`]).
+    pub order: u32,
     /// Expansion rate at the start of the step.
     pub expansion_rate: f64,
     /// Velocity at the start of the step (for output).
     pub velocity: Vec<[f64; 2]>,
     /// Pressure at the start of the step.
     pub pressure: Vec<f64>,
-    /// Largest relative defect of the trace identity and eq (22) over both Stokes solves.
+    /// Largest relative defect of the trace identity and eq (22) over the Stokes solves.
     pub identity_defect: f64,
     /// Seconds in Stokes, diffusion, and the rest.
     pub seconds: [f64; 3],
@@ -101,7 +193,8 @@ pub struct Stepper {
     stokes: StokesSystem,
     diffusion: Option<DiffusionSystem>,
     history: Option<History>,
-    pending: Option<History>,
+    rates: GasRates,
+    pending: Option<(Option<History>, Option<Vec<f64>>)>,
     params: StokesParams,
     fluid: Dimensionless,
     gas: GasLaw,
@@ -111,7 +204,17 @@ pub struct Stepper {
     mesh_size: f64,
 }
 
-fn velocity_gradients(mesh: &Mesh, u: &[[f64; 2]]) -> Vec<[[f64; 2]; 2]> {
+/// One stage's slopes: nodal velocities, offset rates `ε·offset`, and the velocity
+/// gradients at the material points.
+struct Slopes {
+    solution: StokesSolution,
+    offset_rates: Vec<f64>,
+    grads: Vec<Grad>,
+    /// `L A + A Lᵀ − (A − I)` at the stage's A.
+    a_rates: Vec<Sym2>,
+}
+
+fn velocity_gradients(mesh: &Mesh, u: &[[f64; 2]]) -> Vec<Grad> {
     let rule = StokesSystem::stress_rule();
     let mut out = Vec::with_capacity(mesh.triangles.len() * rule.len());
     for tri in &mesh.triangles {
@@ -141,15 +244,41 @@ fn min_det(mesh: &Mesh) -> Option<(usize, f64)> {
     })
 }
 
-fn advance_all(a: &[Sym2], l: &[[[f64; 2]; 2]], dt: f64) -> Vec<Sym2> {
-    use rayon::prelude::*;
-    a.par_iter()
-        .zip(l.par_iter())
-        .map(|(a, l)| {
-            let m = advance::<2>(&[[a[0], a[1]], [a[1], a[2]]], l, dt);
-            [m[0][0], 0.5 * (m[0][1] + m[1][0]), m[1][1]]
-        })
-        .collect()
+/// The right-hand side of (13): `L A + A Lᵀ − (A − I)`.
+fn oldroyd_rate(a: &Sym2, l: &Grad) -> Sym2 {
+    let (xx, xy, yy) = (a[0], a[1], a[2]);
+    [
+        2.0 * (l[0][0] * xx + l[0][1] * xy) - (xx - 1.0),
+        l[0][0] * xy + l[0][1] * yy + xx * l[1][0] + xy * l[1][1] - xy,
+        2.0 * (l[1][0] * xy + l[1][1] * yy) - (yy - 1.0),
+    ]
+}
+
+fn combine(l: &[&Grad], w: &[f64]) -> Grad {
+    std::array::from_fn(|i| std::array::from_fn(|j| l.iter().zip(w).map(|(g, w)| w * g[i][j]).sum()))
+}
+
+/// Weights of the quadratic interpolant through the stage times [`C`] at `s` (units of h).
+fn lagrange(s: f64) -> [f64; 3] {
+    std::array::from_fn(|i| (0..3).filter(|&j| j != i).map(|j| (s - C[j]) / (C[i] - C[j])).product())
+}
+
+/// The constant gradients of the two half-step flows of the commutator-free Magnus method
+/// (module docs), from the three stage gradients.
+fn magnus_gradients(l: [&Grad; 3]) -> [Grad; 2] {
+    let r3 = 3f64.sqrt();
+    let (a1, a2) = (0.25 - r3 / 6.0, 0.25 + r3 / 6.0);
+    let wa = lagrange(0.5 - r3 / 6.0);
+    let wb = lagrange(0.5 + r3 / 6.0);
+    let w1: [f64; 3] = std::array::from_fn(|i| 2.0 * (a2 * wa[i] + a1 * wb[i]));
+    let w2: [f64; 3] = std::array::from_fn(|i| 2.0 * (a1 * wa[i] + a2 * wb[i]));
+    [combine(&l, &w1), combine(&l, &w2)]
+}
+
+/// The exact flow of (13) over `dt` for the constant gradient `l` (SPD for any `dt`).
+fn exact_flow(a: &Sym2, l: &Grad, dt: f64) -> Sym2 {
+    let m = advance::<2>(&[[a[0], a[1]], [a[1], a[2]]], l, dt);
+    [m[0][0], 0.5 * (m[0][1] + m[1][0]), m[1][1]]
 }
 
 impl Stepper {
@@ -163,6 +292,7 @@ impl Stepper {
             stokes: StokesSystem::new(&mesh),
             diffusion,
             history: None,
+            rates: GasRates::default(),
             pending: None,
             params: StokesParams {
                 de: fluid.de,
@@ -216,6 +346,9 @@ impl Stepper {
 
     fn stokes(&mut self, state: &HexState) -> Result<(StokesSolution, f64), StepError> {
         state.apply_geometry(&mut self.mesh);
+        if let Some((element, det)) = min_det(&self.mesh) {
+            return Err(StepError::Inverted { element, det });
+        }
         let pg: Vec<f64> = state.pi.iter().map(|&p| self.gas.excess(p)).collect();
         let beta = self.fluid.beta;
         let tau: Vec<Sym2> = state
@@ -233,17 +366,43 @@ impl Stepper {
         Ok((sol, defect))
     }
 
-    /// Geometry after moving `state` with the nodal velocity `u` and expansion rate `eps` over `dt`.
-    fn moved(&self, state: &HexState, u: &[[f64; 2]], eps_times_offset: &[f64], dt: f64) -> HexState {
-        let mut s = state.clone();
-        for (x, v) in s.nodes.iter_mut().zip(u) {
-            x[0] += dt * v[0];
-            x[1] += dt * v[1];
+    /// Stokes at `state` and the slopes it gives.
+    fn slopes(&mut self, state: &HexState) -> Result<(Slopes, f64), StepError> {
+        let (solution, defect) = self.stokes(state)?;
+        let grads = velocity_gradients(&self.mesh, &solution.velocity);
+        let offset_rates = state.offsets.iter().map(|o| solution.expansion_rate * o).collect();
+        let a_rates = state.a.iter().zip(&grads).map(|(a, l)| oldroyd_rate(a, l)).collect();
+        Ok((
+            Slopes {
+                solution,
+                offset_rates,
+                grads,
+                a_rates,
+            },
+            defect,
+        ))
+    }
+
+    /// The geometry `xⁿ + h Σ w_k u_k` (nodes, offsets, and with them the lattice scale and
+    /// the bubble centres); A and the gas as in `start`.
+    fn moved(&self, start: &HexState, slopes: &[&Slopes], w: &[f64], h: f64) -> HexState {
+        let mut s = start.clone();
+        for (k, x) in s.nodes.iter_mut().enumerate() {
+            for (sl, wk) in slopes.iter().zip(w) {
+                let v = sl.solution.velocity[k];
+                x[0] += h * wk * v[0];
+                x[1] += h * wk * v[1];
+            }
         }
         let mut factor = 1.0;
         for (k, off) in s.offsets.iter_mut().enumerate() {
             if *off != 0.0 {
-                let new = *off + dt * eps_times_offset[k];
+                let new = *off
+                    + h * slopes
+                        .iter()
+                        .zip(w)
+                        .map(|(sl, wk)| wk * sl.offset_rates[k])
+                        .sum::<f64>();
                 factor = new / *off;
                 *off = new;
             }
@@ -256,10 +415,36 @@ impl Stepper {
         s
     }
 
-    /// Gas on the mesh of `new` (geometry already moved) from `old` over `dt`; BDF2 when
-    /// `history` is given.
+    /// A stage of the Runge–Kutta method: `Y = yⁿ + h Σ w_k k_k` in the geometry and in A,
+    /// with the gas pressures the stage's Stokes solve needs (module docs).
+    fn stage(&mut self, start: &HexState, gas0: &[f64], slopes: &[&Slopes], w: &[f64], h: f64, c: f64) -> HexState {
+        let mut s = self.moved(start, slopes, w, h);
+        s.t = start.t + c * h;
+        for (q, a) in s.a.iter_mut().enumerate() {
+            for (sl, wk) in slopes.iter().zip(w) {
+                let r = sl.a_rates[q];
+                for i in 0..3 {
+                    a[i] += h * wk * r[i];
+                }
+            }
+        }
+        s.apply_geometry(&mut self.mesh);
+        let nb = s.pi.len();
+        let areas: Vec<f64> = (0..nb).map(|b| measures::bubble_area(&self.mesh, b)).collect();
+        if self.diffusion.is_none() {
+            let bubbles: f64 = (0..nb).map(|b| self.mesh.bubbles[b].weight * areas[b]).sum();
+            let pi = self.total_gas / (bubbles + self.gas.phi * measures::fluid_area(&self.mesh));
+            s.pi = vec![pi; nb];
+        } else {
+            s.pi = (0..nb)
+                .map(|b| self.rates.extrapolate(b, gas0[b], start.t, c * h) / (self.mesh.bubbles[b].weight * areas[b]))
+                .collect();
+        }
+        s
+    }
+
     /// What the gas step needs from the start of the step, on its mesh: `M c` and the
-    /// bubble gas contents (computed once per step, for both stages).
+    /// bubble gas contents (computed once per step).
     fn start_of_step(&mut self, state: &HexState) -> (Vec<f64>, Vec<f64>) {
         state.apply_geometry(&mut self.mesh);
         let nb = state.pi.len();
@@ -275,15 +460,16 @@ impl Stepper {
     }
 
     /// Gas on the mesh of `new` (geometry already moved) from the start of the step
-    /// `(mc_old, g_old)` ([`Stepper::start_of_step`]) over `dt`; BDF2 when `bdf2` and
-    /// the history allow.
+    /// `(mc_old, g_old)` ([`Stepper::start_of_step`]) over `dt`: variable-step BDF2 when the
+    /// history allows, else backward Euler. Returns the history this step leaves and the
+    /// bubbles' gas rates `F = (a₀ Gⁿ⁺¹ + Σ a_k Gⁿ⁺¹⁻ᵏ)/Δt` at the new time (`None` for N = ∞).
+    #[allow(clippy::type_complexity)]
     fn gas_step(
         &mut self,
         (mc_old, g_old): &(Vec<f64>, Vec<f64>),
         new: &mut HexState,
         dt: f64,
-        bdf2: bool,
-    ) -> Result<Option<History>, StepError> {
+    ) -> Result<(Option<History>, Option<Vec<f64>>), StepError> {
         let nb = new.pi.len();
         new.apply_geometry(&mut self.mesh);
         let areas: Vec<f64> = (0..nb).map(|b| measures::bubble_area(&self.mesh, b)).collect();
@@ -292,14 +478,14 @@ impl Stepper {
             let bubbles: f64 = (0..nb).map(|b| self.mesh.bubbles[b].weight * areas[b]).sum();
             let pi = self.total_gas / (bubbles + self.gas.phi * measures::fluid_area(&self.mesh));
             new.pi = vec![pi; nb];
-            return Ok(None);
+            return Ok((None, None));
         };
         // Variable-step BDF2 is used for step ratios in [1/5, 5]; outside (after a landing
         // on a sample time, say) its coefficients grow like the ratio and cancel badly,
         // so the step falls back to backward Euler.
         let usable = |h: &History| (0.2..=5.0).contains(&(dt / h.dt));
-        let (a0, hist_f, hist_g) = match (&self.history, bdf2) {
-            (Some(h), true) if usable(h) => {
+        let (a0, hist_f, hist_g) = match &self.history {
+            Some(h) if usable(h) => {
                 let w = dt / h.dt;
                 let (a0, a1, a2) = ((1.0 + 2.0 * w) / (1.0 + w), -(1.0 + w), w * w / (1.0 + w));
                 (
@@ -332,77 +518,63 @@ impl Stepper {
                 history_gas: &hist_g,
                 arcs: ArcCondition::Coupled {
                     phi: self.gas.phi,
-                    areas,
+                    areas: areas.clone(),
                 },
                 forcing: DiffusionForcing::default(),
             },
         )?;
         new.c = res.concentration;
         new.pi = res.absolute_pressure;
-        Ok(Some(History {
-            mc: mc_old.clone(),
-            gas: g_old.clone(),
-            dt,
-        }))
+        let rates = (0..nb)
+            .map(|b| (a0 * self.mesh.bubbles[b].weight * areas[b] * new.pi[b] + hist_g[b]) / dt)
+            .collect();
+        Ok((
+            Some(History {
+                mc: mc_old.clone(),
+                gas: g_old.clone(),
+                dt,
+            }),
+            Some(rates),
+        ))
     }
 
-    /// Take one step of `dt` from `state`. The result is a candidate: call
+    /// Take one step of `h` from `state`. The result is a candidate: call
     /// [`Stepper::accept`] if the run loop keeps it.
-    pub fn step(&mut self, state: &HexState, dt: f64) -> Result<(HexState, StepReport), StepError> {
+    pub fn step(&mut self, state: &HexState, h: f64) -> Result<(HexState, StepReport), StepError> {
         let clock = std::time::Instant::now();
         let mut seconds = [0.0; 3];
-        let eps_offsets = |sol: &StokesSolution, offsets: &[f64]| -> Vec<f64> {
-            offsets.iter().map(|o| sol.expansion_rate * o).collect()
-        };
-        // 1. Stokes at tⁿ.
-        let t = std::time::Instant::now();
-        let (s0, d0) = self.stokes(state)?;
-        seconds[0] += t.elapsed().as_secs_f64();
-        let l0 = velocity_gradients(&self.mesh, &s0.velocity);
         let start = self.start_of_step(state);
-        // 2. Predictor.
-        let mut pred = self.moved(state, &s0.velocity, &eps_offsets(&s0, &state.offsets), dt);
-        pred.apply_geometry(&mut self.mesh);
-        if let Some((element, det)) = min_det(&self.mesh) {
-            return Err(StepError::Inverted { element, det });
-        }
-        pred.a = advance_all(&state.a, &l0, dt);
-        pred.t = state.t + dt;
+        // The three stages.
         let t = std::time::Instant::now();
-        self.gas_step(&start, &mut pred, dt, false)?;
-        seconds[1] += t.elapsed().as_secs_f64();
-        // 3. Stokes on the prediction.
-        let t = std::time::Instant::now();
-        let (s1, d1) = self.stokes(&pred)?;
+        let (k1, d1) = self.slopes(state)?;
         seconds[0] += t.elapsed().as_secs_f64();
-        let l1 = velocity_gradients(&self.mesh, &s1.velocity);
-        // 4. Corrector.
-        let u_avg: Vec<[f64; 2]> = s0
-            .velocity
-            .iter()
-            .zip(&s1.velocity)
-            .map(|(a, b)| [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])])
-            .collect();
-        let eo: Vec<f64> = state
-            .offsets
-            .iter()
-            .zip(&pred.offsets)
-            .map(|(o0, o1)| 0.5 * (s0.expansion_rate * o0 + s1.expansion_rate * o1))
-            .collect();
-        let mut next = self.moved(state, &u_avg, &eo, dt);
+        let y2 = self.stage(state, &start.1, &[&k1], &[C[1]], h, C[1]);
+        let t = std::time::Instant::now();
+        let (k2, d2) = self.slopes(&y2)?;
+        seconds[0] += t.elapsed().as_secs_f64();
+        let y3 = self.stage(state, &start.1, &[&k2], &[C[2]], h, C[2]);
+        let t = std::time::Instant::now();
+        let (k3, d3) = self.slopes(&y3)?;
+        seconds[0] += t.elapsed().as_secs_f64();
+        drop((y2, y3));
+        // Third-order geometry; A by the commutator-free Magnus method.
+        let mut next = self.moved(state, &[&k1, &k2, &k3], &B, h);
+        next.t = state.t + h;
         next.apply_geometry(&mut self.mesh);
         if let Some((element, det)) = min_det(&self.mesh) {
             return Err(StepError::Inverted { element, det });
         }
-        let l_avg: Vec<[[f64; 2]; 2]> = l0
+        next.a = state
+            .a
             .iter()
-            .zip(&l1)
-            .map(|(a, b)| std::array::from_fn(|i| std::array::from_fn(|j| 0.5 * (a[i][j] + b[i][j]))))
+            .enumerate()
+            .map(|(q, a)| {
+                let [l1, l2] = magnus_gradients([&k1.grads[q], &k2.grads[q], &k3.grads[q]]);
+                exact_flow(&exact_flow(a, &l1, 0.5 * h), &l2, 0.5 * h)
+            })
             .collect();
-        next.a = advance_all(&state.a, &l_avg, dt);
-        next.t = state.t + dt;
         let t = std::time::Instant::now();
-        self.pending = self.gas_step(&start, &mut next, dt, true)?;
+        let (history, rates) = self.gas_step(&start, &mut next, h)?;
         seconds[1] += t.elapsed().as_secs_f64();
         // Checks.
         if let Some((point, a)) = next
@@ -422,28 +594,39 @@ impl Stepper {
         if next.pi.iter().chain(&next.c).any(|v| !v.is_finite()) {
             return Err(StepError::NonFinite("gas pressure or concentration"));
         }
-        // 5. Error estimate.
+        // Error estimate against the embedded second-order solution.
         let size = state.scale * self.mesh_size;
         let mut err: f64 = 0.0;
-        for (a, b) in next.nodes.iter().zip(&pred.nodes) {
-            err = err.max((a[0] - b[0]).hypot(a[1] - b[1]) / size);
+        for (k, (x, x0)) in next.nodes.iter().zip(&state.nodes).enumerate() {
+            let v = k2.solution.velocity[k];
+            let embedded = [x0[0] + h * v[0], x0[1] + h * v[1]];
+            err = err.max((x[0] - embedded[0]).hypot(x[1] - embedded[1]) / size);
         }
-        for (a, b) in next.pi.iter().zip(&pred.pi) {
-            err = err.max((a - b).abs());
-        }
-        for (a, b) in next.a.iter().zip(&pred.a) {
-            let d = (a[0] - b[0]).abs().max((a[1] - b[1]).abs()).max((a[2] - b[2]).abs());
+        for (q, (a, a0)) in next.a.iter().zip(&state.a).enumerate() {
+            let e = exact_flow(a0, &k2.grads[q], h);
+            let d = (a[0] - e[0]).abs().max((a[1] - e[1]).abs()).max((a[2] - e[2]).abs());
             err = err.max(d / (1.0 + a[0].abs().max(a[2].abs())));
         }
+        if self.diffusion.is_some() {
+            // Milne's device: the implicit π against the one extrapolated from the rates.
+            for b in 0..next.pi.len() {
+                let area = measures::bubble_area(&self.mesh, b) * self.mesh.bubbles[b].weight;
+                let predicted = self.rates.extrapolate(b, start.1[b], state.t, h) / area;
+                err = err.max((next.pi[b] - predicted).abs());
+            }
+        }
+        self.pending = Some((history, rates));
         seconds[2] = clock.elapsed().as_secs_f64() - seconds[0] - seconds[1];
+        let Slopes { solution, .. } = k1;
         Ok((
             next,
             StepReport {
                 error: err,
-                expansion_rate: s0.expansion_rate,
-                velocity: s0.velocity,
-                pressure: s0.pressure,
-                identity_defect: d0.max(d1),
+                order: ORDER,
+                expansion_rate: solution.expansion_rate,
+                velocity: solution.velocity,
+                pressure: solution.pressure,
+                identity_defect: d1.max(d2).max(d3),
                 seconds,
             },
         ))
@@ -459,15 +642,31 @@ impl Stepper {
         self.history = history;
     }
 
+    /// The bubbles' gas rates (for a checkpoint, and to carry across a remesh).
+    pub fn gas_rates(&self) -> &GasRates {
+        &self.rates
+    }
+
+    /// Restore the gas rates.
+    pub fn set_gas_rates(&mut self, rates: GasRates) {
+        self.rates = rates;
+    }
+
     /// The flow of `state` (velocity, pressure, ε), for output.
     pub fn flow(&mut self, state: &HexState) -> Result<StokesSolution, StepError> {
         Ok(self.stokes(state)?.0)
     }
 
-    /// Keep the last candidate step: its start becomes the BDF2 history.
-    pub fn accept(&mut self) {
-        if let Some(h) = self.pending.take() {
-            self.history = Some(h);
+    /// Keep the last candidate step, which ends at `t`: its start becomes the BDF2
+    /// history, its end rates the newest gas rates.
+    pub fn accept(&mut self, t: f64) {
+        if let Some((history, rates)) = self.pending.take() {
+            if let Some(h) = history {
+                self.history = Some(h);
+            }
+            if let Some(f) = rates {
+                self.rates.push(t, f);
+            }
         }
     }
 }

@@ -1094,6 +1094,7 @@ fn hex(b: &RawBubbles, fluid: Dimensionless, n: Option<&RawNumerics>) -> Result<
             dt_init: or(n.dt_init, d.dt_init),
             dt_max: or(n.dt_max, d.dt_max),
             dt_min: or(n.dt_min, d.dt_min),
+            remesh: true,
         },
     };
     case.validate()?;
