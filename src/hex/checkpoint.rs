@@ -122,6 +122,9 @@ pub struct Progress {
     /// Error estimate of the last accepted step (0 after a rejection or at the start): the
     /// memory of the step controller.
     pub last_error: f64,
+    /// The run's time-error estimate of each bubble's area so far (relative): the sum of
+    /// the steps' embedded estimates ([`super::step::StepReport::area_error`]).
+    pub time_error: Vec<f64>,
     /// The samples so far, `(t, row)`.
     pub rows: Vec<(f64, Vec<f64>)>,
     /// The row of the last accepted step.

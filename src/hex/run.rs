@@ -395,6 +395,7 @@ impl<'a> Run<'a> {
                     min_eig: d0.min_eig_a,
                     remesh_peak_loss: 0.0,
                     last_error: 0.0,
+                    time_error: vec![0.0; d0.areas.len()],
                     rows: vec![],
                     last_row,
                     events: vec![],
@@ -442,7 +443,9 @@ impl<'a> Run<'a> {
             let wanted = self.progress.dt.min(self.case.mesh.dt_max);
             let landing = wanted >= 0.9 * remaining;
             let step = if landing { remaining } else { wanted };
-            match self.stepper.step(&self.state, step) {
+            let result = self.stepper.step(&self.state, step);
+            self.progress.stats.rhs_evaluations += self.stepper.take_solves();
+            match result {
                 Ok((new, report)) => {
                     for k in 0..3 {
                         self.cost[k] += report.seconds[k];
@@ -506,6 +509,9 @@ impl<'a> Run<'a> {
         self.state = state;
         let p = &mut self.progress;
         p.stats.steps += 1;
+        for (e, de) in p.time_error.iter_mut().zip(&report.area_error) {
+            *e += de;
+        }
         let d = diagnostics(&self.stepper.mesh, &self.state, &self.gas);
         let gas_defect = ((d.gas - self.gas0) / self.gas0).abs();
         p.invariants[0] = p.invariants[0].max(gas_defect);
@@ -715,6 +721,11 @@ impl<'a> Run<'a> {
                     name: "min_eig_a".into(),
                     description: "smallest eigenvalue of A met (must stay > 0)".into(),
                     max_abs: p.min_eig,
+                },
+                InvariantReport {
+                    name: "time_error_area_ratio".into(),
+                    description: "estimated time-integration error of the area ratio (relative): the sum over the steps of the embedded estimates of both areas".into(),
+                    max_abs: p.time_error.iter().sum(),
                 },
                 InvariantReport {
                     name: "remesh_peak_loss".into(),

@@ -182,6 +182,10 @@ pub struct StepReport {
     pub pressure: Vec<f64>,
     /// Largest relative defect of the trace identity and eq (22) over the Stokes solves.
     pub identity_defect: f64,
+    /// Per bubble, the relative difference `|ã_i − â_i|/ã_i` between its area in the
+    /// third-order and in the embedded second-order geometry: the step's contribution to
+    /// the run's time-error estimate of the areas.
+    pub area_error: Vec<f64>,
     /// Seconds in Stokes, diffusion, and the rest.
     pub seconds: [f64; 3],
 }
@@ -202,6 +206,8 @@ pub struct Stepper {
     total_gas: f64,
     /// Length scale of the error estimate on node positions (the initial cell size).
     mesh_size: f64,
+    /// Stokes solves since the last [`Stepper::take_solves`].
+    solves: usize,
 }
 
 /// One stage's slopes: nodal velocities, offset rates `ε·offset`, and the velocity
@@ -303,6 +309,7 @@ impl Stepper {
             gas,
             total_gas: 0.0,
             mesh_size: 1.0,
+            solves: 0,
             mesh,
         };
         state.apply_geometry(&mut s.mesh);
@@ -361,6 +368,7 @@ impl Stepper {
             polymer_stress: Some(&tau),
             forcing: Forcing::default(),
         };
+        self.solves += 1;
         let sol = self.stokes.solve(&self.mesh, &self.params, &input)?;
         let defect = identities(&self.mesh, &self.params, &input, &sol).defect();
         Ok((sol, defect))
@@ -602,6 +610,13 @@ impl Stepper {
             let embedded = [x0[0] + h * v[0], x0[1] + h * v[1]];
             err = err.max((x[0] - embedded[0]).hypot(x[1] - embedded[1]) / size);
         }
+        let nb = next.pi.len();
+        let areas: Vec<f64> = (0..nb).map(|b| measures::bubble_area(&self.mesh, b)).collect();
+        self.moved(state, &[&k2], &[1.0], h).apply_geometry(&mut self.mesh);
+        let area_error = (0..nb)
+            .map(|b| ((areas[b] - measures::bubble_area(&self.mesh, b)) / areas[b]).abs())
+            .collect();
+        next.apply_geometry(&mut self.mesh);
         for (q, (a, a0)) in next.a.iter().zip(&state.a).enumerate() {
             let e = exact_flow(a0, &k2.grads[q], h);
             let d = (a[0] - e[0]).abs().max((a[1] - e[1]).abs()).max((a[2] - e[2]).abs());
@@ -609,8 +624,8 @@ impl Stepper {
         }
         if self.diffusion.is_some() {
             // Milne's device: the implicit π against the one extrapolated from the rates.
-            for b in 0..next.pi.len() {
-                let area = measures::bubble_area(&self.mesh, b) * self.mesh.bubbles[b].weight;
+            for (b, area) in areas.iter().enumerate() {
+                let area = area * self.mesh.bubbles[b].weight;
                 let predicted = self.rates.extrapolate(b, start.1[b], state.t, h) / area;
                 err = err.max((next.pi[b] - predicted).abs());
             }
@@ -627,9 +642,16 @@ impl Stepper {
                 velocity: solution.velocity,
                 pressure: solution.pressure,
                 identity_defect: d1.max(d2).max(d3),
+                area_error,
                 seconds,
             },
         ))
+    }
+
+    /// The number of Stokes solves since the last call (the right-hand-side evaluations of
+    /// the run's statistics).
+    pub fn take_solves(&mut self) -> usize {
+        std::mem::take(&mut self.solves)
     }
 
     /// The BDF2 history (for a checkpoint).
