@@ -1,13 +1,16 @@
-//! Plane geometry without model knowledge: isometries of the plane ([`affine`]) and the
+//! Plane geometry without model knowledge: isometries of the plane ([`affine`]), the
 //! reflection group of a kaleidoscopic cell, the p6mm images of the hex unit cell
-//! ([`symmetry`]).
+//! ([`symmetry`]), and symmetric 2 × 2 tensors with their eigenvalues ([`sym2`]).
 //!
 //! This layer sits below `fem` and `paper`: the film-thickness size field of remeshing
 //! (`fem::remesh`), the field maps of Figs 11–12 (`paper::fieldmap`) and the foam-patch
 //! frames for ParaView (`io::foam`) all reflect the cell through its mirror lines with
-//! the same [`affine::Affine`] maps.
+//! the same [`affine::Affine`] maps. `physics` uses [`sym2`] for the configuration tensor
+//! of the 2-D model (`physics::oldroyd_b::advance_sym2`), as do `hex` and its field
+//! transfer.
 
 pub mod affine;
+pub mod sym2;
 pub mod symmetry;
 
 pub use affine::Affine;

@@ -15,23 +15,7 @@ use crate::fem::stokes::StokesSystem;
 use crate::physics::gas::GasLaw;
 use serde::{Deserialize, Serialize};
 
-/// A symmetric 2 × 2 tensor stored as (xx, xy, yy).
-pub type Sym2 = [f64; 3];
-
-/// The identity.
-pub const IDENTITY: Sym2 = [1.0, 0.0, 1.0];
-
-/// Full matrix of a packed symmetric tensor.
-pub fn unpack(a: &Sym2) -> [[f64; 2]; 2] {
-    [[a[0], a[1]], [a[1], a[2]]]
-}
-
-/// Eigenvalues (smaller, larger) of a packed symmetric tensor.
-pub fn eigenvalues(a: &Sym2) -> (f64, f64) {
-    let m = 0.5 * (a[0] + a[2]);
-    let r = (0.25 * (a[0] - a[2]).powi(2) + a[1] * a[1]).sqrt();
-    (m - r, m + r)
-}
+pub use crate::geom::sym2::{IDENTITY, Sym2, eigenvalues, unpack};
 
 /// Everything that evolves.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

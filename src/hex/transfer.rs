@@ -26,7 +26,7 @@ use crate::fem::basis::{edge_derivatives, edge_values, p2_gradients, p2_values};
 use crate::fem::domain::{Point, SideKind};
 use crate::fem::mesh::{EDGE_VERTICES, Mesh};
 use crate::fem::{measures, quadrature};
-use crate::physics::oldroyd_b::min_eigenvalue_2;
+use crate::geom::sym2::min_eigenvalue;
 use rayon::prelude::*;
 
 /// Tolerance on the reference coordinates for a point to count as inside an element:
@@ -576,11 +576,6 @@ pub fn transfer_concentration_with(
 // ---------------------------------------------------------------------------------------------
 // Configuration tensor
 // ---------------------------------------------------------------------------------------------
-
-/// Smallest eigenvalue of a symmetric 2×2 tensor stored as `[xx, xy, yy]`.
-pub fn min_eigenvalue(a: &[f64; 3]) -> f64 {
-    min_eigenvalue_2(&[[a[0], a[1]], [a[1], a[2]]])
-}
 
 /// The old quadrature points as a cloud for convex (maximum-entropy) interpolation.
 ///

@@ -7,15 +7,25 @@
 //! A∇ = −(A − I),    A∇ = DA/Dt − L A − A Lᵀ,    L_ij = ∂u_i/∂x_j       (13), (6)
 //! ```
 //!
-//! Two forms are provided, both exact statements of (13):
+//! Three forms are provided, all exact statements of (13):
 //!
 //! * [`principal_log_rate`]: the rate of `ln A_ii` along a material point whose
 //!   principal axes are fixed (radial flows: the 1-D models). Integrating the
 //!   logarithm keeps every eigenvalue of A positive whatever the time step or
 //!   error of the integrator.
-//! * [`advance`]: the exact update over a step with a constant velocity gradient,
-//!   `A ← e^{−Δt} F A Fᵀ + ∫₀^Δt e^{−s} F_s F_sᵀ ds`, `F_s = exp(sL)`, which is
-//!   symmetric positive definite for any Δt (the update of the 2-D model).
+//! * [`advance_sym2`]: the exact update over a step with a constant velocity gradient,
+//!   `A ← e^{−Δt} F A Fᵀ + ∫₀^Δt e^{−s} F_s F_sᵀ ds`, `F_s = exp(sL)`, in 2-D, in closed
+//!   form (a handful of exponentials, no allocation): the update of the 2-D model. It is
+//!   symmetric positive definite for any Δt. The derivation and how each regime (rotation,
+//!   shear, strong extension, long and short steps) is evaluated without cancellation are
+//!   in [`flow2d`] and docs/hex.md ("The exact update of A in 2-D").
+//! * [`advance`]: the same update in any dimension through the exponential of a bordered
+//!   matrix (scaling and squaring). It is the test oracle of [`advance_sym2`] and the
+//!   form for 3-D; 2-D code uses [`advance_sym2`], about 30 times cheaper.
+
+pub mod flow2d;
+
+pub use flow2d::advance_sym2;
 
 /// Rate of `ln A_ii` for a principal component under a stretch rate `l = L_ii`:
 /// `d(ln A)/dt = 2 l − (1 − 1/A)` (eq 13 divided by A).
@@ -64,7 +74,8 @@ fn sym_pairs(d: usize) -> Vec<(usize, usize)> {
 /// (`l[i][j] = ∂u_i/∂x_j`, `d` = 2 or 3), acting on the symmetric tensor `a`
 /// (full `d × d`, row-major). The linear system `ȧ = K a + vec(I)` of the packed
 /// components is solved exactly through the exponential of the bordered matrix
-/// `[[K, vec I], [0, 0]]`, so the result is the exact flow of (13).
+/// `[[K, vec I], [0, 0]]`, so the result is the exact flow of (13). It allocates and
+/// costs a dense matrix exponential: in 2-D use [`advance_sym2`] (this is its oracle).
 pub fn advance<const D: usize>(a: &[[f64; D]; D], l: &[[f64; D]; D], dt: f64) -> [[f64; D]; D] {
     let pairs = sym_pairs(D);
     let m = pairs.len();
@@ -145,16 +156,10 @@ fn expm(a: &[f64], n: usize) -> Vec<f64> {
     result
 }
 
-/// Smallest eigenvalue of a symmetric 2 × 2 tensor (for run-time SPD checks).
-pub fn min_eigenvalue_2(a: &[[f64; 2]; 2]) -> f64 {
-    let m = 0.5 * (a[0][0] + a[1][1]);
-    let d = (0.25 * (a[0][0] - a[1][1]).powi(2) + a[0][1] * a[1][0]).sqrt();
-    m - d
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geom::sym2::min_eigenvalue;
 
     #[test]
     fn principal_update_solves_the_ode() {
@@ -246,7 +251,7 @@ mod tests {
         let mut a = [[1.0, 0.0], [0.0, 1.0]];
         for _ in 0..5 {
             a = advance(&a, &l, 1.0);
-            assert!(min_eigenvalue_2(&a) > 0.0, "{a:?}");
+            assert!(min_eigenvalue(&[a[0][0], a[0][1], a[1][1]]) > 0.0, "{a:?}");
             assert!((a[0][1] - a[1][0]).abs() <= 1e-12 * a[0][0].abs());
         }
         // 3-D: uniaxial extension along x, check against the principal closed form.
