@@ -21,7 +21,7 @@
 //!   in [`flow2d`] and docs/hex.md ("The exact update of A in 2-D").
 //! * [`advance`]: the same update in any dimension through the exponential of a bordered
 //!   matrix (scaling and squaring). It is the test oracle of [`advance_sym2`] and the
-//!   form for 3-D; 2-D code uses [`advance_sym2`], about 30 times cheaper.
+//!   form for 3-D; 2-D code uses [`advance_sym2`], about 50 times cheaper.
 
 pub mod flow2d;
 

@@ -103,8 +103,10 @@ const PROJECTION_RATIO: f64 = 4.0;
 
 /// Exact Oldroyd-B update of a 2-D configuration tensor `a` (packed `[xx, xy, yy]`) over a
 /// step `dt ≥ 0` with the constant velocity gradient `l` (`l[i][j] = ∂u_i/∂x_j`): the
-/// closed form of [`super::advance`]`::<2>` (module doc). Symmetric positive definite
-/// whenever `a` is; `[+∞; 3]` when the exact result overflows.
+/// closed form of [`super::advance`]`::<2>` (module doc). The exact result is symmetric
+/// positive definite whenever `a` is, and so is the computed one unless its condition
+/// number is beyond what f64 entries in this frame resolve (~1e16); `[+∞; 3]` when the
+/// exact result overflows.
 pub fn advance_sym2(a: &Sym2, l: &[[f64; 2]; 2], dt: f64) -> Sym2 {
     let tau = 0.5 * (l[0][0] + l[1][1]);
     let p = 0.5 * (l[0][0] - l[1][1]);
@@ -174,8 +176,8 @@ fn integral(p: f64, q: f64, r: f64, delta: f64, dt: f64, z0: f64) -> Sym2 {
     if y > 0.0 && z0.abs() + y.sqrt() > SERIES_RADIUS {
         let h = y.sqrt();
         let (fp, fm) = (phi(z0 + h), phi(z0 - h));
-        // φ(z₊) ≥ φ(z₋) > 0, finite or +∞: the test is NaN-free.
-        if !(fp < PROJECTION_RATIO * fm) {
+        // φ(z₊) ≥ φ(z₋) > 0, and φ(z₊) = +∞ passes.
+        if fp >= PROJECTION_RATIO * fm {
             return projections(p, q, r, delta.sqrt(), dt, [fp, phi(z0), fm]);
         }
     }
@@ -392,10 +394,10 @@ mod tests {
         // Reference: the defining integrals of (φ(z₀), D₁, D₂) by Gauss–Legendre quadrature
         // (40 panels × 8 points), on both sides of every switch of `divided_differences`.
         let gl = [
-            (0.183_434_642_495_649_8, 0.362_683_783_378_362_0),
-            (0.525_532_409_916_329_0, 0.313_706_645_877_887_3),
-            (0.796_666_477_413_626_7, 0.222_381_034_453_374_5),
-            (0.960_289_856_497_536_3, 0.101_228_536_290_376_3),
+            (0.183_434_642_495_65, 0.362_683_783_378_362),
+            (0.525_532_409_916_329, 0.313_706_645_877_887),
+            (0.796_666_477_413_627, 0.222_381_034_453_374),
+            (0.960_289_856_497_536, 0.101_228_536_290_376),
         ];
         // Returns the three integrals and the integrals of their absolute integrands.
         let quad = |z0: f64, y: f64| {
