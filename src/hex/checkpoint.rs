@@ -119,9 +119,6 @@ pub struct Progress {
     pub min_eig: f64,
     /// Largest relative loss of the peak of λ_max − λ_min of A over one remesh so far.
     pub remesh_peak_loss: f64,
-    /// Error estimate of the last accepted step (0 after a rejection or at the start): the
-    /// memory of the step controller.
-    pub last_error: f64,
     /// The run's time-error estimate of each bubble's area so far (relative): the sum of
     /// the steps' embedded estimates ([`super::step::StepReport::area_error`]).
     pub time_error: Vec<f64>,
@@ -214,7 +211,7 @@ fn verify(case: &HexCase, numerics: &Numerics, cp: &Checkpoint) -> Result<(), St
         && all_finite(s.pi.iter())
         && all_finite(s.offsets.iter())
         && all_finite(s.centres.iter().flatten())
-        && all_finite([s.t, s.scale, p.dt, p.min_eig, p.remesh_peak_loss, p.last_error].iter())
+        && all_finite([s.t, s.scale, p.dt, p.min_eig, p.remesh_peak_loss].iter())
         && cp
             .gas_rates
             .points

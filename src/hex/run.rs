@@ -1,8 +1,8 @@
 //! Running a hex case: adaptive time steps, run-time invariants, samples, snapshots,
 //! checkpoints, and remeshing.
 //!
-//! The loop takes predictor–corrector steps ([`Stepper::step`]) with the step size
-//! controlled by the embedded error estimate (`Δt ← Δt·clamp(0.9 √(tol/err), 0.2, 2)`),
+//! The loop takes embedded Runge–Kutta steps ([`Stepper::step`]) with the step size
+//! controlled by the O(h³) error estimate (`Δt ← Δt·clamp(0.9 (tol/err)^{1/3}, 0.2, 2)`),
 //! lands exactly on every sample and snapshot time, and after every accepted step checks
 //! the invariants of docs/model.md §6: total gas (relative to its initial value), the trace
 //! identity and eq (22) of both Stokes solves, positive definiteness of A. A violated
@@ -212,19 +212,12 @@ fn remesh_state(
 }
 
 /// The step-size factor after a step with error estimate `err` (O(h^(order+1))) against
-/// the tolerance `tol`: Gustafsson's PI controller after an accepted step that followed an
-/// accepted step (`previous > 0`), `0.9 (tol/err)^(0.7/k) (previous/tol)^(0.4/k)` with
-/// k = order + 1 — it damps the oscillation of the plain controller where the step is
-/// limited by stability rather than accuracy (docs/hex.md) — and the plain
-/// `0.9 (tol/err)^(1/k)` otherwise; always within [0.2, 2].
-fn step_factor(err: f64, previous: f64, tol: f64, order: u32, accepted: bool) -> f64 {
-    let k = f64::from(order + 1);
-    let err = err.max(1e-300);
-    let f = if accepted && previous > 0.0 {
-        0.9 * (tol / err).powf(0.7 / k) * (previous / tol).powf(0.4 / k)
-    } else {
-        0.9 * (tol / err).powf(1.0 / k)
-    };
+/// the tolerance `tol`: `0.9 (tol/err)^(1/(order+1))` within [0.2, 2]. (A PI controller,
+/// `0.9 (tol/err)^(0.7/k) (err_prev/tol)^(0.4/k)`, cut the rejections of the β = 4/5 runs
+/// from 20 % to 3 % but took more steps in all: 273 attempts against 256 on a coarse
+/// Fig. 8 run, 213 against 169 on the default run; docs/hex.md.)
+fn step_factor(err: f64, tol: f64, order: u32) -> f64 {
+    let f = 0.9 * (tol / err.max(1e-300)).powf(1.0 / f64::from(order + 1));
     if f.is_finite() { f.clamp(0.2, 2.0) } else { 0.2 }
 }
 
@@ -394,7 +387,6 @@ impl<'a> Run<'a> {
                     invariants: [0.0; 2],
                     min_eig: d0.min_eig_a,
                     remesh_peak_loss: 0.0,
-                    last_error: 0.0,
                     time_error: vec![0.0; d0.areas.len()],
                     rows: vec![],
                     last_row,
@@ -451,19 +443,11 @@ impl<'a> Run<'a> {
                         self.cost[k] += report.seconds[k];
                     }
                     let accepted = report.error <= numerics.rtol;
-                    let factor = step_factor(
-                        report.error,
-                        self.progress.last_error,
-                        numerics.rtol,
-                        report.order,
-                        accepted,
-                    );
+                    let factor = step_factor(report.error, numerics.rtol, report.order);
                     if !accepted {
                         self.progress.stats.rejected += 1;
                         self.progress.dt = step * factor;
-                        self.progress.last_error = 0.0;
                     } else {
-                        self.progress.last_error = report.error;
                         let state = if landing { HexState { t: target.t, ..new } } else { new };
                         // Grow dt from the step actually taken, unless it was cut short to land.
                         if !landing || factor < 1.0 {

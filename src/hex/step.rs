@@ -69,7 +69,7 @@ use crate::fem::measures;
 use crate::fem::mesh::Mesh;
 use crate::fem::stokes::{Forcing, StokesError, StokesInput, StokesParams, StokesSolution, StokesSystem, identities};
 use crate::physics::gas::GasLaw;
-use crate::physics::oldroyd_b::advance;
+use crate::physics::oldroyd_b::advance_sym2;
 use crate::physics::params::Dimensionless;
 
 /// A velocity gradient `L[i][j] = ∂u_i/∂x_j`.
@@ -283,8 +283,7 @@ fn magnus_gradients(l: [&Grad; 3]) -> [Grad; 2] {
 
 /// The exact flow of (13) over `dt` for the constant gradient `l` (SPD for any `dt`).
 fn exact_flow(a: &Sym2, l: &Grad, dt: f64) -> Sym2 {
-    let m = advance::<2>(&[[a[0], a[1]], [a[1], a[2]]], l, dt);
-    [m[0][0], 0.5 * (m[0][1] + m[1][0]), m[1][1]]
+    advance_sym2(a, l, dt)
 }
 
 impl Stepper {
