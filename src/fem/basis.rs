@@ -75,8 +75,14 @@ pub struct MapPoint {
 
 /// Evaluate the map of the element with nodes `nodes` at reference point `xi`.
 pub fn map_point(nodes: &[Point; 6], xi: [f64; 2]) -> MapPoint {
-    let phi = p2_values(xi);
-    let dphi = p2_gradients(xi);
+    map_tabulated(nodes, &p2_values(xi), &p2_gradients(xi))
+}
+
+/// The map at a point where the P2 values `phi` and reference gradients `dphi` are already
+/// known (tabulated once per rule in [`ReferenceValues`]); the same arithmetic as
+/// [`map_point`], so both give identical numbers.
+#[inline]
+pub fn map_tabulated(nodes: &[Point; 6], phi: &[f64; 6], dphi: &[[f64; 2]; 6]) -> MapPoint {
     let mut x = [0.0; 2];
     let mut j = [[0.0; 2]; 2]; // j[a][b] = ∂x_a/∂ξ_b
     for k in 0..6 {
@@ -98,6 +104,54 @@ pub fn map_point(nodes: &[Point; 6], xi: [f64; 2]) -> MapPoint {
         ];
     }
     MapPoint { x, det, grad }
+}
+
+/// The reference-element values of a triangle rule, the same on every element: weights,
+/// P2 values and reference gradients, P1 values. Tabulated once, they let an element loop
+/// evaluate the map point by point with [`map_tabulated`] into stack values, with no
+/// allocation per element (what [`ElementValues`] costs). [`ReferenceValues::point`]
+/// gives the same numbers as the corresponding entries of [`ElementValues`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReferenceValues {
+    /// Quadrature weights (reference triangle, area 1/2).
+    pub weights: Vec<f64>,
+    /// P2 values at each point.
+    pub p2: Vec<[f64; 6]>,
+    /// Reference gradients (∂/∂ξ, ∂/∂η) of the P2 functions at each point.
+    pub dp2: Vec<[[f64; 2]; 6]>,
+    /// P1 values at each point.
+    pub p1: Vec<[f64; 3]>,
+}
+
+impl ReferenceValues {
+    /// Tabulate `rule`.
+    pub fn new(rule: &Rule<2>) -> Self {
+        Self {
+            weights: rule.weights.clone(),
+            p2: rule.points.iter().map(|xi| p2_values(*xi)).collect(),
+            dp2: rule.points.iter().map(|xi| p2_gradients(*xi)).collect(),
+            p1: rule.points.iter().map(|xi| p1_values(*xi)).collect(),
+        }
+    }
+
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.weights.len()
+    }
+
+    /// Whether the rule has no points.
+    pub fn is_empty(&self) -> bool {
+        self.weights.is_empty()
+    }
+
+    /// The map of the element with nodes `nodes` at point `q`, and the weight `w_q det J`
+    /// (`dx` of [`ElementValues`]).
+    #[inline]
+    pub fn point(&self, nodes: &[Point; 6], q: usize) -> (MapPoint, f64) {
+        let m = map_tabulated(nodes, &self.p2[q], &self.dp2[q]);
+        let dx = self.weights[q] * m.det;
+        (m, dx)
+    }
 }
 
 /// Everything an assembly loop needs on one element, at every point of a rule.
@@ -130,10 +184,11 @@ impl ElementValues {
             min_det: f64::INFINITY,
         };
         for (xi, w) in rule.points.iter().zip(&rule.weights) {
-            let m = map_point(nodes, *xi);
+            let phi = p2_values(*xi);
+            let m = map_tabulated(nodes, &phi, &p2_gradients(*xi));
             v.x.push(m.x);
             v.dx.push(w * m.det);
-            v.p2.push(p2_values(*xi));
+            v.p2.push(phi);
             v.p1.push(p1_values(*xi));
             v.grad.push(m.grad);
             v.min_det = v.min_det.min(m.det);
@@ -159,6 +214,49 @@ pub struct EdgeValues {
     pub dphi_ds: Vec<[f64; 3]>,
 }
 
+/// One point of a boundary edge: the entries of [`EdgeValues`] at that point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EdgePoint {
+    /// Physical point.
+    pub x: Point,
+    /// Weight times |dx/ds|.
+    pub ds: f64,
+    /// Unit tangent.
+    pub tangent: Point,
+    /// Unit outward normal of the fluid.
+    pub normal: Point,
+    /// Values of the three edge functions.
+    pub phi: [f64; 3],
+    /// d/ds of the three edge functions, per unit physical length.
+    pub dphi_ds: [f64; 3],
+}
+
+/// The quadratic edge through `nodes` = [start, end, middle] at parameter `s` ∈ [0, 1]
+/// with quadrature weight `w`, on the stack (the same arithmetic as [`EdgeValues`]).
+#[inline]
+pub fn edge_point(nodes: &[Point; 3], s: f64, w: f64) -> EdgePoint {
+    let phi = edge_values(s);
+    let dphi = edge_derivatives(s);
+    let mut x = [0.0; 2];
+    let mut t = [0.0; 2];
+    for k in 0..3 {
+        for a in 0..2 {
+            x[a] += phi[k] * nodes[k][a];
+            t[a] += dphi[k] * nodes[k][a];
+        }
+    }
+    let len = t[0].hypot(t[1]);
+    let tu = [t[0] / len, t[1] / len];
+    EdgePoint {
+        x,
+        ds: w * len,
+        tangent: tu,
+        normal: [tu[1], -tu[0]],
+        phi,
+        dphi_ds: [dphi[0] / len, dphi[1] / len, dphi[2] / len],
+    }
+}
+
 impl EdgeValues {
     /// Evaluate the quadratic edge through `nodes` = [start, end, middle].
     pub fn new(nodes: &[Point; 3], rule: &Rule<1>) -> Self {
@@ -172,24 +270,13 @@ impl EdgeValues {
             dphi_ds: Vec::with_capacity(n),
         };
         for (s, w) in rule.points.iter().zip(&rule.weights) {
-            let phi = edge_values(s[0]);
-            let dphi = edge_derivatives(s[0]);
-            let mut x = [0.0; 2];
-            let mut t = [0.0; 2];
-            for k in 0..3 {
-                for a in 0..2 {
-                    x[a] += phi[k] * nodes[k][a];
-                    t[a] += dphi[k] * nodes[k][a];
-                }
-            }
-            let len = t[0].hypot(t[1]);
-            let tu = [t[0] / len, t[1] / len];
-            v.x.push(x);
-            v.ds.push(w * len);
-            v.tangent.push(tu);
-            v.normal.push([tu[1], -tu[0]]);
-            v.phi.push(phi);
-            v.dphi_ds.push([dphi[0] / len, dphi[1] / len, dphi[2] / len]);
+            let p = edge_point(nodes, s[0], *w);
+            v.x.push(p.x);
+            v.ds.push(p.ds);
+            v.tangent.push(p.tangent);
+            v.normal.push(p.normal);
+            v.phi.push(p.phi);
+            v.dphi_ds.push(p.dphi_ds);
         }
         v
     }

@@ -32,13 +32,14 @@
 //! The columns of the bubble unknowns are the sums of the arc columns of S, so they are
 //! as sparse as a row of nodes along the arc.
 
-use super::basis::{EdgeValues, ElementValues};
+use super::basis::{EdgeValues, ReferenceValues};
 use super::domain::{Point, SideKind};
 use super::linsolve::{Solve, SolveError, SpdSolver};
 use super::mesh::Mesh;
 use super::quadrature::{self, Rule};
-use super::sparse::PatternCache;
+use super::sparse::SparsePattern;
 use super::stokes::PhaseTimes;
+use faer::sparse::SparseColMat;
 
 /// How the values on the bubble arcs are set.
 #[derive(Debug, Clone, PartialEq)]
@@ -117,6 +118,12 @@ pub enum DiffusionError {
 }
 
 /// The diffusion operator on one mesh connectivity.
+///
+/// As for [`super::stokes::StokesSystem`], the sparsity pattern, the position in the CSC
+/// value array of every entry an element adds, and the symbolic factorisation are built
+/// on the first step and kept while the connectivity (and the kind of arc condition) is
+/// unchanged; a step adds the element matrices straight into the kept matrix, in the
+/// order a triplet assembly would (the same matrix to the bit).
 pub struct DiffusionSystem {
     /// Bubble of each node on an arc (`None` elsewhere).
     arc_of: Vec<Option<usize>>,
@@ -124,9 +131,40 @@ pub struct DiffusionSystem {
     free_index: Vec<Option<usize>>,
     n_free: usize,
     n_bubbles: usize,
-    rule: Rule<2>,
-    pattern: PatternCache,
+    reference: ReferenceValues,
+    layout: Option<Layout>,
+    /// Element matrices `S = a₀M + Δt N K` of the last step (for the reactions).
+    s_rows: Vec<ElementMatrix>,
     solver: Option<SpdSolver>,
+}
+
+/// What depends only on the connectivity and on whether the arcs are coupled.
+struct Layout {
+    triangles: Vec<[usize; 6]>,
+    edges: Vec<([usize; 3], usize)>,
+    n_nodes: usize,
+    coupled: bool,
+    /// Entries element t adds (its (i, j) pairs with both columns unknown, row-major) are
+    /// `slots[slot_start[t]..slot_start[t + 1]]`.
+    slot_start: Vec<usize>,
+    slots: Vec<usize>,
+    /// Slot of the diagonal entry of each bubble unknown (coupled arcs only).
+    bubble_slots: Vec<usize>,
+    matrix: SparseColMat<usize, f64>,
+}
+
+impl Layout {
+    fn fits(&self, mesh: &Mesh, coupled: bool) -> bool {
+        self.coupled == coupled
+            && self.n_nodes == mesh.n_nodes()
+            && self.triangles == mesh.triangles
+            && self.edges.len() == mesh.boundary_edges.len()
+            && self
+                .edges
+                .iter()
+                .zip(&mesh.boundary_edges)
+                .all(|(a, e)| a.0 == e.nodes && a.1 == e.side)
+    }
 }
 
 /// A 6 × 6 element matrix.
@@ -135,34 +173,43 @@ pub type ElementMatrix = [[f64; 6]; 6];
 /// Element mass and stiffness matrices of the P2 triangle with nodes `nodes`, or the
 /// smallest det J if the element is inverted.
 pub fn element_matrices(nodes: &[Point; 6], rule: &Rule<2>) -> Result<(ElementMatrix, ElementMatrix), f64> {
-    let ev = ElementValues::new(nodes, rule);
-    if ev.min_det <= 0.0 {
-        return Err(ev.min_det);
-    }
+    element_matrices_tabulated(nodes, &ReferenceValues::new(rule))
+}
+
+/// [`element_matrices`] with the rule tabulated once (no allocation).
+fn element_matrices_tabulated(nodes: &[Point; 6], rv: &ReferenceValues) -> Result<(ElementMatrix, ElementMatrix), f64> {
     let mut m = [[0.0; 6]; 6];
     let mut k = [[0.0; 6]; 6];
-    for q in 0..rule.len() {
+    let mut min_det = f64::INFINITY;
+    for q in 0..rv.len() {
+        let (mp, dx) = rv.point(nodes, q);
+        min_det = min_det.min(mp.det);
+        let (p2, grad) = (&rv.p2[q], &mp.grad);
         for i in 0..6 {
             for j in 0..6 {
-                m[i][j] += ev.dx[q] * ev.p2[q][i] * ev.p2[q][j];
-                k[i][j] += ev.dx[q] * (ev.grad[q][i][0] * ev.grad[q][j][0] + ev.grad[q][i][1] * ev.grad[q][j][1]);
+                m[i][j] += dx * p2[i] * p2[j];
+                k[i][j] += dx * (grad[i][0] * grad[j][0] + grad[i][1] * grad[j][1]);
             }
         }
+    }
+    if min_det <= 0.0 {
+        return Err(min_det);
     }
     Ok((m, k))
 }
 
 /// `M c` on the mesh as it is: `(∫ c φ_j)_j` for the P2 field `c`.
 pub fn mass_action(mesh: &Mesh, c: &[f64]) -> Vec<f64> {
-    let rule = quadrature::triangle(4);
+    let rv = ReferenceValues::new(&quadrature::triangle(4));
     let mut out = vec![0.0; mesh.n_nodes()];
     for tri in &mesh.triangles {
         let nodes: [Point; 6] = std::array::from_fn(|k| mesh.nodes[tri[k]]);
-        let ev = ElementValues::new(&nodes, &rule);
-        for q in 0..rule.len() {
-            let cq: f64 = (0..6).map(|k| ev.p2[q][k] * c[tri[k]]).sum();
+        for q in 0..rv.len() {
+            let (_, dx) = rv.point(&nodes, q);
+            let p2 = &rv.p2[q];
+            let cq: f64 = (0..6).map(|k| p2[k] * c[tri[k]]).sum();
             for k in 0..6 {
-                out[tri[k]] += ev.dx[q] * cq * ev.p2[q][k];
+                out[tri[k]] += dx * cq * p2[k];
             }
         }
     }
@@ -172,6 +219,22 @@ pub fn mass_action(mesh: &Mesh, c: &[f64]) -> Vec<f64> {
 impl DiffusionSystem {
     /// Set up the unknowns of `mesh`.
     pub fn new(mesh: &Mesh) -> Self {
+        let (arc_of, free_index, n_free) = Self::numbering(mesh);
+        Self {
+            arc_of,
+            free_index,
+            n_free,
+            n_bubbles: mesh.bubbles.len(),
+            reference: ReferenceValues::new(&quadrature::triangle(4)),
+            layout: None,
+            s_rows: Vec::new(),
+            solver: None,
+        }
+    }
+
+    /// The arc of each node, the reduced index of each free node, and their number.
+    #[allow(clippy::type_complexity)]
+    fn numbering(mesh: &Mesh) -> (Vec<Option<usize>>, Vec<Option<usize>>, usize) {
         let mut arc_of = vec![None; mesh.n_nodes()];
         for e in &mesh.boundary_edges {
             if let SideKind::Bubble { index } = mesh.sides[e.side] {
@@ -188,15 +251,7 @@ impl DiffusionSystem {
                 n_free += 1;
             }
         }
-        Self {
-            arc_of,
-            free_index,
-            n_free,
-            n_bubbles: mesh.bubbles.len(),
-            rule: quadrature::triangle(4),
-            pattern: PatternCache::default(),
-            solver: None,
-        }
+        (arc_of, free_index, n_free)
     }
 
     /// Number of unknowns (free nodes plus one per bubble).
@@ -206,6 +261,30 @@ impl DiffusionSystem {
 
     /// Take one step on `mesh` (the mesh at the new time).
     pub fn step(&mut self, mesh: &Mesh, step: &DiffusionStep) -> Result<DiffusionResult, DiffusionError> {
+        let coupled = matches!(step.arcs, ArcCondition::Coupled { .. });
+        let layout = match self.layout.take() {
+            Some(layout) if layout.fits(mesh, coupled) => Some(layout),
+            _ => {
+                // A new connectivity (or arc condition): renumber, new pattern and solver.
+                (self.arc_of, self.free_index, self.n_free) = Self::numbering(mesh);
+                self.n_bubbles = mesh.bubbles.len();
+                self.solver = None;
+                None
+            }
+        };
+        let mut layout = layout;
+        let result = self.step_on(&mut layout, mesh, step);
+        self.layout = layout;
+        result
+    }
+
+    /// [`DiffusionSystem::step`] with the layout kept so far (`None`: build it).
+    fn step_on(
+        &mut self,
+        layout: &mut Option<Layout>,
+        mesh: &Mesh,
+        step: &DiffusionStep,
+    ) -> Result<DiffusionResult, DiffusionError> {
         let nn = mesh.n_nodes();
         let nb = self.n_bubbles;
         if step.history_fluid.len() != nn || step.history_gas.len() != nb {
@@ -237,56 +316,63 @@ impl DiffusionSystem {
         };
         let n = self.n_free + if coupled { nb } else { 0 };
         let clock = std::time::Instant::now();
+        let (free_index, arc_of, n_free) = (&self.free_index, &self.arc_of, self.n_free);
         // Reduced column of a node: (index, factor), or None with a fixed value.
         let column = |node: usize| -> (Option<usize>, f64) {
-            match (self.free_index[node], self.arc_of[node]) {
+            match (free_index[node], arc_of[node]) {
                 (Some(i), _) => (Some(i), 1.0),
-                (None, Some(b)) if coupled => (Some(self.n_free + b), phi),
+                (None, Some(b)) if coupled => (Some(n_free + b), phi),
                 (None, Some(b)) => (None, fixed[b]),
                 (None, None) => unreachable!("every node is free or on an arc"),
             }
         };
-        let mut pairs = Vec::new();
-        let mut values = Vec::new();
+        let layout = match layout {
+            Some(layout) => layout,
+            none => none.insert(self.build_layout(mesh, coupled, &column)?),
+        };
+        let val = layout.matrix.val_mut();
+        val.fill(0.0);
         // Full-node load vector Δt ℓ − b (then reduced with Zᵀ).
         let mut load: Vec<f64> = step.history_fluid.iter().map(|b| -b).collect();
         // S c for fixed values (moved to the right-hand side), per node.
         let mut s_fixed = vec![0.0; nn];
-        let mut s_rows: Vec<ElementMatrix> = Vec::with_capacity(mesh.triangles.len());
+        let rv = &self.reference;
+        self.s_rows.resize(mesh.triangles.len(), [[0.0; 6]; 6]);
         for (t, tri) in mesh.triangles.iter().enumerate() {
             let nodes: [Point; 6] = std::array::from_fn(|k| mesh.nodes[tri[k]]);
             let (m, k) =
-                element_matrices(&nodes, &self.rule).map_err(|det| DiffusionError::Inverted { element: t, det })?;
-            let mut s = [[0.0; 6]; 6];
+                element_matrices_tabulated(&nodes, rv).map_err(|det| DiffusionError::Inverted { element: t, det })?;
+            let s = &mut self.s_rows[t];
             for i in 0..6 {
                 for j in 0..6 {
                     s[i][j] = step.a0 * m[i][j] + step.dt * step.diffusivity * k[i][j];
                 }
             }
             if let Some(src) = step.forcing.source {
-                let ev = ElementValues::new(&nodes, &self.rule);
-                for q in 0..self.rule.len() {
-                    let sv = src(ev.x[q]);
+                for q in 0..rv.len() {
+                    let (mp, dx) = rv.point(&nodes, q);
+                    let sv = src(mp.x);
                     for i in 0..6 {
-                        load[tri[i]] += step.dt * ev.dx[q] * sv * ev.p2[q][i];
+                        load[tri[i]] += step.dt * dx * sv * rv.p2[q][i];
                     }
                 }
             }
+            let mut slots = layout.slots[layout.slot_start[t]..layout.slot_start[t + 1]].iter();
             for i in 0..6 {
                 let (ri, fi) = column(tri[i]);
                 for j in 0..6 {
                     let (rj, fj) = column(tri[j]);
                     match (ri, rj) {
-                        (Some(a), Some(b)) => {
-                            pairs.push((a, b));
-                            values.push(fi * s[i][j] * fj);
+                        (Some(_), Some(_)) => {
+                            if let Some(&slot) = slots.next() {
+                                val[slot] += fi * s[i][j] * fj;
+                            }
                         }
                         (_, None) => s_fixed[tri[i]] += s[i][j] * fj,
                         _ => {}
                     }
                 }
             }
-            s_rows.push(s);
         }
         if let Some(flux) = step.forcing.flux {
             let rule = quadrature::interval(4);
@@ -313,25 +399,25 @@ impl DiffusionSystem {
         if let ArcCondition::Coupled { areas, .. } = &step.arcs {
             for b in 0..nb {
                 let r = self.n_free + b;
-                pairs.push((r, r));
-                values.push(phi * step.a0 * mesh.bubbles[b].weight * areas[b]);
+                val[layout.bubble_slots[b]] += phi * step.a0 * mesh.bubbles[b].weight * areas[b];
                 rhs[r] -= phi * step.history_gas[b];
             }
         }
-        let (matrix, rebuilt) = self.pattern.matrix(n, pairs, &values)?;
-        if rebuilt {
-            self.solver = None;
-        }
-        if self.solver.is_none() {
-            self.solver = Some(SpdSolver::new(&matrix)?);
-        }
+        let matrix = &layout.matrix;
+        let solver = match &mut self.solver {
+            Some(solver) => solver,
+            none => none.insert(SpdSolver::with_threshold(
+                matrix,
+                Default::default(),
+                super::stokes::experiment_threshold("FG_LLT"),
+            )?),
+        };
         let assembly = clock.elapsed().as_secs_f64();
         let clock = std::time::Instant::now();
-        let solver = self.solver.as_mut().expect("solver just built");
-        solver.factor(&matrix)?;
+        solver.factor(matrix)?;
         let factor = clock.elapsed().as_secs_f64();
         let clock = std::time::Instant::now();
-        let (y, info) = solver.solve(&matrix, &rhs)?;
+        let (y, info) = solver.solve(matrix, &rhs)?;
         let solve = clock.elapsed().as_secs_f64();
         let concentration: Vec<f64> = (0..nn)
             .map(|node| match column(node) {
@@ -346,7 +432,7 @@ impl DiffusionSystem {
         };
         // Reactions: r = S c − (Δt ℓ − b) at the arc nodes, summed per bubble.
         let mut sc = vec![0.0; nn];
-        for (tri, s) in mesh.triangles.iter().zip(&s_rows) {
+        for (tri, s) in mesh.triangles.iter().zip(&self.s_rows) {
             for i in 0..6 {
                 sc[tri[i]] += (0..6).map(|j| s[i][j] * concentration[tri[j]]).sum::<f64>();
             }
@@ -367,6 +453,50 @@ impl DiffusionSystem {
                 factor,
                 solve,
             },
+        })
+    }
+
+    /// The pattern of the step's matrix and the scatter map of its entries, in the order
+    /// of the assembly loop of [`DiffusionSystem::step_on`].
+    fn build_layout(
+        &self,
+        mesh: &Mesh,
+        coupled: bool,
+        column: &dyn Fn(usize) -> (Option<usize>, f64),
+    ) -> Result<Layout, DiffusionError> {
+        let n = self.n_free + if coupled { self.n_bubbles } else { 0 };
+        let mut pairs = Vec::new();
+        let mut slot_start = Vec::with_capacity(mesh.triangles.len() + 1);
+        for tri in &mesh.triangles {
+            slot_start.push(pairs.len());
+            for i in 0..6 {
+                for j in 0..6 {
+                    if let ((Some(a), _), (Some(b), _)) = (column(tri[i]), column(tri[j])) {
+                        pairs.push((a, b));
+                    }
+                }
+            }
+        }
+        slot_start.push(pairs.len());
+        let bubble_start = pairs.len();
+        if coupled {
+            for b in 0..self.n_bubbles {
+                let r = self.n_free + b;
+                pairs.push((r, r));
+            }
+        }
+        let pattern = SparsePattern::new(n, n, &pairs)?;
+        let matrix = pattern.matrix(&vec![0.0; pairs.len()])?;
+        let slots = pattern.slots();
+        Ok(Layout {
+            triangles: mesh.triangles.clone(),
+            edges: mesh.boundary_edges.iter().map(|e| (e.nodes, e.side)).collect(),
+            n_nodes: mesh.n_nodes(),
+            coupled,
+            slot_start,
+            bubble_slots: slots[bubble_start..].to_vec(),
+            slots: slots[..bubble_start].to_vec(),
+            matrix,
         })
     }
 }

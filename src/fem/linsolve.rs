@@ -623,6 +623,18 @@ impl SymmetricIndefiniteSolver {
         Self::build(pattern, signs, options, SupernodalThreshold::AUTO)
     }
 
+    /// As [`SymmetricIndefiniteSolver::with_options`], choosing between faer's simplicial
+    /// and supernodal factorisations with `threshold` (`SupernodalThreshold::AUTO` is
+    /// faer's own flop-count rule, which the other constructors use).
+    pub fn with_threshold(
+        a: &SparseColMat<usize, f64>,
+        signs: Vec<i8>,
+        options: LdltOptions,
+        threshold: SupernodalThreshold,
+    ) -> Result<Self, SolveError> {
+        Self::build(a.symbolic(), signs, options, threshold)
+    }
+
     fn build(
         pattern: SymbolicSparseColMatRef<'_, usize>,
         signs: Vec<i8>,
@@ -933,6 +945,16 @@ impl SpdSolver {
         options: RefineOptions,
     ) -> Result<Self, SolveError> {
         Self::build(pattern, options, SupernodalThreshold::AUTO)
+    }
+
+    /// As [`SpdSolver::with_options`], choosing between faer's simplicial and supernodal
+    /// factorisations with `threshold` (`SupernodalThreshold::AUTO` is faer's own rule).
+    pub fn with_threshold(
+        a: &SparseColMat<usize, f64>,
+        options: RefineOptions,
+        threshold: SupernodalThreshold,
+    ) -> Result<Self, SolveError> {
+        Self::build(a.symbolic(), options, threshold)
     }
 
     fn build(

@@ -11,13 +11,21 @@
 //!   bubble whose sector has a side on a mirror at offset h (bubble 2 on O2A).
 //! * Arc length rate: `Ċ = ∫ t·∂_s u ds` (the arc is a material curve).
 
-use super::basis::{EdgeValues, ElementValues};
+use super::basis::{ReferenceValues, edge_point};
 use super::domain::{Point, SideKind};
 use super::mesh::Mesh;
 use super::quadrature;
 
 fn edge_nodes(mesh: &Mesh, nodes: [usize; 3]) -> [Point; 3] {
     [mesh.nodes[nodes[0]], mesh.nodes[nodes[1]], mesh.nodes[nodes[2]]]
+}
+
+/// The points of `rule` on the edge through `nodes` (evaluated on the stack).
+fn edge_points(nodes: [Point; 3], rule: &quadrature::Rule<1>) -> impl Iterator<Item = super::basis::EdgePoint> + '_ {
+    rule.points
+        .iter()
+        .zip(&rule.weights)
+        .map(move |(s, w)| edge_point(&nodes, s[0], *w))
 }
 
 /// Whole-bubble area a_i (the sector inside the domain divided by its weight).
@@ -27,10 +35,9 @@ pub fn bubble_area(mesh: &Mesh, bubble: usize) -> f64 {
     let sides = mesh.bubble_sides(bubble);
     let mut s = 0.0;
     for e in mesh.boundary_edges.iter().filter(|e| sides.contains(&e.side)) {
-        let ev = EdgeValues::new(&edge_nodes(mesh, e.nodes), &rule);
-        for q in 0..ev.x.len() {
-            let r = [ev.x[q][0] - c[0], ev.x[q][1] - c[1]];
-            s += ev.ds[q] * (r[0] * ev.tangent[q][1] - r[1] * ev.tangent[q][0]);
+        for p in edge_points(edge_nodes(mesh, e.nodes), &rule) {
+            let r = [p.x[0] - c[0], p.x[1] - c[1]];
+            s += p.ds * (r[0] * p.tangent[1] - r[1] * p.tangent[0]);
         }
     }
     -0.5 * s / mesh.bubbles[bubble].weight
@@ -43,12 +50,7 @@ pub fn arc_length(mesh: &Mesh, bubble: usize) -> f64 {
     mesh.boundary_edges
         .iter()
         .filter(|e| sides.contains(&e.side))
-        .map(|e| {
-            EdgeValues::new(&edge_nodes(mesh, e.nodes), &rule)
-                .ds
-                .iter()
-                .sum::<f64>()
-        })
+        .map(|e| edge_points(edge_nodes(mesh, e.nodes), &rule).map(|p| p.ds).sum::<f64>())
         .sum()
 }
 
@@ -78,14 +80,13 @@ pub fn bubble_area_rate(mesh: &Mesh, bubble: usize, u: &[[f64; 2]], eps: f64) ->
     let sides = mesh.bubble_sides(bubble);
     let mut flux = 0.0;
     for e in mesh.boundary_edges.iter().filter(|e| sides.contains(&e.side)) {
-        let ev = EdgeValues::new(&edge_nodes(mesh, e.nodes), &rule);
-        for q in 0..ev.x.len() {
+        for p in edge_points(edge_nodes(mesh, e.nodes), &rule) {
             let mut uq = [0.0; 2];
             for k in 0..3 {
-                uq[0] += ev.phi[q][k] * u[e.nodes[k]][0];
-                uq[1] += ev.phi[q][k] * u[e.nodes[k]][1];
+                uq[0] += p.phi[k] * u[e.nodes[k]][0];
+                uq[1] += p.phi[k] * u[e.nodes[k]][1];
             }
-            flux += ev.ds[q] * (uq[0] * ev.normal[q][0] + uq[1] * ev.normal[q][1]);
+            flux += p.ds * (uq[0] * p.normal[0] + uq[1] * p.normal[1]);
         }
     }
     let segments: f64 = mirror_segments(mesh, bubble).iter().map(|(h, l)| eps * h * l).sum();
@@ -98,11 +99,10 @@ pub fn arc_length_rate(mesh: &Mesh, bubble: usize, u: &[[f64; 2]]) -> f64 {
     let sides = mesh.bubble_sides(bubble);
     let mut s = 0.0;
     for e in mesh.boundary_edges.iter().filter(|e| sides.contains(&e.side)) {
-        let ev = EdgeValues::new(&edge_nodes(mesh, e.nodes), &rule);
-        for q in 0..ev.x.len() {
+        for p in edge_points(edge_nodes(mesh, e.nodes), &rule) {
             for k in 0..3 {
                 let du = u[e.nodes[k]];
-                s += ev.ds[q] * ev.dphi_ds[q][k] * (du[0] * ev.tangent[q][0] + du[1] * ev.tangent[q][1]);
+                s += p.ds * p.dphi_ds[k] * (du[0] * p.tangent[0] + du[1] * p.tangent[1]);
             }
         }
     }
@@ -117,13 +117,13 @@ pub fn fluid_area(mesh: &Mesh) -> f64 {
 /// `∫ f dA` where `f(element, point index, x)` is evaluated at the points of the
 /// triangle rule of degree `degree`.
 pub fn integrate(mesh: &Mesh, degree: usize, f: impl Fn(usize, usize, Point) -> f64) -> f64 {
-    let rule = quadrature::triangle(degree);
+    let rv = ReferenceValues::new(&quadrature::triangle(degree));
     let mut s = 0.0;
     for (t, tri) in mesh.triangles.iter().enumerate() {
         let nodes: [Point; 6] = std::array::from_fn(|k| mesh.nodes[tri[k]]);
-        let ev = ElementValues::new(&nodes, &rule);
-        for q in 0..rule.len() {
-            s += ev.dx[q] * f(t, q, ev.x[q]);
+        for q in 0..rv.len() {
+            let (m, dx) = rv.point(&nodes, q);
+            s += dx * f(t, q, m.x);
         }
     }
     s

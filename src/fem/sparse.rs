@@ -94,6 +94,14 @@ impl SparsePattern {
         self.symbolic.row_idx().len()
     }
 
+    /// For every input pair, in the order given, the index of its entry in the CSC value
+    /// array: an assembly loop that pushes the same pairs every step can add its values
+    /// straight into a matrix's `val_mut()` through this map (`val[slots[p]] += v_p`),
+    /// with no triplet list and no sorting.
+    pub fn slots(&self) -> &[usize] {
+        &self.slots
+    }
+
     /// The symbolic CSC structure (sorted row indices, no duplicates), e.g. to set up a
     /// solver before the first values are known.
     pub fn symbolic(&self) -> SymbolicSparseColMatRef<'_, usize> {

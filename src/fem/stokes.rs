@@ -39,13 +39,14 @@
 //! is `z₁ − ε z₂`. The symbolic factorisation is kept for as long as the mesh
 //! connectivity is unchanged ([`StokesSystem`] is built once per mesh).
 
-use super::basis::{EdgeValues, ElementValues};
+use super::basis::{ReferenceValues, edge_point};
 use super::dofs::VelocityDofs;
 use super::domain::{Point, SideKind};
 use super::linsolve::{Solve, SolveError, SymmetricIndefiniteSolver};
 use super::mesh::Mesh;
 use super::quadrature::{self, Rule};
-use super::sparse::PatternCache;
+use super::sparse::SparsePattern;
+use faer::sparse::SparseColMat;
 use rayon::prelude::*;
 
 /// The material parameters the momentum balance needs.
@@ -134,23 +135,209 @@ pub enum StokesError {
 
 /// The Stokes operator on one mesh: unknown numbering, sparsity pattern and the
 /// symbolic factorisation, kept while the connectivity is unchanged.
+///
+/// Everything a solve needs besides the numbers is built on the first solve and kept
+/// ([`Layout`]): each element's reduced unknowns, the CSC structure of the matrix and,
+/// for every entry an element adds, its position in the CSC value array (the scatter
+/// map of [`SparsePattern::slots`]). A solve then computes the element matrices into a
+/// reused buffer and adds them straight into the kept matrix: no triplet list, no sort,
+/// no allocation per element. The sums are taken in the same order as a triplet
+/// assembly would, so the matrix is the same to the bit.
 pub struct StokesSystem {
     /// Velocity unknowns.
     pub dofs: VelocityDofs,
     n_p: usize,
     rule: Rule<2>,
+    reference: ReferenceValues,
     edge_rule: Rule<1>,
-    pattern: PatternCache,
+    layout: Option<Layout>,
+    locals: Vec<Local>,
     solver: Option<SymmetricIndefiniteSolver>,
 }
 
 /// Local matrices of one element: velocity block in Cartesian slots (2k + a), coupling
-/// block, right-hand sides.
+/// block, right-hand sides, and the smallest det J met (≤ 0: inverted).
+#[derive(Clone, Copy)]
 struct Local {
     k: [[f64; 12]; 12],
     b: [[f64; 12]; 3],
     f: [f64; 12],
     g: [f64; 3],
+    min_det: f64,
+}
+
+impl Local {
+    const ZERO: Self = Self {
+        k: [[0.0; 12]; 12],
+        b: [[0.0; 12]; 3],
+        f: [0.0; 12],
+        g: [0.0; 3],
+        min_det: f64::INFINITY,
+    };
+}
+
+/// The reduced velocity unknowns of one element: `len` entries of (node slot k of the
+/// element, direction, global index).
+#[derive(Clone, Copy)]
+struct ElementDofs {
+    len: usize,
+    slot: [usize; 12],
+    dir: [[f64; 2]; 12],
+    global: [usize; 12],
+}
+
+/// What depends only on the connectivity of the mesh (see [`StokesSystem`]).
+struct Layout {
+    /// The connectivity the layout was built for (to detect a different mesh).
+    triangles: Vec<[usize; 6]>,
+    edges: Vec<([usize; 3], usize)>,
+    n_nodes: usize,
+    n_sides: usize,
+    elements: Vec<ElementDofs>,
+    /// Entries of element t are `slots[slot_start[t]..slot_start[t + 1]]`, in the order
+    /// the assembly loop adds them.
+    slot_start: Vec<usize>,
+    slots: Vec<usize>,
+    /// Boundary nodes with the sides they lie on, in node order.
+    boundary_nodes: Vec<(usize, Vec<usize>)>,
+    /// The matrix, refilled in place every solve.
+    matrix: SparseColMat<usize, f64>,
+    rhs: Vec<f64>,
+    k_eps: Vec<f64>,
+}
+
+impl Layout {
+    fn new(mesh: &Mesh, dofs: &VelocityDofs) -> Result<Self, StokesError> {
+        let nu = dofs.n;
+        let n = nu + mesh.n_vertices;
+        let mut elements = Vec::with_capacity(mesh.triangles.len());
+        let mut pairs: Vec<(usize, usize)> = Vec::new();
+        let mut slot_start = Vec::with_capacity(mesh.triangles.len() + 1);
+        for tri in &mesh.triangles {
+            slot_start.push(pairs.len());
+            let mut e = ElementDofs {
+                len: 0,
+                slot: [0; 12],
+                dir: [[0.0; 2]; 12],
+                global: [0; 12],
+            };
+            for (k, &node) in tri.iter().enumerate() {
+                for &(g, d) in &dofs.node_dofs[node] {
+                    if e.len == 12 {
+                        return Err(StokesError::Input(format!(
+                            "node {node} has more than two velocity unknowns"
+                        )));
+                    }
+                    e.slot[e.len] = k;
+                    e.dir[e.len] = d;
+                    e.global[e.len] = g;
+                    e.len += 1;
+                }
+            }
+            // The order of `assemble` below.
+            for a in 0..e.len {
+                let gk = e.global[a];
+                for b in 0..e.len {
+                    pairs.push((gk, e.global[b]));
+                }
+                for &p in &tri[..3] {
+                    pairs.push((nu + p, gk));
+                    pairs.push((gk, nu + p));
+                }
+            }
+            // Keep the pressure diagonal in the pattern (the regularisation lives there).
+            for &p in &tri[..3] {
+                pairs.push((nu + p, nu + p));
+            }
+            elements.push(e);
+        }
+        slot_start.push(pairs.len());
+        let pattern = SparsePattern::new(n, n, &pairs)?;
+        let matrix = pattern.matrix(&vec![0.0; pairs.len()])?;
+        let boundary_nodes = mesh
+            .node_sides()
+            .into_iter()
+            .enumerate()
+            .filter(|(_, s)| !s.is_empty())
+            .collect();
+        Ok(Self {
+            triangles: mesh.triangles.clone(),
+            edges: mesh.boundary_edges.iter().map(|e| (e.nodes, e.side)).collect(),
+            n_nodes: mesh.n_nodes(),
+            n_sides: mesh.sides.len(),
+            elements,
+            slot_start,
+            slots: pattern.slots().to_vec(),
+            boundary_nodes,
+            matrix,
+            rhs: vec![0.0; n],
+            k_eps: vec![0.0; n],
+        })
+    }
+
+    /// Add the element matrices `locals` into the kept matrix through the scatter map, and
+    /// the element parts of the right-hand sides into `rhs` and `k_eps` (the expansion
+    /// column `K x`, `B x`); returns `k_εε = xᵀKx` and the element part of `f_ε = xᵀf`.
+    fn assemble(&mut self, mesh: &Mesh, locals: &[Local], nu: usize) -> (f64, f64) {
+        let val = self.matrix.val_mut();
+        val.fill(0.0);
+        self.rhs.fill(0.0);
+        self.k_eps.fill(0.0);
+        let (rhs, k_eps) = (&mut self.rhs, &mut self.k_eps);
+        let mut k_ee = 0.0;
+        let mut f_eps = 0.0;
+        for (t, loc) in locals.iter().enumerate() {
+            let tri = &mesh.triangles[t];
+            let e = &self.elements[t];
+            let mut slots = self.slots[self.slot_start[t]..self.slot_start[t + 1]].iter();
+            let mut add = |v: f64| {
+                if let Some(&s) = slots.next() {
+                    val[s] += v;
+                }
+            };
+            // x at the element's nodes, in slots.
+            let xs: [f64; 12] = std::array::from_fn(|s| mesh.nodes[tri[s / 2]][s % 2]);
+            let kx: [f64; 12] = std::array::from_fn(|r| (0..12).map(|s| loc.k[r][s] * xs[s]).sum());
+            let proj = |v: &[f64; 12], k: usize, d: [f64; 2]| v[2 * k] * d[0] + v[2 * k + 1] * d[1];
+            for a in 0..e.len {
+                let (k, dk, gk) = (e.slot[a], e.dir[a], e.global[a]);
+                for b in 0..e.len {
+                    let (l, dl) = (e.slot[b], e.dir[b]);
+                    let v = dk[0] * (loc.k[2 * k][2 * l] * dl[0] + loc.k[2 * k][2 * l + 1] * dl[1])
+                        + dk[1] * (loc.k[2 * k + 1][2 * l] * dl[0] + loc.k[2 * k + 1][2 * l + 1] * dl[1]);
+                    add(v);
+                }
+                for i in 0..3 {
+                    let v = loc.b[i][2 * k] * dk[0] + loc.b[i][2 * k + 1] * dk[1];
+                    add(v);
+                    add(v);
+                }
+                rhs[gk] += proj(&loc.f, k, dk);
+                k_eps[gk] += proj(&kx, k, dk);
+            }
+            for i in 0..3 {
+                rhs[nu + tri[i]] += loc.g[i];
+                k_eps[nu + tri[i]] += (0..12).map(|s| loc.b[i][s] * xs[s]).sum::<f64>();
+                add(0.0);
+            }
+            k_ee += (0..12).map(|s| xs[s] * kx[s]).sum::<f64>();
+            f_eps += (0..12).map(|s| xs[s] * loc.f[s]).sum::<f64>();
+        }
+        (k_ee, f_eps)
+    }
+
+    /// Whether `mesh` has the connectivity this layout was built for.
+    fn fits(&self, mesh: &Mesh) -> bool {
+        self.n_nodes == mesh.n_nodes()
+            && self.n_sides == mesh.sides.len()
+            && self.triangles == mesh.triangles
+            && self.edges.len() == mesh.boundary_edges.len()
+            && self
+                .edges
+                .iter()
+                .zip(&mesh.boundary_edges)
+                .all(|(a, e)| a.0 == e.nodes && a.1 == e.side)
+    }
 }
 
 impl StokesSystem {
@@ -159,12 +346,15 @@ impl StokesSystem {
 
     /// Set up the unknowns of `mesh`.
     pub fn new(mesh: &Mesh) -> Self {
+        let rule = Self::stress_rule();
         Self {
             dofs: VelocityDofs::new(mesh),
             n_p: mesh.n_vertices,
-            rule: Self::stress_rule(),
+            reference: ReferenceValues::new(&rule),
+            rule,
             edge_rule: quadrature::interval(Self::EDGE_POINTS),
-            pattern: PatternCache::default(),
+            layout: None,
+            locals: Vec::new(),
             solver: None,
         }
     }
@@ -179,128 +369,10 @@ impl StokesSystem {
         self.dofs.n + self.n_p
     }
 
-    fn local(&self, mesh: &Mesh, t: usize, params: &StokesParams, input: &StokesInput) -> Result<Local, StokesError> {
-        let tri = &mesh.triangles[t];
-        let nodes: [Point; 6] = std::array::from_fn(|k| mesh.nodes[tri[k]]);
-        let ev = ElementValues::new(&nodes, &self.rule);
-        if ev.min_det <= 0.0 {
-            return Err(StokesError::Inverted {
-                element: t,
-                det: ev.min_det,
-            });
-        }
-        let mu2 = 2.0 * (1.0 - params.beta);
-        let mut loc = Local {
-            k: [[0.0; 12]; 12],
-            b: [[0.0; 12]; 3],
-            f: [0.0; 12],
-            g: [0.0; 3],
-        };
-        let nq = self.rule.len();
-        for q in 0..nq {
-            let w = ev.dx[q];
-            let gr = &ev.grad[q];
-            // 2μ E(φ_k e_a):E(φ_l e_b) = μ (δ_ab ∇φ_k·∇φ_l + ∂_b φ_k ∂_a φ_l)
-            for k in 0..6 {
-                for l in 0..6 {
-                    let dot = gr[k][0] * gr[l][0] + gr[k][1] * gr[l][1];
-                    for a in 0..2 {
-                        for b in 0..2 {
-                            let mut v = gr[k][b] * gr[l][a];
-                            if a == b {
-                                v += dot;
-                            }
-                            loc.k[2 * k + a][2 * l + b] += w * 0.5 * mu2 * v;
-                        }
-                    }
-                }
-            }
-            // B: −∫ q_i ∇·(φ_k e_a)
-            for i in 0..3 {
-                for k in 0..6 {
-                    for a in 0..2 {
-                        loc.b[i][2 * k + a] -= w * ev.p1[q][i] * gr[k][a];
-                    }
-                }
-            }
-            if let Some(tau) = input.polymer_stress {
-                let s = tau[t * nq + q];
-                // −∫ τ:∇v, τ = [[s0, s1], [s1, s2]]
-                for k in 0..6 {
-                    loc.f[2 * k] -= w * (s[0] * gr[k][0] + s[1] * gr[k][1]);
-                    loc.f[2 * k + 1] -= w * (s[1] * gr[k][0] + s[2] * gr[k][1]);
-                }
-            }
-            if let Some(body) = input.forcing.body {
-                let fb = body(ev.x[q]);
-                for k in 0..6 {
-                    loc.f[2 * k] += w * fb[0] * ev.p2[q][k];
-                    loc.f[2 * k + 1] += w * fb[1] * ev.p2[q][k];
-                }
-            }
-            if let Some(div) = input.forcing.divergence {
-                let gv = div(ev.x[q]);
-                for i in 0..3 {
-                    loc.g[i] -= w * ev.p1[q][i] * gv;
-                }
-            }
-        }
-        Ok(loc)
-    }
-
-    /// Boundary contributions to the momentum right-hand side, as (node, component, value),
-    /// and the gas work term of the ε equation.
-    fn boundary_loads(&self, mesh: &Mesh, params: &StokesParams, input: &StokesInput) -> (Vec<(usize, [f64; 2])>, f64) {
-        let mut out = Vec::new();
-        for e in &mesh.boundary_edges {
-            let nodes = [mesh.nodes[e.nodes[0]], mesh.nodes[e.nodes[1]], mesh.nodes[e.nodes[2]]];
-            let ev = EdgeValues::new(&nodes, &self.edge_rule);
-            let mut load = [[0.0; 2]; 3];
-            for q in 0..ev.x.len() {
-                let n = ev.normal[q];
-                if let Some(tr) = input.forcing.traction {
-                    let t = tr(e.side, ev.x[q], n);
-                    for k in 0..3 {
-                        load[k][0] += ev.ds[q] * t[0] * ev.phi[q][k];
-                        load[k][1] += ev.ds[q] * t[1] * ev.phi[q][k];
-                    }
-                } else if let SideKind::Bubble { index } = mesh.sides[e.side] {
-                    let p = params.de * input.gas_pressure[index];
-                    let tg = ev.tangent[q];
-                    for k in 0..3 {
-                        for a in 0..2 {
-                            // −De P_g n·v − (1/Γ) t·∂_s v
-                            load[k][a] +=
-                                ev.ds[q] * (-p * n[a] * ev.phi[q][k] - params.inv_capillary * tg[a] * ev.dphi_ds[q][k]);
-                        }
-                    }
-                }
-            }
-            for k in 0..3 {
-                out.push((e.nodes[k], load[k]));
-            }
-        }
-        // Gas pressure acting across offset mirrors (segments from an arc end to its bubble centre).
-        let mut eps_force = 0.0;
-        if input.forcing.traction.is_none() {
-            for (node, sides) in mesh.node_sides().iter().enumerate() {
-                let bubble = sides.iter().find_map(|&s| match mesh.sides[s] {
-                    SideKind::Bubble { index } => Some(index),
-                    _ => None,
-                });
-                let offset = sides.iter().find_map(|&s| match mesh.sides[s] {
-                    SideKind::Mirror { offset, .. } if offset != 0.0 => Some(offset),
-                    _ => None,
-                });
-                if let (Some(b), Some(h)) = (bubble, offset) {
-                    let c = mesh.bubbles[b].centre;
-                    let x = mesh.nodes[node];
-                    let seg = (x[0] - c[0]).hypot(x[1] - c[1]);
-                    eps_force += h * params.de * input.gas_pressure[b] * seg;
-                }
-            }
-        }
-        (out, eps_force)
+    /// Stored entries of the matrix and of its LDLᵀ factor (after a first solve).
+    pub fn sizes(&self) -> Option<(usize, usize)> {
+        let nnz = self.layout.as_ref()?.matrix.val().len();
+        Some((nnz, self.solver.as_ref()?.factor_nnz()))
     }
 
     /// Assemble and solve.
@@ -328,99 +400,96 @@ impl StokesSystem {
                 self.rule.len()
             )));
         }
+        let clock = std::time::Instant::now();
+        let mut layout = match self.layout.take() {
+            Some(layout) if layout.fits(mesh) => layout,
+            _ => {
+                // A new connectivity: new unknowns, pattern and symbolic factorisation.
+                self.dofs = VelocityDofs::new(mesh);
+                self.n_p = mesh.n_vertices;
+                self.solver = None;
+                Layout::new(mesh, &self.dofs)?
+            }
+        };
+        let result = self.solve_on(&mut layout, mesh, params, input, clock);
+        self.layout = Some(layout);
+        result
+    }
+
+    /// [`StokesSystem::solve`] with the layout of `mesh` at hand.
+    fn solve_on(
+        &mut self,
+        layout: &mut Layout,
+        mesh: &Mesh,
+        params: &StokesParams,
+        input: &StokesInput,
+        clock: std::time::Instant,
+    ) -> Result<StokesSolution, StokesError> {
         let nu = self.dofs.n;
         let n = nu + self.n_p;
-        let clock = std::time::Instant::now();
-        let locals: Vec<Local> = (0..mesh.triangles.len())
-            .into_par_iter()
-            .map(|t| self.local(mesh, t, params, input))
-            .collect::<Result<_, _>>()?;
-
-        let mut pairs: Vec<(usize, usize)> = Vec::new();
-        let mut values: Vec<f64> = Vec::new();
-        let mut rhs = vec![0.0; n];
-        let mut k_eps = vec![0.0; n];
-        let mut k_ee = 0.0;
-        let mut f_eps = 0.0;
         let expansion = self.dofs.expansion;
-        for (t, loc) in locals.iter().enumerate() {
-            let tri = &mesh.triangles[t];
-            // Reduced unknowns of the element: (local slot row of R, global index, weight).
-            let mut red: Vec<(usize, [f64; 2], usize)> = Vec::with_capacity(12);
-            for (k, &node) in tri.iter().enumerate() {
-                for &(g, d) in &self.dofs.node_dofs[node] {
-                    red.push((k, d, g));
-                }
-            }
-            // x at the element's nodes, in slots.
-            let xs: [f64; 12] = std::array::from_fn(|s| mesh.nodes[tri[s / 2]][s % 2]);
-            let kx: [f64; 12] = std::array::from_fn(|r| (0..12).map(|s| loc.k[r][s] * xs[s]).sum());
-            let proj = |v: &[f64; 12], k: usize, d: [f64; 2]| v[2 * k] * d[0] + v[2 * k + 1] * d[1];
-            for &(k, dk, gk) in &red {
-                for &(l, dl, gl) in &red {
-                    let v = dk[0] * (loc.k[2 * k][2 * l] * dl[0] + loc.k[2 * k][2 * l + 1] * dl[1])
-                        + dk[1] * (loc.k[2 * k + 1][2 * l] * dl[0] + loc.k[2 * k + 1][2 * l + 1] * dl[1]);
-                    pairs.push((gk, gl));
-                    values.push(v);
-                }
-                for i in 0..3 {
-                    let v = loc.b[i][2 * k] * dk[0] + loc.b[i][2 * k + 1] * dk[1];
-                    let gp = nu + tri[i];
-                    pairs.push((gp, gk));
-                    values.push(v);
-                    pairs.push((gk, gp));
-                    values.push(v);
-                }
-                rhs[gk] += proj(&loc.f, k, dk);
-                k_eps[gk] += proj(&kx, k, dk);
-            }
-            for i in 0..3 {
-                rhs[nu + tri[i]] += loc.g[i];
-                k_eps[nu + tri[i]] += (0..12).map(|s| loc.b[i][s] * xs[s]).sum::<f64>();
-                // Keep the pressure diagonal in the pattern (the regularisation lives there).
-                pairs.push((nu + tri[i], nu + tri[i]));
-                values.push(0.0);
-            }
-            k_ee += (0..12).map(|s| xs[s] * kx[s]).sum::<f64>();
-            f_eps += (0..12).map(|s| xs[s] * loc.f[s]).sum::<f64>();
+        // Element matrices, in parallel into the reused buffer.
+        let rv = &self.reference;
+        self.locals.resize(mesh.triangles.len(), Local::ZERO);
+        if std::env::var("FG_SEQ").is_ok() {
+            self.locals
+                .iter_mut()
+                .enumerate()
+                .for_each(|(t, loc)| local(rv, mesh, t, params, input, loc));
+        } else {
+            self.locals
+                .par_iter_mut()
+                .enumerate()
+                .for_each(|(t, loc)| local(rv, mesh, t, params, input, loc));
         }
-        let (loads, eps_force) = self.boundary_loads(mesh, params, input);
-        for (node, l) in loads {
-            for &(g, d) in &self.dofs.node_dofs[node] {
-                rhs[g] += l[0] * d[0] + l[1] * d[1];
+        if let Some((element, loc)) = self.locals.iter().enumerate().find(|(_, l)| l.min_det <= 0.0) {
+            return Err(StokesError::Inverted {
+                element,
+                det: loc.min_det,
+            });
+        }
+        let (k_ee, mut f_eps) = layout.assemble(mesh, &self.locals, nu);
+        boundary_loads(
+            &self.dofs,
+            &self.edge_rule,
+            mesh,
+            params,
+            input,
+            &layout.boundary_nodes,
+            &mut layout.rhs,
+            &mut f_eps,
+        );
+        let (matrix, rhs, k_eps) = (&layout.matrix, &layout.rhs, &layout.k_eps);
+        let solver = match &mut self.solver {
+            Some(solver) => solver,
+            none => {
+                let signs: Vec<i8> = (0..n).map(|i| if i < nu { 1 } else { -1 }).collect();
+                none.insert(SymmetricIndefiniteSolver::with_threshold(
+                    matrix,
+                    signs,
+                    Default::default(),
+                    experiment_threshold("FG_LDLT"),
+                )?)
             }
-            let x = mesh.nodes[node];
-            f_eps += l[0] * x[0] + l[1] * x[1];
-        }
-        f_eps += eps_force;
-
-        let (matrix, rebuilt) = self.pattern.matrix(n, pairs, &values)?;
-        if rebuilt {
-            self.solver = None;
-        }
-        if self.solver.is_none() {
-            let signs: Vec<i8> = (0..n).map(|i| if i < nu { 1 } else { -1 }).collect();
-            self.solver = Some(SymmetricIndefiniteSolver::new(&matrix, signs)?);
-        }
+        };
         let assembly = clock.elapsed().as_secs_f64();
         let clock = std::time::Instant::now();
-        let solver = self.solver.as_mut().expect("solver just built");
-        solver.factor(&matrix)?;
+        solver.factor(matrix)?;
         let factor = clock.elapsed().as_secs_f64();
         let clock = std::time::Instant::now();
         let (w, eps, residual) = if expansion {
-            let (sol, info) = solver.solve_many(&matrix, &[rhs.as_slice(), k_eps.as_slice()])?;
+            let (sol, info) = solver.solve_many(matrix, &[rhs.as_slice(), k_eps.as_slice()])?;
             let (z1, z2) = (&sol[0], &sol[1]);
             let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
-            let schur = k_ee - dot(&k_eps, z2);
+            let schur = k_ee - dot(k_eps, z2);
             if schur.abs() <= 1e-14 * k_ee.abs() {
                 return Err(StokesError::SingularExpansion(schur));
             }
-            let eps = (f_eps - dot(&k_eps, z1)) / schur;
+            let eps = (f_eps - dot(k_eps, z1)) / schur;
             let w: Vec<f64> = z1.iter().zip(z2).map(|(a, b)| a - eps * b).collect();
             (w, eps, info.residual)
         } else {
-            let (sol, info) = solver.solve(&matrix, &rhs)?;
+            let (sol, info) = solver.solve(matrix, rhs)?;
             (sol, 0.0, info.residual)
         };
         if !eps.is_finite() || w.iter().any(|v| !v.is_finite()) {
@@ -440,6 +509,143 @@ impl StokesSystem {
             },
         })
     }
+}
+
+/// The local matrices of element `t` into `loc` (every entry overwritten).
+fn local(rv: &ReferenceValues, mesh: &Mesh, t: usize, params: &StokesParams, input: &StokesInput, loc: &mut Local) {
+    let tri = &mesh.triangles[t];
+    let nodes: [Point; 6] = std::array::from_fn(|k| mesh.nodes[tri[k]]);
+    let mu2 = 2.0 * (1.0 - params.beta);
+    *loc = Local::ZERO;
+    let nq = rv.len();
+    for q in 0..nq {
+        let (m, w) = rv.point(&nodes, q);
+        loc.min_det = loc.min_det.min(m.det);
+        let gr = &m.grad;
+        // 2μ E(φ_k e_a):E(φ_l e_b) = μ (δ_ab ∇φ_k·∇φ_l + ∂_b φ_k ∂_a φ_l), symmetric in
+        // (k, a) ↔ (l, b) to the bit (the same products in the same order), so only the
+        // upper triangle of slots is summed here and mirrored after the loop.
+        for k in 0..6 {
+            for l in k..6 {
+                let dot = gr[k][0] * gr[l][0] + gr[k][1] * gr[l][1];
+                for a in 0..2 {
+                    for b in 0..2 {
+                        if l == k && b < a {
+                            continue;
+                        }
+                        let mut v = gr[k][b] * gr[l][a];
+                        if a == b {
+                            v += dot;
+                        }
+                        loc.k[2 * k + a][2 * l + b] += w * 0.5 * mu2 * v;
+                    }
+                }
+            }
+        }
+        // B: −∫ q_i ∇·(φ_k e_a)
+        for i in 0..3 {
+            for k in 0..6 {
+                for a in 0..2 {
+                    loc.b[i][2 * k + a] -= w * rv.p1[q][i] * gr[k][a];
+                }
+            }
+        }
+        if let Some(tau) = input.polymer_stress {
+            let s = tau[t * nq + q];
+            // −∫ τ:∇v, τ = [[s0, s1], [s1, s2]]
+            for k in 0..6 {
+                loc.f[2 * k] -= w * (s[0] * gr[k][0] + s[1] * gr[k][1]);
+                loc.f[2 * k + 1] -= w * (s[1] * gr[k][0] + s[2] * gr[k][1]);
+            }
+        }
+        if let Some(body) = input.forcing.body {
+            let fb = body(m.x);
+            for k in 0..6 {
+                loc.f[2 * k] += w * fb[0] * rv.p2[q][k];
+                loc.f[2 * k + 1] += w * fb[1] * rv.p2[q][k];
+            }
+        }
+        if let Some(div) = input.forcing.divergence {
+            let gv = div(m.x);
+            for i in 0..3 {
+                loc.g[i] -= w * rv.p1[q][i] * gv;
+            }
+        }
+    }
+    for r in 0..12 {
+        for c in 0..r {
+            loc.k[r][c] = loc.k[c][r];
+        }
+    }
+}
+
+/// Boundary contributions (eq 16 on the bubbles, or the manufactured traction) added
+/// to the momentum right-hand side `rhs` and to the ε equation `f_eps`, edge by edge,
+/// then the gas work across offset mirrors (docs/model.md §5.1).
+#[allow(clippy::too_many_arguments)]
+fn boundary_loads(
+    dofs: &VelocityDofs,
+    edge_rule: &Rule<1>,
+    mesh: &Mesh,
+    params: &StokesParams,
+    input: &StokesInput,
+    boundary_nodes: &[(usize, Vec<usize>)],
+    rhs: &mut [f64],
+    f_eps: &mut f64,
+) {
+    for e in &mesh.boundary_edges {
+        let nodes = [mesh.nodes[e.nodes[0]], mesh.nodes[e.nodes[1]], mesh.nodes[e.nodes[2]]];
+        let mut load = [[0.0; 2]; 3];
+        for (s, w) in edge_rule.points.iter().zip(&edge_rule.weights) {
+            let ep = edge_point(&nodes, s[0], *w);
+            let n = ep.normal;
+            if let Some(tr) = input.forcing.traction {
+                let t = tr(e.side, ep.x, n);
+                for k in 0..3 {
+                    load[k][0] += ep.ds * t[0] * ep.phi[k];
+                    load[k][1] += ep.ds * t[1] * ep.phi[k];
+                }
+            } else if let SideKind::Bubble { index } = mesh.sides[e.side] {
+                let p = params.de * input.gas_pressure[index];
+                let tg = ep.tangent;
+                for k in 0..3 {
+                    for a in 0..2 {
+                        // −De P_g n·v − (1/Γ) t·∂_s v
+                        load[k][a] += ep.ds * (-p * n[a] * ep.phi[k] - params.inv_capillary * tg[a] * ep.dphi_ds[k]);
+                    }
+                }
+            }
+        }
+        for k in 0..3 {
+            let (node, l) = (e.nodes[k], load[k]);
+            for &(g, d) in &dofs.node_dofs[node] {
+                rhs[g] += l[0] * d[0] + l[1] * d[1];
+            }
+            let x = mesh.nodes[node];
+            *f_eps += l[0] * x[0] + l[1] * x[1];
+        }
+    }
+    // Gas pressure acting across offset mirrors (segments from an arc end to its bubble centre).
+    let mut eps_force = 0.0;
+    if input.forcing.traction.is_none() {
+        for (node, sides) in boundary_nodes {
+            let bubble = sides.iter().find_map(|&s| match mesh.sides[s] {
+                SideKind::Bubble { index } => Some(index),
+                _ => None,
+            });
+            let offset = sides.iter().find_map(|&s| match mesh.sides[s] {
+                SideKind::Mirror { offset, .. } if offset != 0.0 => Some(offset),
+                _ => None,
+            });
+            if let (Some(b), Some(h)) = (bubble, offset) {
+                let c = mesh.bubbles[b].centre;
+                let x = mesh.nodes[*node];
+                let seg = (x[0] - c[0]).hypot(x[1] - c[1]);
+                eps_force += h * params.de * input.gas_pressure[b] * seg;
+            }
+        }
+    }
+    *f_eps += eps_force;
 }
 
 /// The discrete identities a Stokes solution satisfies to solver tolerance (docs/model.md §5, §6).
@@ -470,30 +676,30 @@ impl Identities {
 /// Evaluate the identities for a solution (physical problem, no manufactured forcing).
 pub fn identities(mesh: &Mesh, params: &StokesParams, input: &StokesInput, sol: &StokesSolution) -> Identities {
     use super::measures;
-    let rule = StokesSystem::stress_rule();
-    let nq = rule.len();
+    let rv = ReferenceValues::new(&StokesSystem::stress_rule());
+    let nq = rv.len();
     let (mut int_p, mut int_tr, mut work) = (0.0, 0.0, 0.0);
     for (t, tri) in mesh.triangles.iter().enumerate() {
         let nodes: [Point; 6] = std::array::from_fn(|k| mesh.nodes[tri[k]]);
-        let ev = ElementValues::new(&nodes, &rule);
         for q in 0..nq {
-            let p: f64 = (0..3).map(|i| ev.p1[q][i] * sol.pressure[tri[i]]).sum();
+            let (m, dx) = rv.point(&nodes, q);
+            let p: f64 = (0..3).map(|i| rv.p1[q][i] * sol.pressure[tri[i]]).sum();
             let mut gu = [[0.0; 2]; 2]; // gu[a][b] = ∂_b u_a
             for k in 0..6 {
                 for a in 0..2 {
                     for b in 0..2 {
-                        gu[a][b] += sol.velocity[tri[k]][a] * ev.grad[q][k][b];
+                        gu[a][b] += sol.velocity[tri[k]][a] * m.grad[k][b];
                     }
                 }
             }
             let e = [gu[0][0], 0.5 * (gu[0][1] + gu[1][0]), gu[1][1]];
             let tau = input.polymer_stress.map_or([0.0; 3], |s| s[t * nq + q]);
             let div = gu[0][0] + gu[1][1];
-            int_p += ev.dx[q] * p;
-            int_tr += ev.dx[q] * (tau[0] + tau[2]);
+            int_p += dx * p;
+            int_tr += dx * (tau[0] + tau[2]);
             let ee = e[0] * e[0] + 2.0 * e[1] * e[1] + e[2] * e[2];
             let te = tau[0] * e[0] + 2.0 * tau[1] * e[1] + tau[2] * e[2];
-            work += ev.dx[q] * (2.0 * (1.0 - params.beta) * ee + te - params.de * p * div);
+            work += dx * (2.0 * (1.0 - params.beta) * ee + te - params.de * p * div);
         }
     }
     let nb = mesh.bubbles.len();
@@ -662,5 +868,15 @@ mod tests {
         };
         let err = StokesSystem::new(&bad).solve(&bad, &params, &input).unwrap_err();
         assert!(matches!(err, StokesError::Inverted { .. }), "{err}");
+    }
+}
+
+/// EXPERIMENT (to be removed).
+pub fn experiment_threshold(var: &str) -> faer::sparse::linalg::SupernodalThreshold {
+    use faer::sparse::linalg::SupernodalThreshold as T;
+    match std::env::var(var).as_deref() {
+        Ok("simplicial") => T::FORCE_SIMPLICIAL,
+        Ok("supernodal") => T::FORCE_SUPERNODAL,
+        _ => T::AUTO,
     }
 }

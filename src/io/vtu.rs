@@ -105,6 +105,12 @@ pub enum Encoding {
 /// Uncompressed bytes per zlib block (VTK's default).
 pub const ZLIB_BLOCK: usize = 1 << 15;
 
+/// The zlib level of [`Encoding::BinaryZlib`]: the fastest (level 1). Floating-point
+/// fields compress little at any level (their low mantissa bits are noise); on a frame
+/// of the default run level 1 wrote files a few per cent larger than the default level 6
+/// in a fraction of the time (docs/benchmarks.md). Any level reads back the same.
+pub const ZLIB_LEVEL: flate2::Compression = flate2::Compression::fast();
+
 static DEFAULT_ENCODING: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(2);
 
 /// Set the encoding of [`UnstructuredGrid::write`] for the whole process (the
@@ -162,11 +168,13 @@ fn binary_payload(bytes: &[u8], zlib: bool) -> String {
         all.extend_from_slice(bytes);
         return b64.encode(all);
     }
+    // The blocks are independent: compressed in parallel, kept in order.
+    use rayon::prelude::*;
     let blocks: Vec<Vec<u8>> = bytes
-        .chunks(ZLIB_BLOCK)
+        .par_chunks(ZLIB_BLOCK)
         .map(|chunk| {
             use std::io::Write as _;
-            let mut z = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::default());
+            let mut z = flate2::write::ZlibEncoder::new(Vec::with_capacity(chunk.len() / 2), ZLIB_LEVEL);
             // Writing to a Vec cannot fail.
             let _ = z.write_all(chunk);
             z.finish().unwrap_or_default()
