@@ -3,13 +3,17 @@
 //! phases the solvers report. Used for the before/after tables of docs/benchmarks.md:
 //!
 //! ```text
-//! cargo run --release --example fem_timing -- [repeats] [h ...]
+//! cargo run --release --example fem_timing -- [repeats] [h ...] [simplicial|supernodal] [seq] [FRAME.vtu ...]
 //! ```
 //!
 //! Each operator is solved once first (pattern analysis and symbolic factorisation),
-//! then `repeats` times on the same mesh as a time step does; the median of the repeats
-//! is printed. The polymer stress is a smooth non-trivial field so that the Stokes
-//! right-hand side has all its terms.
+//! then `repeats` times on the same mesh as a time step does; the median and the
+//! smallest time of the repeats are printed (on a shared machine the smallest is the
+//! one least disturbed). The polymer stress is a smooth non-trivial field so that the
+//! Stokes right-hand side has all its terms. `simplicial`/`supernodal` force faer's
+//! factorisation (default: faer's own choice, as the models use), `seq` runs faer
+//! sequentially. A `.vtu` argument times writing that frame (and, for a hex cell
+//! snapshot, building and writing its foam patch) and compares zlib levels on its arrays.
 
 use foamgrowth::fem::diffusion::{ArcCondition, DiffusionForcing, DiffusionStep, DiffusionSystem, mass_action};
 use foamgrowth::fem::domain::Domain;
@@ -46,6 +50,20 @@ fn vtu_frame(path: &str) {
         xml.len(),
         raw
     );
+    if grid.field_data.iter().any(|(n, _)| n == "mirror_lines") {
+        let clock = Instant::now();
+        let patch = foamgrowth::io::foam::foam_patch(&grid, foamgrowth::io::foam::PATCH_RADIUS).expect("a hex cell");
+        let patch_ms = 1e3 * clock.elapsed().as_secs_f64();
+        let clock = Instant::now();
+        let xml = patch.grid.to_xml_with(Encoding::BinaryZlib);
+        println!(
+            "  its foam patch: {} points, {} cells, built in {patch_ms:.1} ms, written zlib {} bytes in {:.1} ms",
+            patch.grid.points.len(),
+            patch.grid.cells.len(),
+            xml.len(),
+            1e3 * clock.elapsed().as_secs_f64()
+        );
+    }
     let mut bytes: Vec<u8> = grid.points.iter().flatten().flat_map(|x| x.to_le_bytes()).collect();
     for (_, v) in grid.point_data.iter().chain(&grid.cell_data).chain(&grid.field_data) {
         bytes.extend(v.iter().flat_map(|x| x.to_le_bytes()));
@@ -76,7 +94,24 @@ fn vtu_frame(path: &str) {
 }
 
 fn main() {
-    let all: Vec<String> = std::env::args().skip(1).collect();
+    use faer::sparse::linalg::SupernodalThreshold;
+    let mut all: Vec<String> = std::env::args().skip(1).collect();
+    let mut factorization = SupernodalThreshold::AUTO;
+    all.retain(|a| match a.as_str() {
+        "simplicial" => {
+            factorization = SupernodalThreshold::FORCE_SIMPLICIAL;
+            false
+        }
+        "supernodal" => {
+            factorization = SupernodalThreshold::FORCE_SUPERNODAL;
+            false
+        }
+        "seq" => {
+            faer::set_global_parallelism(faer::Par::Seq);
+            false
+        }
+        _ => true,
+    });
     let (frames, args): (Vec<String>, Vec<String>) = all.into_iter().partition(|a| a.ends_with(".vtu"));
     for f in &frames {
         vtu_frame(f);
@@ -90,9 +125,6 @@ fn main() {
     } else {
         vec![0.08, 0.04]
     };
-    if std::env::var("FG_PAR").as_deref() == Ok("seq") {
-        faer::set_global_parallelism(faer::Par::Seq);
-    }
     let params = StokesParams {
         de: 9.0,
         beta: 0.5,
@@ -113,7 +145,7 @@ fn main() {
             polymer_stress: Some(&tau),
             forcing: Forcing::default(),
         };
-        let mut sys = StokesSystem::new(&mesh);
+        let mut sys = StokesSystem::with_factorization(&mesh, factorization);
         let clock = Instant::now();
         let first = sys.solve(&mesh, &params, &input).expect("stokes");
         let first_ms = 1e3 * clock.elapsed().as_secs_f64();
@@ -164,7 +196,7 @@ fn main() {
             arcs: ArcCondition::Coupled { phi: 0.32, areas },
             forcing: DiffusionForcing::default(),
         };
-        let mut dsys = DiffusionSystem::new(&mesh);
+        let mut dsys = DiffusionSystem::with_factorization(&mesh, factorization);
         dsys.step(&mesh, &step).expect("diffusion");
         let (mut total, mut asm, mut fac, mut sol, mut mass) = (vec![], vec![], vec![], vec![], vec![]);
         let mut pi = 0.0;

@@ -11,6 +11,10 @@
 //! where they lie on a bubble. Gradients in physical space are `∇φ = J⁻ᵀ ∇_ξ φ` with
 //! `J = ∂x/∂ξ`. [`ElementValues`] evaluates all of this at the points of a rule, as
 //! scikit-fem's `CellBasis` does: the assembly loops then only multiply and add.
+//! The loops that run every time step use [`ReferenceValues`] instead: the values of
+//! the basis on the reference triangle are tabulated once per rule, and the map is
+//! evaluated point by point on the stack ([`map_tabulated`], [`edge_point`] for edges),
+//! with the same arithmetic, so the numbers are identical and no element allocates.
 
 use super::domain::Point;
 use super::quadrature::Rule;
@@ -328,5 +332,37 @@ mod tests {
         // The edge rule gives the same segment length as an accurate integration.
         let e = EdgeValues::new(&[nodes[0], nodes[1], nodes[3]], &quadrature::interval(5));
         assert!(e.normal[2][1] < -0.99); // outward normal of the bottom edge points down
+    }
+
+    #[test]
+    fn tabulated_values_are_those_of_element_values_to_the_bit() {
+        // A curved, rotated element: every entry of the stack evaluation must equal the
+        // allocating one exactly (the assembly relies on it to reproduce old matrices).
+        let nodes = [[0.1, 0.2], [1.3, 0.1], [0.2, 1.1], [0.75, 0.05], [0.8, 0.7], [0.1, 0.6]];
+        for degree in [2, 4, 6] {
+            let rule = quadrature::triangle(degree);
+            let ev = ElementValues::new(&nodes, &rule);
+            let rv = ReferenceValues::new(&rule);
+            assert_eq!(rv.len(), rule.len());
+            for q in 0..rule.len() {
+                let (m, dx) = rv.point(&nodes, q);
+                assert_eq!(m.x, ev.x[q]);
+                assert_eq!(dx.to_bits(), ev.dx[q].to_bits());
+                assert_eq!(m.grad, ev.grad[q]);
+                assert_eq!(rv.p2[q], ev.p2[q]);
+                assert_eq!(rv.p1[q], ev.p1[q]);
+                assert_eq!(m, map_point(&nodes, rule.points[q]));
+            }
+        }
+        let edge = [nodes[0], nodes[1], nodes[3]];
+        let rule = quadrature::interval(4);
+        let ev = EdgeValues::new(&edge, &rule);
+        for (q, (s, w)) in rule.points.iter().zip(&rule.weights).enumerate() {
+            let p = edge_point(&edge, s[0], *w);
+            assert_eq!(
+                (p.x, p.ds, p.tangent, p.normal, p.phi, p.dphi_ds),
+                (ev.x[q], ev.ds[q], ev.tangent[q], ev.normal[q], ev.phi[q], ev.dphi_ds[q])
+            );
+        }
     }
 }

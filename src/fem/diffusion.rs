@@ -40,6 +40,7 @@ use super::quadrature::{self, Rule};
 use super::sparse::SparsePattern;
 use super::stokes::PhaseTimes;
 use faer::sparse::SparseColMat;
+use faer::sparse::linalg::SupernodalThreshold;
 
 /// How the values on the bubble arcs are set.
 #[derive(Debug, Clone, PartialEq)]
@@ -136,6 +137,7 @@ pub struct DiffusionSystem {
     /// Element matrices `S = a₀M + Δt N K` of the last step (for the reactions).
     s_rows: Vec<ElementMatrix>,
     solver: Option<SpdSolver>,
+    factorization: SupernodalThreshold,
 }
 
 /// What depends only on the connectivity and on whether the arcs are coupled.
@@ -219,6 +221,12 @@ pub fn mass_action(mesh: &Mesh, c: &[f64]) -> Vec<f64> {
 impl DiffusionSystem {
     /// Set up the unknowns of `mesh`.
     pub fn new(mesh: &Mesh) -> Self {
+        Self::with_factorization(mesh, SupernodalThreshold::AUTO)
+    }
+
+    /// As [`DiffusionSystem::new`], with faer's choice between its simplicial and
+    /// supernodal Cholesky set by `threshold` (`AUTO` is what the models use).
+    pub fn with_factorization(mesh: &Mesh, threshold: SupernodalThreshold) -> Self {
         let (arc_of, free_index, n_free) = Self::numbering(mesh);
         Self {
             arc_of,
@@ -229,6 +237,7 @@ impl DiffusionSystem {
             layout: None,
             s_rows: Vec::new(),
             solver: None,
+            factorization: threshold,
         }
     }
 
@@ -409,7 +418,7 @@ impl DiffusionSystem {
             none => none.insert(SpdSolver::with_threshold(
                 matrix,
                 Default::default(),
-                super::stokes::experiment_threshold("FG_LLT"),
+                self.factorization,
             )?),
         };
         let assembly = clock.elapsed().as_secs_f64();
@@ -607,6 +616,39 @@ mod tests {
                 "order {order}: errors {errs:?}, observed {p}"
             );
         }
+    }
+
+    #[test]
+    fn a_system_reused_across_steps_meshes_and_arc_conditions_gives_a_fresh_systems_answer() {
+        let (a, b) = (hex(0.25), hex(0.3));
+        let run = |sys: &mut DiffusionSystem, mesh: &Mesh, coupled: bool| {
+            let c: Vec<f64> = mesh.nodes.iter().map(|p| PHI * (0.5 + 0.3 * p[0].sin())).collect();
+            let hist: Vec<f64> = mass_action(mesh, &c).iter().map(|v| -v).collect();
+            let areas: Vec<f64> = (0..2).map(|k| measures::bubble_area(mesh, k)).collect();
+            let hist_g: Vec<f64> = (0..2).map(|k| -mesh.bubbles[k].weight * areas[k]).collect();
+            let arcs = if coupled {
+                ArcCondition::Coupled { phi: PHI, areas }
+            } else {
+                ArcCondition::Prescribed(vec![0.3, 0.2])
+            };
+            let step = DiffusionStep {
+                a0: 1.0,
+                dt: 0.05,
+                diffusivity: 1.0,
+                history_fluid: &hist,
+                history_gas: &hist_g,
+                arcs,
+                forcing: DiffusionForcing::default(),
+            };
+            let r = sys.step(mesh, &step).unwrap();
+            (r.concentration, r.absolute_pressure, r.transfer)
+        };
+        let mut sys = DiffusionSystem::new(&a);
+        for (mesh, coupled) in [(&a, true), (&a, true), (&a, false), (&b, true), (&b, false), (&a, true)] {
+            let fresh = run(&mut DiffusionSystem::new(mesh), mesh, coupled);
+            assert_eq!(run(&mut sys, mesh, coupled), fresh, "coupled {coupled}");
+        }
+        assert_eq!(sys.n_unknowns(), DiffusionSystem::new(&a).n_unknowns());
     }
 
     #[test]

@@ -16,6 +16,10 @@
 //!   check that the pairs come in the same sequence, so the same loop can be used every
 //!   step and a silently changed pattern becomes an error instead of a wrong matrix.
 //!
+//! The Stokes and diffusion operators go one step further: they keep the matrix itself and
+//! add each element's entries straight into its value array through
+//! [`SparsePattern::slots`], so a time step builds no pair list at all.
+//!
 //! The matrices are `SparseColMat<usize, f64>`, the type the solvers in
 //! [`super::linsolve`] take.
 

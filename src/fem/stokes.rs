@@ -47,6 +47,7 @@ use super::mesh::Mesh;
 use super::quadrature::{self, Rule};
 use super::sparse::SparsePattern;
 use faer::sparse::SparseColMat;
+use faer::sparse::linalg::SupernodalThreshold;
 use rayon::prelude::*;
 
 /// The material parameters the momentum balance needs.
@@ -153,6 +154,7 @@ pub struct StokesSystem {
     layout: Option<Layout>,
     locals: Vec<Local>,
     solver: Option<SymmetricIndefiniteSolver>,
+    factorization: SupernodalThreshold,
 }
 
 /// Local matrices of one element: velocity block in Cartesian slots (2k + a), coupling
@@ -346,6 +348,13 @@ impl StokesSystem {
 
     /// Set up the unknowns of `mesh`.
     pub fn new(mesh: &Mesh) -> Self {
+        Self::with_factorization(mesh, SupernodalThreshold::AUTO)
+    }
+
+    /// As [`StokesSystem::new`], with faer's choice between its simplicial and supernodal
+    /// LDLᵀ set by `threshold` (`AUTO`, faer's flop-count rule, is what the models use:
+    /// simplicial at h = 0.08, supernodal at h = 0.04 on the hex cell; docs/benchmarks.md).
+    pub fn with_factorization(mesh: &Mesh, threshold: SupernodalThreshold) -> Self {
         let rule = Self::stress_rule();
         Self {
             dofs: VelocityDofs::new(mesh),
@@ -356,6 +365,7 @@ impl StokesSystem {
             layout: None,
             locals: Vec::new(),
             solver: None,
+            factorization: threshold,
         }
     }
 
@@ -431,17 +441,10 @@ impl StokesSystem {
         // Element matrices, in parallel into the reused buffer.
         let rv = &self.reference;
         self.locals.resize(mesh.triangles.len(), Local::ZERO);
-        if std::env::var("FG_SEQ").is_ok() {
-            self.locals
-                .iter_mut()
-                .enumerate()
-                .for_each(|(t, loc)| local(rv, mesh, t, params, input, loc));
-        } else {
-            self.locals
-                .par_iter_mut()
-                .enumerate()
-                .for_each(|(t, loc)| local(rv, mesh, t, params, input, loc));
-        }
+        self.locals
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(t, loc)| local(rv, mesh, t, params, input, loc));
         if let Some((element, loc)) = self.locals.iter().enumerate().find(|(_, l)| l.min_det <= 0.0) {
             return Err(StokesError::Inverted {
                 element,
@@ -468,7 +471,7 @@ impl StokesSystem {
                     matrix,
                     signs,
                     Default::default(),
-                    experiment_threshold("FG_LDLT"),
+                    self.factorization,
                 )?)
             }
         };
@@ -825,6 +828,108 @@ mod tests {
         assert!(mid.defect() < 1e-10, "{mid:?}");
     }
 
+    fn wavy_stress(mesh: &Mesh) -> Vec<[f64; 3]> {
+        let nq = StokesSystem::stress_rule().len();
+        (0..mesh.triangles.len() * nq)
+            .map(|i| {
+                let s = (i as f64 * 0.37).sin();
+                [0.3 * s, 0.1 * s * s, -0.2 * s]
+            })
+            .collect()
+    }
+
+    const PARAMS: StokesParams = StokesParams {
+        de: 9.0,
+        beta: 0.5,
+        inv_capillary: 0.2,
+    };
+
+    #[test]
+    fn the_kept_matrix_is_the_triplet_assembly_to_the_bit() {
+        let mesh = hex(Configuration::TwoLargeOneSmall, 0.2);
+        let tau = wavy_stress(&mesh);
+        let input = StokesInput {
+            gas_pressure: &[1.0, 0.7],
+            polymer_stress: Some(&tau),
+            forcing: Forcing::default(),
+        };
+        let mut sys = StokesSystem::new(&mesh);
+        sys.solve(&mesh, &PARAMS, &input).unwrap();
+        sys.solve(&mesh, &PARAMS, &input).unwrap();
+        // Triplets pushed element by element from the same element matrices, summed by
+        // SparsePattern in push order: the assembly the scatter map replaces.
+        let nu = sys.dofs.n;
+        let n = sys.n_unknowns();
+        let (mut pairs, mut values) = (Vec::new(), Vec::new());
+        for (t, loc) in sys.locals.iter().enumerate() {
+            let tri = &mesh.triangles[t];
+            let red: Vec<(usize, [f64; 2], usize)> = tri
+                .iter()
+                .enumerate()
+                .flat_map(|(k, &node)| sys.dofs.node_dofs[node].iter().map(move |&(g, d)| (k, d, g)))
+                .collect();
+            for &(k, dk, gk) in &red {
+                for &(l, dl, gl) in &red {
+                    let v = dk[0] * (loc.k[2 * k][2 * l] * dl[0] + loc.k[2 * k][2 * l + 1] * dl[1])
+                        + dk[1] * (loc.k[2 * k + 1][2 * l] * dl[0] + loc.k[2 * k + 1][2 * l + 1] * dl[1]);
+                    pairs.push((gk, gl));
+                    values.push(v);
+                }
+                for i in 0..3 {
+                    let v = loc.b[i][2 * k] * dk[0] + loc.b[i][2 * k + 1] * dk[1];
+                    pairs.extend([(nu + tri[i], gk), (gk, nu + tri[i])]);
+                    values.extend([v, v]);
+                }
+            }
+            for &p in &tri[..3] {
+                pairs.push((nu + p, nu + p));
+                values.push(0.0);
+            }
+        }
+        let reference = SparsePattern::new(n, n, &pairs).unwrap().matrix(&values).unwrap();
+        let kept = &sys.layout.as_ref().unwrap().matrix;
+        assert!(crate::fem::sparse::same_structure(
+            kept.symbolic(),
+            reference.symbolic()
+        ));
+        let bits = |m: &SparseColMat<usize, f64>| m.val().iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(kept), bits(&reference));
+        // The velocity block is symmetric to the bit (the element matrices are mirrored).
+        assert!(
+            sys.locals
+                .iter()
+                .all(|l| (0..12).all(|r| (0..12).all(|c| l.k[r][c] == l.k[c][r])))
+        );
+    }
+
+    #[test]
+    fn a_system_reused_across_solves_and_meshes_gives_a_fresh_systems_answer() {
+        let (a, b) = (
+            hex(Configuration::TwoLargeOneSmall, 0.25),
+            hex(Configuration::OneLargeTwoSmall, 0.2),
+        );
+        let (ta, tb) = (wavy_stress(&a), wavy_stress(&b));
+        fn input(tau: &[[f64; 3]]) -> StokesInput<'_> {
+            StokesInput {
+                gas_pressure: &[1.0, 0.7],
+                polymer_stress: Some(tau),
+                forcing: Forcing::default(),
+            }
+        }
+        let fresh = |mesh: &Mesh, tau: &[[f64; 3]]| StokesSystem::new(mesh).solve(mesh, &PARAMS, &input(tau)).unwrap();
+        let (ta, tb) = (ta.as_slice(), tb.as_slice());
+        let (fa, fb) = (fresh(&a, ta), fresh(&b, tb));
+        let same = |x: &StokesSolution, y: &StokesSolution| {
+            x.velocity == y.velocity && x.pressure == y.pressure && x.expansion_rate == y.expansion_rate
+        };
+        let mut sys = StokesSystem::new(&a);
+        for (mesh, tau, expect) in [(&a, ta, &fa), (&a, ta, &fa), (&b, tb, &fb), (&a, ta, &fa)] {
+            let got = sys.solve(mesh, &PARAMS, &input(tau)).unwrap();
+            assert!(same(&got, expect), "reused system differs from a fresh one");
+        }
+        assert_eq!(sys.n_unknowns(), StokesSystem::new(&a).n_unknowns());
+    }
+
     #[test]
     fn bad_input_is_an_error_not_a_panic() {
         let mesh = hex(Configuration::TwoLargeOneSmall, 0.4);
@@ -868,15 +973,5 @@ mod tests {
         };
         let err = StokesSystem::new(&bad).solve(&bad, &params, &input).unwrap_err();
         assert!(matches!(err, StokesError::Inverted { .. }), "{err}");
-    }
-}
-
-/// EXPERIMENT (to be removed).
-pub fn experiment_threshold(var: &str) -> faer::sparse::linalg::SupernodalThreshold {
-    use faer::sparse::linalg::SupernodalThreshold as T;
-    match std::env::var(var).as_deref() {
-        Ok("simplicial") => T::FORCE_SIMPLICIAL,
-        Ok("supernodal") => T::FORCE_SUPERNODAL,
-        _ => T::AUTO,
     }
 }

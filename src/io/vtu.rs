@@ -106,9 +106,10 @@ pub enum Encoding {
 pub const ZLIB_BLOCK: usize = 1 << 15;
 
 /// The zlib level of [`Encoding::BinaryZlib`]: the fastest (level 1). Floating-point
-/// fields compress little at any level (their low mantissa bits are noise); on a frame
-/// of the default run level 1 wrote files a few per cent larger than the default level 6
-/// in a fraction of the time (docs/benchmarks.md). Any level reads back the same.
+/// fields compress little at any level (their low mantissa bits are noise): on the
+/// frames of the default run level 1 wrote files 1–4 % larger than zlib's default
+/// level 6 and compressed them 3–5 times faster (docs/benchmarks.md). Any level reads
+/// back the same; the blocks are compressed in parallel.
 pub const ZLIB_LEVEL: flate2::Compression = flate2::Compression::fast();
 
 static DEFAULT_ENCODING: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(2);
