@@ -16,6 +16,10 @@
 //!   check that the pairs come in the same sequence, so the same loop can be used every
 //!   step and a silently changed pattern becomes an error instead of a wrong matrix.
 //!
+//! The Stokes and diffusion operators go one step further: they keep the matrix itself and
+//! add each element's entries straight into its value array through
+//! [`SparsePattern::slots`], so a time step builds no pair list at all.
+//!
 //! The matrices are `SparseColMat<usize, f64>`, the type the solvers in
 //! [`super::linsolve`] take.
 
@@ -92,6 +96,14 @@ impl SparsePattern {
     /// Number of distinct stored entries (after merging duplicate pairs).
     pub fn nnz(&self) -> usize {
         self.symbolic.row_idx().len()
+    }
+
+    /// For every input pair, in the order given, the index of its entry in the CSC value
+    /// array: an assembly loop that pushes the same pairs every step can add its values
+    /// straight into a matrix's `val_mut()` through this map (`val[slots[p]] += v_p`),
+    /// with no triplet list and no sorting.
+    pub fn slots(&self) -> &[usize] {
+        &self.slots
     }
 
     /// The symbolic CSC structure (sorted row indices, no duplicates), e.g. to set up a

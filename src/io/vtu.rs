@@ -105,6 +105,13 @@ pub enum Encoding {
 /// Uncompressed bytes per zlib block (VTK's default).
 pub const ZLIB_BLOCK: usize = 1 << 15;
 
+/// The zlib level of [`Encoding::BinaryZlib`]: the fastest (level 1). Floating-point
+/// fields compress little at any level (their low mantissa bits are noise): on the
+/// frames of the default run level 1 wrote files 1–4 % larger than zlib's default
+/// level 6 and compressed them 3–5 times faster (docs/benchmarks.md). Any level reads
+/// back the same; the blocks are compressed in parallel.
+pub const ZLIB_LEVEL: flate2::Compression = flate2::Compression::fast();
+
 static DEFAULT_ENCODING: std::sync::atomic::AtomicU8 = std::sync::atomic::AtomicU8::new(2);
 
 /// Set the encoding of [`UnstructuredGrid::write`] for the whole process (the
@@ -162,11 +169,13 @@ fn binary_payload(bytes: &[u8], zlib: bool) -> String {
         all.extend_from_slice(bytes);
         return b64.encode(all);
     }
+    // The blocks are independent: compressed in parallel, kept in order.
+    use rayon::prelude::*;
     let blocks: Vec<Vec<u8>> = bytes
-        .chunks(ZLIB_BLOCK)
+        .par_chunks(ZLIB_BLOCK)
         .map(|chunk| {
             use std::io::Write as _;
-            let mut z = flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::default());
+            let mut z = flate2::write::ZlibEncoder::new(Vec::with_capacity(chunk.len() / 2), ZLIB_LEVEL);
             // Writing to a Vec cannot fail.
             let _ = z.write_all(chunk);
             z.finish().unwrap_or_default()
