@@ -55,6 +55,58 @@ pub fn min_eigenvalue(a: &Sym2) -> f64 {
     eigenvalues(a).0
 }
 
+/// `λ_max − λ_min = 2 √(((xx − yy)/2)² + xy²)`, without cancellation.
+pub fn eigenvalue_difference(a: &Sym2) -> f64 {
+    2.0 * (0.5 * a[0] - 0.5 * a[2]).hypot(a[1])
+}
+
+/// The largest [`eigenvalue_difference`] over a set of tensors (0 for none): the height of
+/// the stress peak of a configuration-tensor field.
+pub fn peak_eigenvalue_difference(a: &[Sym2]) -> f64 {
+    a.iter().map(eigenvalue_difference).fold(0.0, f64::max)
+}
+
+/// Matrix logarithm of a symmetric positive definite tensor, `None` if `a` is not SPD (or
+/// not finite).
+///
+/// With `m` the mean and `±r` the deviations of the eigenvalues,
+/// `log A = ℓ I + g (A − m I)` where `ℓ = ½ log(λ_min λ_max)` and
+/// `g = (log λ_max − log λ_min)/(2r) = atanh(r/m)/r` (→ `1/m` as `r → 0`): no eigenvectors
+/// and nothing singular at isotropy. `atanh` is used while `r/m < 1/2`, where the difference
+/// of logarithms would cancel; beyond, the logarithms of the accurate eigenvalues.
+pub fn log_spd(a: &Sym2) -> Option<Sym2> {
+    let (lo, hi) = eigenvalues(a);
+    if !(lo > 0.0 && hi.is_finite()) {
+        return None;
+    }
+    let m = 0.5 * a[0] + 0.5 * a[2];
+    let half = 0.5 * a[0] - 0.5 * a[2];
+    let r = half.hypot(a[1]);
+    let (ll, lh) = (lo.ln(), hi.ln());
+    let x = r / m;
+    let g = if x < 1e-8 {
+        1.0 / m
+    } else if x < 0.5 {
+        x.atanh() / r
+    } else {
+        (lh - ll) / (2.0 * r)
+    };
+    let l = 0.5 * (ll + lh);
+    Some([l + g * half, g * a[1], l - g * half])
+}
+
+/// Matrix exponential of a symmetric tensor: with `ℓ` the mean and `±r` the deviations of
+/// the eigenvalues of `L`, `exp L = e^ℓ (cosh r I + (sinh r / r)(L − ℓ I))`, eigenvalues
+/// `e^{ℓ ± r}`: SPD for every finite `L`. The inverse of [`log_spd`].
+pub fn exp(l: &Sym2) -> Sym2 {
+    let mean = 0.5 * l[0] + 0.5 * l[2];
+    let half = 0.5 * l[0] - 0.5 * l[2];
+    let r = half.hypot(l[1]);
+    let s = if r < 1e-4 { 1.0 + r * r / 6.0 } else { r.sinh() / r };
+    let (e, c) = (mean.exp(), r.cosh());
+    [e * (c + s * half), e * s * l[1], e * (c - s * half)]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -130,5 +182,41 @@ mod tests {
     fn unpack_is_symmetric() {
         assert_eq!(unpack(&[1.0, 2.0, 3.0]), [[1.0, 2.0], [2.0, 3.0]]);
         assert_eq!(min_eigenvalue(&[2.0, 0.0, 5.0]), 2.0);
+    }
+
+    #[test]
+    fn log_and_exp_are_inverse_and_match_the_eigenvalues() {
+        for &(l1, l2, th) in &[
+            (1.0, 1.0, 0.0),
+            (1.0, 1.0 + 1e-10, 0.4),
+            (0.5, 2.0, 1.1),
+            (1e-6, 40.0, 2.3),
+            (3.0, 3.3, -0.7),
+        ] {
+            let a = rotated(l1, l2, th);
+            let l = log_spd(&a).unwrap();
+            // log A has the eigenvectors of A and eigenvalues log λ.
+            // The rounding of the entries of `a` (relative 1e-16 of λ_max) moves log λ_min by
+            // 1e-16 times the condition number.
+            let want = rotated(f64::ln(l1), f64::ln(l2), th);
+            let tol = 1e-13 + 1e-15 * l1.max(l2) / l1.min(l2);
+            for c in 0..3 {
+                assert!(
+                    (l[c] - want[c]).abs() < tol * (1.0 + want[c].abs()),
+                    "{a:?}: {l:?} vs {want:?}"
+                );
+            }
+            let back = exp(&l);
+            for c in 0..3 {
+                assert!((back[c] - a[c]).abs() < 1e-13 * l1.max(l2), "{a:?}: {back:?}");
+            }
+        }
+        assert_eq!(log_spd(&[1.0, 2.0, 1.0]), None, "indefinite");
+        assert_eq!(log_spd(&[f64::NAN, 0.0, 1.0]), None);
+        assert_eq!(exp(&[0.0, 0.0, 0.0]), IDENTITY);
+        let a = rotated(0.2, 5.0, 0.9);
+        assert!((eigenvalue_difference(&a) - 4.8).abs() < 1e-14);
+        assert_eq!(peak_eigenvalue_difference(&[IDENTITY, a]), eigenvalue_difference(&a));
+        assert_eq!(peak_eigenvalue_difference(&[]), 0.0);
     }
 }

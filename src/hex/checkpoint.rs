@@ -119,6 +119,8 @@ pub struct Progress {
     pub min_eig: f64,
     /// Largest relative loss of the peak of λ_max − λ_min of A over one remesh so far.
     pub remesh_peak_loss: f64,
+    /// Largest λ_max − λ_min of A over the accepted steps so far (the stress peak).
+    pub peak_eig_diff: f64,
     /// The run's time-error estimate of each bubble's area so far (relative): the sum of
     /// the steps' embedded estimates ([`super::step::StepReport::area_error`]).
     pub time_error: Vec<f64>,
@@ -211,7 +213,7 @@ fn verify(case: &HexCase, numerics: &Numerics, cp: &Checkpoint) -> Result<(), St
         && all_finite(s.pi.iter())
         && all_finite(s.offsets.iter())
         && all_finite(s.centres.iter().flatten())
-        && all_finite([s.t, s.scale, p.dt, p.min_eig, p.remesh_peak_loss].iter())
+        && all_finite([s.t, s.scale, p.dt, p.min_eig, p.remesh_peak_loss, p.peak_eig_diff].iter())
         && cp
             .gas_rates
             .points

@@ -17,6 +17,7 @@ pub use super::case::{CellChoice, HexCase, HexMesh};
 use super::checkpoint::{Checkpoint, MeshRecord, Progress, input_json};
 use super::state::{Diagnostics, HexState, diagnostics, eigenvalues};
 use super::step::{StepReport, Stepper};
+use super::transfer::nodal_peak;
 use crate::fem::mesh::Mesh;
 use crate::fem::mesher::{MeshOptions, mesh_domain};
 use crate::io::vtu::{UnstructuredGrid, mesh_grid};
@@ -183,17 +184,25 @@ fn remesh_state(
     let mut next = state.clone();
     next.nodes.clone_from(&new_mesh.nodes);
     let old_len = mesh.triangles.len();
-    if state.c.is_empty() {
+    let fallbacks = if state.c.is_empty() {
         // N = ∞: A moves; π follows from the total gas on the new geometry.
-        next.a = super::transfer::transfer_tensor(mesh, &state.a, &new_mesh);
+        let tensor = super::transfer::transfer_tensor_with(
+            &super::transfer::Locator::new(mesh),
+            &super::transfer::QuadratureCloud::new(mesh),
+            &state.a,
+            &new_mesh,
+            super::transfer::TensorScheme::default(),
+        );
+        next.a = tensor.values;
         let nb = new_mesh.bubbles.len();
         let bubbles: f64 = (0..nb)
             .map(|b| new_mesh.bubbles[b].weight * crate::fem::measures::bubble_area(&new_mesh, b))
             .sum();
         let pi = total_gas / (bubbles + gas.phi * crate::fem::measures::fluid_area(&new_mesh));
         next.pi = vec![pi; nb];
+        tensor.convex_fallbacks
     } else {
-        let (fields, _report) = super::transfer::transfer_fields(
+        let (fields, report) = super::transfer::transfer_fields(
             mesh,
             &super::transfer::Fields {
                 c: state.c.clone(),
@@ -206,8 +215,12 @@ fn remesh_state(
         next.c = fields.c;
         next.a = fields.a;
         next.pi = fields.pi;
-    }
-    let note = format!("{old_len} → {} triangles", new_mesh.triangles.len());
+        report.tensor_convex_fallbacks
+    };
+    let note = format!(
+        "{old_len} → {} triangles, A by the P2 logarithmic transfer ({fallbacks} convex fallbacks)",
+        new_mesh.triangles.len()
+    );
     Ok((new_mesh, next, note))
 }
 
@@ -219,17 +232,6 @@ fn remesh_state(
 fn step_factor(err: f64, tol: f64, order: u32) -> f64 {
     let f = 0.9 * (tol / err.max(1e-300)).powf(1.0 / f64::from(order + 1));
     if f.is_finite() { f.clamp(0.2, 2.0) } else { 0.2 }
-}
-
-/// The largest eigenvalue difference λ_max − λ_min of A over the material points: the
-/// stress peak a remesh must not smear (docs/hex.md, "Mesh care").
-fn peak_eig_diff(a: &[super::state::Sym2]) -> f64 {
-    a.iter()
-        .map(|a| {
-            let (lo, hi) = eigenvalues(a);
-            hi - lo
-        })
-        .fold(0.0, f64::max)
 }
 
 /// The remesh triggers.
@@ -387,6 +389,7 @@ impl<'a> Run<'a> {
                     invariants: [0.0; 2],
                     min_eig: d0.min_eig_a,
                     remesh_peak_loss: 0.0,
+                    peak_eig_diff: 0.0,
                     time_error: vec![0.0; d0.areas.len()],
                     rows: vec![],
                     last_row,
@@ -501,6 +504,7 @@ impl<'a> Run<'a> {
         p.invariants[0] = p.invariants[0].max(gas_defect);
         p.invariants[1] = p.invariants[1].max(report.identity_defect);
         p.min_eig = p.min_eig.min(d.min_eig_a);
+        p.peak_eig_diff = p.peak_eig_diff.max(nodal_peak(&self.state.a));
         p.last_row = row(&Row {
             diag: &d,
             initial_areas: &self.initial_areas,
@@ -612,7 +616,7 @@ impl<'a> Run<'a> {
         self.cost[3] += clock.elapsed().as_secs_f64();
         let (mesh, next_state, note) =
             remeshed.map_err(|e| self.failed(format!("remeshing failed ({reason}): {e}")))?;
-        let (before, after) = (peak_eig_diff(&self.state.a), peak_eig_diff(&next_state.a));
+        let (before, after) = (nodal_peak(&self.state.a), nodal_peak(&next_state.a));
         let loss = if before > 0.0 {
             (1.0 - after / before).max(0.0)
         } else {
@@ -715,6 +719,11 @@ impl<'a> Run<'a> {
                     name: "remesh_peak_loss".into(),
                     description: "largest relative loss of the peak of λ_max − λ_min over one remesh".into(),
                     max_abs: p.remesh_peak_loss,
+                },
+                InvariantReport {
+                    name: "peak_eig_diff".into(),
+                    description: "largest λ_max − λ_min of A over the accepted steps, at the nodes of its interpolant (the stress peak)".into(),
+                    max_abs: p.peak_eig_diff,
                 },
             ],
             events: p.events,

@@ -10,13 +10,23 @@
 //!   global additive correction `λ ψ`, with ψ the P2 function equal to 1 at every node off the
 //!   bubbles and 0 on them, so that `∫_new c = ∫_old c` to round-off while Henry's values stay
 //!   untouched. With the gas transfer this conserves the total gas `∫c + Σ G_i` exactly.
-//! * **Configuration tensor** ([`transfer_tensor`]): each new quadrature value is a *convex*
-//!   combination of old quadrature values, so it stays symmetric positive definite exactly (SPD
-//!   matrices form a convex cone) and its smallest eigenvalue is at least the smallest one of
-//!   the values combined (λ_min is concave). The weights are local maximum-entropy (LME)
+//! * **Configuration tensor** ([`transfer_tensor`]): it must stay symmetric positive definite
+//!   and its stress peaks must not be smeared. The default ([`TensorScheme::P2Log`]) locates
+//!   each new quadrature point in an old element and evaluates there the quadratic through
+//!   that element's six old values of `log A` (the degree-4 rule has six points, unisolvent
+//!   for P2), then takes `exp`: SPD for any weights, exact for fields whose logarithm is
+//!   quadratic, and third-order accurate for smooth fields, so a peak keeps its height (on a
+//!   Gaussian peak four elements wide it loses 0.04 % where the convex transfer loses
+//!   3–5 %). A value whose eigenvalues leave the band of its element's old eigenvalues
+//!   (widened by [`BAND_WIDENING`] of the band and by [`PEAK_OVERSHOOT`]) is replaced by the
+//!   convex value below and counted. The convex transfer ([`TensorScheme::Convex`]) makes each
+//!   new value a *convex* combination of old values, so it stays SPD exactly (SPD matrices
+//!   form a convex cone) and its smallest eigenvalue is at least the smallest one of the
+//!   values combined (λ_min is concave). Its weights are local maximum-entropy (LME)
 //!   coordinates over the old quadrature points of the vertex star of the old element that
 //!   contains the point (see [`QuadratureCloud`]): non-negative, summing to one, smooth, and
-//!   reproducing linear fields exactly wherever the point lies inside the hull of those points.
+//!   reproducing linear fields exactly wherever the point lies inside the hull of those
+//!   points. Being an average over about a star, it lowers every peak by a few per cent.
 //!
 //! Points are found in the old mesh by a [`Locator`] (bucket grid, Newton inversion of the
 //! isoparametric map, nearest-element fallback for the points a hair outside the old domain).
@@ -26,7 +36,7 @@ use crate::fem::basis::{edge_derivatives, edge_values, p2_gradients, p2_values};
 use crate::fem::domain::{Point, SideKind};
 use crate::fem::mesh::{EDGE_VERTICES, Mesh};
 use crate::fem::{measures, quadrature};
-use crate::geom::sym2::min_eigenvalue;
+use crate::geom::sym2::{self, min_eigenvalue};
 use rayon::prelude::*;
 
 /// Tolerance on the reference coordinates for a point to count as inside an element:
@@ -871,17 +881,268 @@ fn fallback_weights(u: &[[f64; 2]]) -> Vec<(usize, f64)> {
     vec![(near.1, 1.0 - near.3), (near.2, near.3)]
 }
 
+// ---------------------------------------------------------------------------------------------
+// Peak-keeping transfer: the P2 polynomial through an element's six values
+// ---------------------------------------------------------------------------------------------
+
+/// How the configuration tensor is moved to the new mesh (see the module doc).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TensorScheme {
+    /// Convex local maximum-entropy weights of old values ([`QuadratureCloud::stencil`]):
+    /// SPD and no new extremes for any field, but it smears peaks.
+    Convex,
+    /// The quadratic through the six old values of the containing element, component-wise on
+    /// `(xx, xy, yy)`; checked, with the convex value as fallback.
+    P2Components,
+    /// The quadratic through the six old `log A` of the containing element, then `exp`: SPD for
+    /// any weights; checked, with the convex value as fallback. The default.
+    #[default]
+    P2Log,
+}
+
+/// Widening of the eigenvalue band of a polynomial transfer, as a fraction of the band's width
+/// (in `log λ`, separately for `λ_min` and `λ_max`). The quadratic through six values reaches
+/// the element's vertices by extrapolation from the hull of the points (which stops at
+/// barycentric 0.816): a linear field goes beyond the range of the six values by 0.254 of that
+/// range there, so a band that did not widen would reject exact values; the worst quadratic
+/// through six values in a band goes beyond it by 1.27 of its width (Lebesgue constant 3.55).
+pub const BAND_WIDENING: f64 = 0.5;
+
+/// Relative slack of that band (on top of [`BAND_WIDENING`]): 1 %, for the rounding of nearly
+/// equal values and for the top of a resolved peak that falls between the old points.
+pub const PEAK_OVERSHOOT: f64 = 0.01;
+
+/// `[1, ξ, η, ξ², ξη, η²]`, the monomial basis of P2 in reference coordinates.
+fn p2_monomials(xi: [f64; 2]) -> [f64; 6] {
+    let (x, y) = (xi[0], xi[1]);
+    [1.0, x, y, x * x, x * y, y * y]
+}
+
+/// The Vandermonde matrix `V[q][k] = m_k(ξ_q)` of the P2 monomials at the points of the
+/// degree-[`TENSOR_RULE_DEGREE`] rule, its determinant, and its inverse, by Gauss–Jordan
+/// elimination with partial pivoting. `None` if the points are not P2-unisolvent (a zero pivot).
+fn quadrature_vandermonde() -> Option<(f64, [[f64; 6]; 6])> {
+    let rule = quadrature::triangle(TENSOR_RULE_DEGREE);
+    if rule.len() != 6 {
+        return None;
+    }
+    let mut m = [[0.0; 12]; 6];
+    for (q, xi) in rule.points.iter().enumerate() {
+        m[q][..6].copy_from_slice(&p2_monomials(*xi));
+        m[q][6 + q] = 1.0;
+    }
+    let mut det = 1.0;
+    for c in 0..6 {
+        let p = (c..6).max_by(|&a, &b| m[a][c].abs().total_cmp(&m[b][c].abs()))?;
+        if m[p][c].abs() < 1e-12 {
+            return None;
+        }
+        if p != c {
+            m.swap(p, c);
+            det = -det;
+        }
+        let pivot = m[c][c];
+        det *= pivot;
+        for v in &mut m[c] {
+            *v /= pivot;
+        }
+        for r in 0..6 {
+            if r != c {
+                let f = m[r][c];
+                let row_c = m[c];
+                for (v, w) in m[r].iter_mut().zip(row_c) {
+                    *v -= f * w;
+                }
+            }
+        }
+    }
+    Some((det, std::array::from_fn(|k| std::array::from_fn(|q| m[k][6 + q]))))
+}
+
+/// `V⁻¹` of [`quadrature_vandermonde`], computed once.
+fn vandermonde_inverse() -> &'static [[f64; 6]; 6] {
+    static INVERSE: std::sync::OnceLock<[[f64; 6]; 6]> = std::sync::OnceLock::new();
+    INVERSE.get_or_init(|| {
+        quadrature_vandermonde()
+            .expect("the points of the degree-4 triangle rule are P2-unisolvent")
+            .1
+    })
+}
+
+/// Weights `w_q(ξ)` of the quadratic interpolating six values given at the quadrature points
+/// (the Lagrange basis of P2 on those points): `p(ξ) = Σ_q w_q(ξ) v_q`, `w_q(ξ_r) = δ_qr`,
+/// `Σ_q w_q = 1`. Not all non-negative (`Σ |w_q|` reaches 3.55 at the vertices).
+pub fn quadrature_lagrange_weights(xi: [f64; 2]) -> [f64; 6] {
+    let m = p2_monomials(xi);
+    let inv = vandermonde_inverse();
+    std::array::from_fn(|q| (0..6).map(|k| m[k] * inv[k][q]).sum())
+}
+
+/// The height of the stress peak of a field of A given at the six quadrature points of
+/// each element: the largest `λ_max − λ_min` of the quadratic-in-`log A` interpolant of
+/// each element ([`TensorScheme::P2Log`]'s) at the element's six nodes (vertices and edge
+/// midpoints), and at the quadrature points themselves.
+///
+/// The peak of λ_max − λ_min sits on the bubble surface early in a run; the quadrature
+/// points stay a fraction of an element inside, so their largest value depends on the
+/// shape of the elements there and falls when a remesh replaces flattened elements by
+/// round ones, even if the field is moved exactly. The interpolant at the nodes reaches the
+/// surface: on both meshes it converges to the field's maximum as the elements shrink
+/// (third order for a smooth field, against first order for the largest quadrature
+/// value), so the loss over a remesh is measured with it (docs/hex.md, "Mesh care").
+pub fn nodal_peak(a: &[[f64; 3]]) -> f64 {
+    static WEIGHTS: std::sync::OnceLock<[[f64; 6]; 6]> = std::sync::OnceLock::new();
+    let weights = WEIGHTS.get_or_init(|| {
+        [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [0.5, 0.0], [0.5, 0.5], [0.0, 0.5]].map(quadrature_lagrange_weights)
+    });
+    let element = |values: &[[f64; 3]]| {
+        let mut logs = [[0.0; 3]; 6];
+        for (l, v) in logs.iter_mut().zip(values) {
+            match sym2::log_spd(v) {
+                Some(x) => *l = x,
+                // Not SPD: the quadrature values alone.
+                None => return sym2::peak_eigenvalue_difference(values),
+            }
+        }
+        let at_nodes = weights.iter().map(|w| {
+            let mut l = [0.0; 3];
+            for (wq, lq) in w.iter().zip(&logs) {
+                for c in 0..3 {
+                    l[c] += wq * lq[c];
+                }
+            }
+            sym2::eigenvalue_difference(&sym2::exp(&l))
+        });
+        at_nodes.fold(sym2::peak_eigenvalue_difference(values), f64::max)
+    };
+    a.par_chunks(6).map(element).reduce(|| 0.0, f64::max)
+}
+
+/// Eigenvalues `(λ_min, λ_max)` of a tensor if it is positive definite, else `None`.
+fn spd_eigenvalues(a: &[f64; 3]) -> Option<(f64, f64)> {
+    let (lo, hi) = sym2::eigenvalues(a);
+    (lo > 0.0 && hi.is_finite()).then_some((lo, hi))
+}
+
+/// Why a polynomial value was replaced by the convex one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Rejected {
+    /// Not SPD (only possible component-wise, or through rounding at extreme anisotropy).
+    NotSpd,
+    /// An eigenvalue outside the band of the element's old values widened by [`PEAK_OVERSHOOT`].
+    Overshoot,
+}
+
+/// The old values prepared for a polynomial transfer: for each old element the admissible
+/// band of `(log λ_min, log λ_max)` of a new value (the range over its six old values,
+/// widened by [`BAND_WIDENING`] of its width and by [`PEAK_OVERSHOOT`]), and for
+/// [`TensorScheme::P2Log`] the logarithms of all old values.
+struct PolynomialData {
+    /// `[lo, hi]` of `log λ_min`, then of `log λ_max`; empty (lo > hi) where an old value is
+    /// not SPD.
+    band: Vec<[[f64; 2]; 2]>,
+    logs: Vec<[f64; 3]>,
+}
+
+impl PolynomialData {
+    fn new(a_old: &[[f64; 3]], nq: usize, scheme: TensorScheme) -> Self {
+        let slack = PEAK_OVERSHOOT.ln_1p();
+        let band = a_old
+            .par_chunks(nq)
+            .map(|values| {
+                let mut b = [[f64::INFINITY, f64::NEG_INFINITY]; 2];
+                for v in values {
+                    let Some((lo, hi)) = spd_eigenvalues(v) else {
+                        return [[f64::INFINITY, f64::NEG_INFINITY]; 2];
+                    };
+                    for (r, l) in b.iter_mut().zip([lo.ln(), hi.ln()]) {
+                        *r = [r[0].min(l), r[1].max(l)];
+                    }
+                }
+                b.map(|[lo, hi]| {
+                    let w = BAND_WIDENING * (hi - lo) + slack;
+                    [lo - w, hi + w]
+                })
+            })
+            .collect();
+        let logs = if scheme == TensorScheme::P2Log {
+            a_old
+                .par_iter()
+                .map(|v| sym2::log_spd(v).unwrap_or([f64::NAN; 3]))
+                .collect()
+        } else {
+            Vec::new()
+        };
+        Self { band, logs }
+    }
+
+    /// The polynomial value at `xi` of old element `e`, or why it was rejected.
+    fn value(&self, a_old: &[[f64; 3]], e: usize, xi: [f64; 2], scheme: TensorScheme) -> Result<[f64; 3], Rejected> {
+        let w = quadrature_lagrange_weights(xi);
+        let nq = w.len();
+        let [b_min, b_max] = self.band[e];
+        if !(b_min[0] <= b_min[1] && b_max[0] <= b_max[1]) {
+            return Err(Rejected::NotSpd);
+        }
+        let inside = |log_min: f64, log_max: f64| {
+            (b_min[0]..=b_min[1]).contains(&log_min) && (b_max[0]..=b_max[1]).contains(&log_max)
+        };
+        let combine = |vals: &[[f64; 3]]| {
+            let mut v = [0.0; 3];
+            for (wq, a) in w.iter().zip(&vals[nq * e..nq * (e + 1)]) {
+                for c in 0..3 {
+                    v[c] += wq * a[c];
+                }
+            }
+            v
+        };
+        let v = if scheme == TensorScheme::P2Log {
+            let l = combine(&self.logs);
+            // The eigenvalues of exp L are e^{mean ± d}: test the band before exponentiating.
+            let (mean, d) = (0.5 * (l[0] + l[2]), (0.5 * (l[0] - l[2])).hypot(l[1]));
+            if !inside(mean - d, mean + d) {
+                return Err(if (mean + d).is_finite() {
+                    Rejected::Overshoot
+                } else {
+                    Rejected::NotSpd
+                });
+            }
+            sym2::exp(&l)
+        } else {
+            combine(a_old)
+        };
+        let (l_min, l_max) = spd_eigenvalues(&v).ok_or(Rejected::NotSpd)?;
+        if inside(l_min.ln(), l_max.ln()) {
+            Ok(v)
+        } else {
+            Err(Rejected::Overshoot)
+        }
+    }
+}
+
 /// The transferred configuration tensor and what the transfer did.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TensorTransfer {
     /// `[xx, xy, yy]` at each point of each new element (element-major).
     pub values: Vec<[f64; 3]>,
+    /// The scheme used.
+    pub scheme: TensorScheme,
     /// Smallest eigenvalue over the old values.
     pub min_eigenvalue_old: f64,
-    /// Smallest eigenvalue over the new values (≥ `min_eigenvalue_old` up to rounding).
+    /// Smallest eigenvalue over the new values (≥ `min_eigenvalue_old` up to rounding with
+    /// [`TensorScheme::Convex`]; otherwise it may go below an element's old values by the
+    /// band of [`BAND_WIDENING`] and [`PEAK_OVERSHOOT`]).
     pub min_eigenvalue_new: f64,
-    /// New points outside the hull of their candidate old points (linear fields not reproduced
-    /// there: next to the domain boundary).
+    /// Peak of `λ_max − λ_min`, old and new ([`sym2::peak_eigenvalue_difference`]).
+    pub peak: [f64; 2],
+    /// New points that got a polynomial value rejected (not SPD, or an eigenvalue outside the
+    /// band of its element's old values) and the convex value instead; 0 with
+    /// [`TensorScheme::Convex`].
+    pub convex_fallbacks: usize,
+    /// Of `convex_fallbacks`, those whose polynomial value was not SPD.
+    pub not_spd_fallbacks: usize,
+    /// New points given a convex value while outside the hull of their candidate old points
+    /// (linear fields not reproduced there: next to the domain boundary).
     pub outside_hull: usize,
     /// Largest distance of a new point outside the old mesh.
     pub max_outside_distance: f64,
@@ -889,18 +1150,34 @@ pub struct TensorTransfer {
     pub fallback_points: usize,
 }
 
-/// Configuration tensor on the new mesh (see [`transfer_tensor_with`]).
+/// Configuration tensor on the new mesh by the default [`TensorScheme`] (see
+/// [`transfer_tensor_with`]).
 pub fn transfer_tensor(old: &Mesh, a_old: &[[f64; 3]], new: &Mesh) -> Vec<[f64; 3]> {
-    transfer_tensor_with(&Locator::new(old), &QuadratureCloud::new(old), a_old, new).values
+    transfer_tensor_with(
+        &Locator::new(old),
+        &QuadratureCloud::new(old),
+        a_old,
+        new,
+        TensorScheme::default(),
+    )
+    .values
 }
 
 /// Configuration tensor on the new mesh: each new quadrature point is located in the old mesh
-/// and given the convex combination of old quadrature values of [`QuadratureCloud::stencil`].
+/// (element `e`, reference coordinates ξ) and given, by `scheme`,
+///
+/// * [`TensorScheme::Convex`]: the convex combination of old values of
+///   [`QuadratureCloud::stencil`];
+/// * [`TensorScheme::P2Components`] / [`TensorScheme::P2Log`]: `Σ_q w_q(ξ) A_{6e+q}` or
+///   `exp Σ_q w_q(ξ) log A_{6e+q}` with the weights of [`quadrature_lagrange_weights`], kept if
+///   it is SPD with its eigenvalues in the band of [`PEAK_OVERSHOOT`], else the convex value
+///   (counted in `convex_fallbacks`).
 pub fn transfer_tensor_with(
     locator: &Locator,
     cloud: &QuadratureCloud,
     a_old: &[[f64; 3]],
     new: &Mesh,
+    scheme: TensorScheme,
 ) -> TensorTransfer {
     let rule = quadrature::triangle(TENSOR_RULE_DEGREE);
     let nq = rule.len();
@@ -910,11 +1187,15 @@ pub fn transfer_tensor_with(
         nq * locator.n_elements(),
         "one tensor per quadrature point of each old element"
     );
+    let poly = (scheme != TensorScheme::Convex).then(|| PolynomialData::new(a_old, nq, scheme));
+    #[derive(Default)]
     struct Point6 {
         a: Vec<[f64; 3]>,
         outside_hull: usize,
         distance: f64,
         fallback: usize,
+        convex: usize,
+        not_spd: usize,
     }
     let per_element: Vec<Point6> = (0..new.triangles.len())
         .into_par_iter()
@@ -922,9 +1203,7 @@ pub fn transfer_tensor_with(
             let nodes = element_nodes(new, t);
             let mut out = Point6 {
                 a: Vec::with_capacity(nq),
-                outside_hull: 0,
-                distance: 0.0,
-                fallback: 0,
+                ..Point6::default()
             };
             for xi in &rule.points {
                 let (x, _) = map_and_jacobian(&nodes, *xi);
@@ -932,6 +1211,18 @@ pub fn transfer_tensor_with(
                 if loc.distance > 0.0 {
                     out.fallback += 1;
                     out.distance = out.distance.max(loc.distance);
+                }
+                if let Some(p) = &poly {
+                    match p.value(a_old, loc.element, loc.xi, scheme) {
+                        Ok(v) => {
+                            out.a.push(v);
+                            continue;
+                        }
+                        Err(why) => {
+                            out.convex += 1;
+                            out.not_spd += usize::from(why == Rejected::NotSpd);
+                        }
+                    }
                 }
                 if !cloud.stencil(&loc, x, stencil) {
                     out.outside_hull += 1;
@@ -948,21 +1239,30 @@ pub fn transfer_tensor_with(
         })
         .collect();
     let mut values = Vec::with_capacity(nq * new.triangles.len());
-    let (mut outside_hull, mut max_outside_distance, mut fallback_points) = (0, 0.0f64, 0);
+    let mut total = Point6::default();
     for p in per_element {
         values.extend_from_slice(&p.a);
-        outside_hull += p.outside_hull;
-        max_outside_distance = max_outside_distance.max(p.distance);
-        fallback_points += p.fallback;
+        total.outside_hull += p.outside_hull;
+        total.distance = total.distance.max(p.distance);
+        total.fallback += p.fallback;
+        total.convex += p.convex;
+        total.not_spd += p.not_spd;
     }
     let min_of = |v: &[[f64; 3]]| v.iter().map(min_eigenvalue).fold(f64::INFINITY, f64::min);
     TensorTransfer {
+        scheme,
         min_eigenvalue_old: min_of(a_old),
         min_eigenvalue_new: min_of(&values),
+        peak: [
+            sym2::peak_eigenvalue_difference(a_old),
+            sym2::peak_eigenvalue_difference(&values),
+        ],
         values,
-        outside_hull,
-        max_outside_distance,
-        fallback_points,
+        convex_fallbacks: total.convex,
+        not_spd_fallbacks: total.not_spd,
+        outside_hull: total.outside_hull,
+        max_outside_distance: total.distance,
+        fallback_points: total.fallback,
     }
 }
 
@@ -1009,18 +1309,39 @@ pub struct TransferReport {
     pub gas: [f64; 2],
     /// Smallest eigenvalue of A, old and new.
     pub min_eigenvalue: [f64; 2],
-    /// New quadrature points where linear fields are not reproduced (next to the boundary).
+    /// New quadrature points given a convex value outside the hull of its candidates (linear
+    /// fields not reproduced there: next to the boundary).
     pub tensor_outside_hull: usize,
+    /// The scheme that moved A.
+    pub tensor_scheme: TensorScheme,
+    /// New quadrature points whose polynomial value of A was rejected (not SPD or outside the
+    /// eigenvalue band) and replaced by the convex value.
+    pub tensor_convex_fallbacks: usize,
+    /// Peak of `λ_max − λ_min` of A, old and new.
+    pub peak: [f64; 2],
+}
+
+/// Move all the fields from `old` to `new` with the default [`TensorScheme`] (see
+/// [`transfer_fields_with`]).
+pub fn transfer_fields(old: &Mesh, fields: &Fields, new: &Mesh, phi: f64) -> (Fields, TransferReport) {
+    transfer_fields_with(old, fields, new, phi, TensorScheme::default())
 }
 
 /// Move all the fields from `old` to `new`, with Henry's constant `phi`: gas first (the new π
-/// fix Henry's values on the arcs), then the concentration, then the tensor.
-pub fn transfer_fields(old: &Mesh, fields: &Fields, new: &Mesh, phi: f64) -> (Fields, TransferReport) {
+/// fix Henry's values on the arcs), then the concentration, then the tensor by `scheme` (the
+/// gas and the concentration do not depend on it).
+pub fn transfer_fields_with(
+    old: &Mesh,
+    fields: &Fields,
+    new: &Mesh,
+    phi: f64,
+    scheme: TensorScheme,
+) -> (Fields, TransferReport) {
     let locator = Locator::new(old);
     let cloud = QuadratureCloud::new(old);
     let pi = transfer_gas(old, &fields.pi, new);
     let conc = transfer_concentration_with(&locator, old, &fields.c, new, phi, &pi);
-    let tensor = transfer_tensor_with(&locator, &cloud, &fields.a, new);
+    let tensor = transfer_tensor_with(&locator, &cloud, &fields.a, new, scheme);
     let bubble_gas_old = bubble_gas(old, &fields.pi);
     let bubble_gas_new = bubble_gas(new, &pi);
     let report = TransferReport {
@@ -1040,6 +1361,9 @@ pub fn transfer_fields(old: &Mesh, fields: &Fields, new: &Mesh, phi: f64) -> (Fi
         bubble_gas_new,
         min_eigenvalue: [tensor.min_eigenvalue_old, tensor.min_eigenvalue_new],
         tensor_outside_hull: tensor.outside_hull,
+        tensor_scheme: tensor.scheme,
+        tensor_convex_fallbacks: tensor.convex_fallbacks,
+        peak: tensor.peak,
     };
     (
         Fields {
@@ -1298,7 +1622,7 @@ mod tests {
         let a_old = sample(old, anisotropic);
         let loc = Locator::new(old);
         let cloud = QuadratureCloud::new(old);
-        let r = transfer_tensor_with(&loc, &cloud, &a_old, new);
+        let r = transfer_tensor_with(&loc, &cloud, &a_old, new, TensorScheme::Convex);
         assert_eq!(r.values.len(), 6 * new.triangles.len());
         let lam_old: Vec<f64> = a_old.iter().map(min_eigenvalue).collect();
         // Accurate smallest eigenvalue: det / λ_max (the closed form m − d cancels at 1e6 condition).
@@ -1341,7 +1665,7 @@ mod tests {
         let loc = Locator::new(old);
         let cloud = QuadratureCloud::new(old);
         let constant = [2.5, -0.3, 0.7];
-        let r = transfer_tensor_with(&loc, &cloud, &sample(old, |_| constant), new);
+        let r = transfer_tensor_with(&loc, &cloud, &sample(old, |_| constant), new, TensorScheme::Convex);
         for v in &r.values {
             for c in 0..3 {
                 assert!((v[c] - constant[c]).abs() <= 1e-14 * constant[c].abs(), "{v:?}");
@@ -1354,7 +1678,7 @@ mod tests {
                 1.5 - 0.1 * p[0] + 0.3 * p[1],
             ]
         };
-        let r = transfer_tensor_with(&loc, &cloud, &sample(old, linear), new);
+        let r = transfer_tensor_with(&loc, &cloud, &sample(old, linear), new, TensorScheme::Convex);
         let pts = new_points(new);
         let mut stencil = Vec::new();
         let (mut err_in, mut err_all) = (0.0f64, 0.0f64);
@@ -1392,7 +1716,11 @@ mod tests {
         assert_eq!(out.a.len(), 6 * new.triangles.len());
         assert!((rep.gas[1] - rep.gas[0]).abs() < 1e-14 * rep.gas[0], "{rep:?}");
         assert!((total_gas(new, &out.c, &out.pi) - rep.gas[0]).abs() < 1e-14 * rep.gas[0]);
-        assert!(rep.min_eigenvalue[1] >= rep.min_eigenvalue[0] * (1.0 - 1e-6) && rep.min_eigenvalue[1] > 0.0);
+        // The polynomial transfer may leave an element's range of eigenvalues by the band's
+        // widening: here λ_min is the same (1e-3) everywhere, so only by PEAK_OVERSHOOT
+        // (measured: 0.77 % below).
+        eprintln!("λ_min old {:e} new {:e}", rep.min_eigenvalue[0], rep.min_eigenvalue[1]);
+        assert!(rep.min_eigenvalue[1] >= rep.min_eigenvalue[0] / (1.0 + PEAK_OVERSHOOT) * (1.0 - 1e-9));
         assert!(rep.max_outside_distance < 1e-5 && rep.negative_nodes == 0);
         eprintln!("{rep:#?}");
     }
@@ -1491,5 +1819,124 @@ mod tests {
             .fold(0.0, f64::max);
         eprintln!("identity transfer error {err:.2e}");
         assert!(err < 1e-4, "{err:e}");
+    }
+
+    /// A stress peak: λ_max = 1 + 19 g (g a Gaussian of width `sigma` about `x0`),
+    /// λ_min = 1/(1 + 0.3(λ_max − 1)), principal direction turning across the cell.
+    fn peak_field(x0: Point, sigma: f64) -> impl Fn(Point) -> [f64; 3] {
+        move |p: Point| {
+            let r2 = (p[0] - x0[0]).powi(2) + (p[1] - x0[1]).powi(2);
+            let g = (-r2 / (2.0 * sigma * sigma)).exp();
+            let l1 = 1.0 + 19.0 * g;
+            let l2 = 1.0 / (1.0 + 0.3 * (l1 - 1.0));
+            let th = 0.7 + 1.5 * p[0] - 0.8 * p[1];
+            let (c, s) = (th.cos(), th.sin());
+            [l1 * c * c + l2 * s * s, (l1 - l2) * c * s, l1 * s * s + l2 * c * c]
+        }
+    }
+
+    #[test]
+    fn the_logarithmic_p2_transfer_reproduces_exponentials_of_quadratics() {
+        // A = exp Q(x) with Q quadratic in x: log A is in P2 on every old element, so the
+        // quadratic through the six old log A is log A itself, wherever the new point lies.
+        let [old, new, _] = meshes();
+        let q = |p: Point| {
+            let (x, y) = (p[0] - 1.5, p[1] - 0.4);
+            [
+                0.4 * x - 0.3 * y * y + 0.2 * x * y,
+                0.25 * x * x - 0.1 * y,
+                -0.2 * x + 0.3 * y + 0.1 * x * x,
+            ]
+        };
+        let f = |p: Point| sym2::exp(&q(p));
+        let r = transfer_tensor_with(
+            &Locator::new(old),
+            &QuadratureCloud::new(old),
+            &sample(old, f),
+            new,
+            TensorScheme::P2Log,
+        );
+        // Exact (to rounding) where the old element is straight: on a curved one the map
+        // from ξ is quadratic and Q is not a polynomial of degree 2 in ξ.
+        let loc = Locator::new(old);
+        let straight = |e: usize| {
+            let n = element_nodes(old, e);
+            EDGE_VERTICES.iter().enumerate().all(|(k, &[i, j])| {
+                let m = [0.5 * (n[i][0] + n[j][0]), 0.5 * (n[i][1] + n[j][1])];
+                (n[3 + k][0] - m[0]).hypot(n[3 + k][1] - m[1]) < 1e-14
+            })
+        };
+        let (mut worst_straight, mut worst) = (0.0f64, 0.0f64);
+        for (x, v) in new_points(new).iter().zip(&r.values) {
+            let e = f(*x);
+            let err = (0..3).map(|c| (v[c] - e[c]).abs()).fold(0.0, f64::max);
+            worst = worst.max(err);
+            if straight(loc.locate_nearest(*x).element) {
+                worst_straight = worst_straight.max(err);
+            }
+        }
+        eprintln!(
+            "exp of quadratic: max error {worst_straight:.2e} in straight old elements, {worst:.2e} everywhere; {} convex fallbacks of {}",
+            r.convex_fallbacks,
+            r.values.len()
+        );
+        assert_eq!(r.convex_fallbacks, 0);
+        assert!(worst_straight < 1e-12, "{worst_straight:e}");
+        // On curved elements: the interpolation error of a smooth field, O(h³).
+        assert!(worst < 1e-4, "{worst:e}");
+    }
+
+    #[test]
+    fn the_logarithmic_p2_transfer_keeps_a_peak_the_convex_one_smears() {
+        let [coarse, fine, _] = meshes();
+        for (old, new) in [(coarse, fine), (fine, coarse)] {
+            let loc = Locator::new(old);
+            let cloud = QuadratureCloud::new(old);
+            for (x0, sigma) in [([1.6, 0.35], 0.06), ([2.0, 0.6], 0.08), ([1.9, 0.45], 0.05)] {
+                let f = peak_field(x0, sigma);
+                let a_old = sample(old, &f);
+                let exact = sym2::peak_eigenvalue_difference(&sample(new, &f));
+                let loss = |scheme| {
+                    let r = transfer_tensor_with(&loc, &cloud, &a_old, new, scheme);
+                    assert!(r.min_eigenvalue_new > 0.0, "{scheme:?}: not SPD");
+                    (1.0 - r.peak[1] / exact, r)
+                };
+                let (convex, _) = loss(TensorScheme::Convex);
+                let (p2log, r) = loss(TensorScheme::P2Log);
+                eprintln!(
+                    "peak σ = {sigma} at {x0:?}: loss against the exact new peak, convex {:.3} %, P2 log {:.3} % ({} fallbacks)",
+                    100.0 * convex,
+                    100.0 * p2log,
+                    r.convex_fallbacks
+                );
+                assert!(p2log.abs() < 0.005, "P2 log loses {:.3} %", 100.0 * p2log);
+                assert!(convex > p2log.abs(), "convex {convex} against P2 log {p2log}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_logarithmic_p2_transfer_keeps_spd_at_extreme_anisotropy() {
+        let [old, new, _] = meshes();
+        let a_old = sample(old, anisotropic);
+        let r = transfer_tensor_with(
+            &Locator::new(old),
+            &QuadratureCloud::new(old),
+            &a_old,
+            new,
+            TensorScheme::P2Log,
+        );
+        let min_old = a_old.iter().map(min_eigenvalue).fold(f64::INFINITY, f64::min);
+        assert!(r.values.iter().all(|v| min_eigenvalue(v) > 0.0));
+        assert!(
+            r.min_eigenvalue_new >= min_old / (1.0 + PEAK_OVERSHOOT) * (1.0 - 1e-12),
+            "{:e} vs {min_old:e}",
+            r.min_eigenvalue_new
+        );
+        eprintln!(
+            "anisotropic, P2 log: {} convex fallbacks of {}",
+            r.convex_fallbacks,
+            r.values.len()
+        );
     }
 }
