@@ -833,6 +833,20 @@ impl SymmetricIndefiniteSolver {
         a: &SparseColMat<usize, f64>,
         b: MatRef<'_, f64>,
     ) -> Result<(Mat<f64>, Vec<SolveInfo>), SolveError> {
+        self.solve_mat_with(a, b, &self.options.refine)
+    }
+
+    /// `solve_mat` with other stopping rules for the refinement. `a` may differ from the matrix factorised last (same structure): the
+    /// factor then preconditions a stationary iteration against `a`, which converges while
+    /// `‖I − F⁻¹a‖ < 1` (a matrix of a slightly moved mesh) and is reported as
+    /// [`SolveError::NotConverged`] when it does not reach `refine.accept`.
+    pub fn solve_mat_with(
+        &self,
+        a: &SparseColMat<usize, f64>,
+        b: MatRef<'_, f64>,
+        refine: &RefineOptions,
+    ) -> Result<(Mat<f64>, Vec<SolveInfo>), SolveError> {
+        refine.validate()?;
         if !self.factored {
             return Err(SolveError::NotFactored);
         }
@@ -847,7 +861,20 @@ impl SymmetricIndefiniteSolver {
             ldlt.solve_in_place_with_conj(Conj::No, rhs, par, MemStack::new(&mut buf));
             Ok(())
         };
-        refined_solve(a, b, &self.options.refine, &mut apply)
+        refined_solve(a, b, refine, &mut apply)
+    }
+
+    /// [`Solve::solve_many`] with other stopping rules (see
+    /// [`SymmetricIndefiniteSolver::solve_mat_with`]).
+    pub fn solve_many_with(
+        &self,
+        a: &SparseColMat<usize, f64>,
+        b: &[&[f64]],
+        refine: &RefineOptions,
+    ) -> Result<(Vec<Vec<f64>>, SolveInfo), SolveError> {
+        let bm = rhs_matrix(b, self.n)?;
+        let (x, infos) = self.solve_mat_with(a, bm.as_ref(), refine)?;
+        Ok(split_solutions(&x, &infos))
     }
 
     /// Number of unknowns.
@@ -1040,6 +1067,20 @@ impl SpdSolver {
         a: &SparseColMat<usize, f64>,
         b: MatRef<'_, f64>,
     ) -> Result<(Mat<f64>, Vec<SolveInfo>), SolveError> {
+        self.solve_mat_with(a, b, &self.options)
+    }
+
+    /// `solve_mat` with other stopping rules for the refinement. `a` may differ from the matrix factorised last (same structure): the
+    /// factor then preconditions a stationary iteration against `a`, which converges while
+    /// `‖I − F⁻¹a‖ < 1` (a matrix of a slightly moved mesh) and is reported as
+    /// [`SolveError::NotConverged`] when it does not reach `refine.accept`.
+    pub fn solve_mat_with(
+        &self,
+        a: &SparseColMat<usize, f64>,
+        b: MatRef<'_, f64>,
+        refine: &RefineOptions,
+    ) -> Result<(Mat<f64>, Vec<SolveInfo>), SolveError> {
+        refine.validate()?;
         if !self.factored {
             return Err(SolveError::NotFactored);
         }
@@ -1054,7 +1095,7 @@ impl SpdSolver {
             llt.solve_in_place_with_conj(Conj::No, rhs, par, MemStack::new(&mut buf));
             Ok(())
         };
-        refined_solve(a, b, &self.options, &mut apply)
+        refined_solve(a, b, refine, &mut apply)
     }
 
     /// Number of unknowns.
@@ -1227,6 +1268,20 @@ impl LuSolver {
         a: &SparseColMat<usize, f64>,
         b: MatRef<'_, f64>,
     ) -> Result<(Mat<f64>, Vec<SolveInfo>), SolveError> {
+        self.solve_mat_with(a, b, &self.options)
+    }
+
+    /// `solve_mat` with other stopping rules for the refinement. `a` may differ from the matrix factorised last (same structure): the
+    /// factor then preconditions a stationary iteration against `a`, which converges while
+    /// `‖I − F⁻¹a‖ < 1` (a matrix of a slightly moved mesh) and is reported as
+    /// [`SolveError::NotConverged`] when it does not reach `refine.accept`.
+    pub fn solve_mat_with(
+        &self,
+        a: &SparseColMat<usize, f64>,
+        b: MatRef<'_, f64>,
+        refine: &RefineOptions,
+    ) -> Result<(Mat<f64>, Vec<SolveInfo>), SolveError> {
+        refine.validate()?;
         if !self.factored {
             return Err(SolveError::NotFactored);
         }
@@ -1234,7 +1289,7 @@ impl LuSolver {
         check_solve_matrix(a, &self.structure)?;
         check_rhs(b, self.n)?;
         let mut apply = |rhs: MatMut<'_, f64>| self.apply(rhs);
-        refined_solve(a, b, &self.options, &mut apply)
+        refined_solve(a, b, refine, &mut apply)
     }
 
     /// Number of unknowns.

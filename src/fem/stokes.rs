@@ -42,7 +42,7 @@
 use super::basis::{ReferenceValues, edge_point};
 use super::dofs::VelocityDofs;
 use super::domain::{Point, SideKind};
-use super::linsolve::{Solve, SolveError, SymmetricIndefiniteSolver};
+use super::linsolve::{RefineOptions, SolveError, SymmetricIndefiniteSolver};
 use super::mesh::Mesh;
 use super::quadrature::{self, Rule};
 use super::sparse::SparsePattern;
@@ -155,7 +155,30 @@ pub struct StokesSystem {
     locals: Vec<Local>,
     solver: Option<SymmetricIndefiniteSolver>,
     factorization: SupernodalThreshold,
+    /// Numeric factorisations and solves that reused the last one, so far.
+    factorizations: usize,
+    reused: usize,
 }
+
+/// Whether a solve factorises its matrix or first tries the factor of the last solve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Factor {
+    /// Factorise the new matrix.
+    Fresh,
+    /// Solve with the last factorisation as the preconditioner of iterative refinement
+    /// against the new matrix (same mesh connectivity, nodes moved a little: the stages of a
+    /// time step); factorise afresh if that does not reach [`REUSE_REFINE`]'s `accept`.
+    Reuse,
+}
+
+/// Refinement with a factor of an earlier matrix ([`Factor::Reuse`]): converged at a relative
+/// residual of 1e-12, given up (and the matrix factorised) if 8 steps leave it above 1e-11
+/// or a step gains less than a factor of 2. A fresh factor reaches 1e-13 in one or two steps.
+pub const REUSE_REFINE: RefineOptions = RefineOptions {
+    tol: 1e-12,
+    max_steps: 8,
+    accept: 1e-11,
+};
 
 /// Local matrices of one element: velocity block in Cartesian slots (2k + a), coupling
 /// block, right-hand sides, and the smallest det J met (≤ 0: inverted).
@@ -366,6 +389,8 @@ impl StokesSystem {
             locals: Vec::new(),
             solver: None,
             factorization: threshold,
+            factorizations: 0,
+            reused: 0,
         }
     }
 
@@ -385,12 +410,28 @@ impl StokesSystem {
         Some((nnz, self.solver.as_ref()?.factor_nnz()))
     }
 
-    /// Assemble and solve.
+    /// Assemble and solve (a fresh factorisation).
     pub fn solve(
         &mut self,
         mesh: &Mesh,
         params: &StokesParams,
         input: &StokesInput,
+    ) -> Result<StokesSolution, StokesError> {
+        self.solve_with(mesh, params, input, Factor::Fresh)
+    }
+
+    /// Numeric factorisations so far, and solves that reused an earlier one.
+    pub fn factor_counts(&self) -> (usize, usize) {
+        (self.factorizations, self.reused)
+    }
+
+    /// Assemble and solve, factorising as `factor` says.
+    pub fn solve_with(
+        &mut self,
+        mesh: &Mesh,
+        params: &StokesParams,
+        input: &StokesInput,
+        factor: Factor,
     ) -> Result<StokesSolution, StokesError> {
         if input.gas_pressure.len() != mesh.bubbles.len() {
             return Err(StokesError::Input(format!(
@@ -421,7 +462,7 @@ impl StokesSystem {
                 Layout::new(mesh, &self.dofs)?
             }
         };
-        let result = self.solve_on(&mut layout, mesh, params, input, clock);
+        let result = self.solve_on(&mut layout, mesh, params, input, factor, clock);
         self.layout = Some(layout);
         result
     }
@@ -433,6 +474,7 @@ impl StokesSystem {
         mesh: &Mesh,
         params: &StokesParams,
         input: &StokesInput,
+        factor: Factor,
         clock: std::time::Instant,
     ) -> Result<StokesSolution, StokesError> {
         let nu = self.dofs.n;
@@ -463,6 +505,7 @@ impl StokesSystem {
             &mut f_eps,
         );
         let (matrix, rhs, k_eps) = (&layout.matrix, &layout.rhs, &layout.k_eps);
+        let reuse = factor == Factor::Reuse && self.solver.as_ref().is_some_and(|s| s.is_factored());
         let solver = match &mut self.solver {
             Some(solver) => solver,
             none => {
@@ -476,25 +519,52 @@ impl StokesSystem {
             }
         };
         let assembly = clock.elapsed().as_secs_f64();
-        let clock = std::time::Instant::now();
-        solver.factor(matrix)?;
-        let factor = clock.elapsed().as_secs_f64();
-        let clock = std::time::Instant::now();
-        let (w, eps, residual) = if expansion {
-            let (sol, info) = solver.solve_many(matrix, &[rhs.as_slice(), k_eps.as_slice()])?;
-            let (z1, z2) = (&sol[0], &sol[1]);
-            let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
-            let schur = k_ee - dot(k_eps, z2);
-            if schur.abs() <= 1e-14 * k_ee.abs() {
-                return Err(StokesError::SingularExpansion(schur));
+        // With the expansion unknown, the bordered system is solved through two solves with
+        // the sparse matrix and its Schur complement k_εε − k_εᵀ K⁻¹ k_ε.
+        let columns = |solver: &SymmetricIndefiniteSolver, refine: Option<&RefineOptions>| {
+            let refine = refine.unwrap_or(&solver.options().refine);
+            if expansion {
+                let (sol, info) = solver.solve_many_with(matrix, &[rhs.as_slice(), k_eps.as_slice()], refine)?;
+                let (z1, z2) = (&sol[0], &sol[1]);
+                let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+                let schur = k_ee - dot(k_eps, z2);
+                if schur.abs() <= 1e-14 * k_ee.abs() {
+                    return Err(StokesError::SingularExpansion(schur));
+                }
+                let eps = (f_eps - dot(k_eps, z1)) / schur;
+                let w: Vec<f64> = z1.iter().zip(z2).map(|(a, b)| a - eps * b).collect();
+                Ok((w, eps, info.residual))
+            } else {
+                let (mut sol, info) = solver.solve_many_with(matrix, &[rhs.as_slice()], refine)?;
+                Ok((sol.swap_remove(0), 0.0, info.residual))
             }
-            let eps = (f_eps - dot(k_eps, z1)) / schur;
-            let w: Vec<f64> = z1.iter().zip(z2).map(|(a, b)| a - eps * b).collect();
-            (w, eps, info.residual)
-        } else {
-            let (sol, info) = solver.solve(matrix, rhs)?;
-            (sol, 0.0, info.residual)
         };
+        let mut factor_time = 0.0;
+        let clock = std::time::Instant::now();
+        let stale = if reuse {
+            match columns(solver, Some(&REUSE_REFINE)) {
+                Ok(x) => Some(x),
+                // The old factor no longer preconditions well enough: factorise afresh.
+                Err(StokesError::Solve(SolveError::NotConverged { .. })) => None,
+                Err(e) => return Err(e),
+            }
+        } else {
+            None
+        };
+        let (w, eps, residual) = match stale {
+            Some(x) => {
+                self.reused += 1;
+                x
+            }
+            None => {
+                let c = std::time::Instant::now();
+                solver.factor(matrix)?;
+                factor_time = c.elapsed().as_secs_f64();
+                self.factorizations += 1;
+                columns(solver, None)?
+            }
+        };
+        let solve_time = clock.elapsed().as_secs_f64() - factor_time;
         if !eps.is_finite() || w.iter().any(|v| !v.is_finite()) {
             return Err(StokesError::Input("the solution is not finite".into()));
         }
@@ -507,8 +577,8 @@ impl StokesSystem {
             residual,
             timings: PhaseTimes {
                 assembly,
-                factor,
-                solve: clock.elapsed().as_secs_f64(),
+                factor: factor_time,
+                solve: solve_time,
             },
         })
     }
@@ -928,6 +998,51 @@ mod tests {
             assert!(same(&got, expect), "reused system differs from a fresh one");
         }
         assert_eq!(sys.n_unknowns(), StokesSystem::new(&a).n_unknowns());
+    }
+
+    #[test]
+    fn a_reused_factor_solves_a_moved_mesh_to_the_fresh_answer_or_refactorises() {
+        let a = hex(Configuration::TwoLargeOneSmall, 0.25);
+        let tau = wavy_stress(&a);
+        let input = StokesInput {
+            gas_pressure: &[1.0, 0.7],
+            polymer_stress: Some(&tau),
+            forcing: Forcing::default(),
+        };
+        // The nodes moved by a smooth field of amplitude `d` (the bubbles stay where they
+        // are: this is a test of the algebra, not of the physics).
+        let moved = |d: f64| {
+            let mut m = a.clone();
+            for p in &mut m.nodes {
+                let (x, y) = (p[0], p[1]);
+                *p = [x + d * (0.7 * x).sin() * (1.1 * y).cos(), y + d * (0.5 * x * y).sin()];
+            }
+            m
+        };
+        let relative = |x: &StokesSolution, y: &StokesSolution| {
+            let num = x.velocity.iter().zip(&y.velocity).map(|(u, v)| (u[0] - v[0]).hypot(u[1] - v[1])).fold(0.0, f64::max);
+            let den = y.velocity.iter().map(|v| v[0].hypot(v[1])).fold(0.0, f64::max);
+            (num / den).max(((x.expansion_rate - y.expansion_rate) / y.expansion_rate).abs())
+        };
+        let mut sys = StokesSystem::new(&a);
+        sys.solve(&a, &PARAMS, &input).unwrap();
+        assert_eq!(sys.factor_counts(), (1, 0));
+        // A small move: the old factor preconditions refinement to the fresh answer.
+        let small = moved(2e-3);
+        let fresh = StokesSystem::new(&small).solve(&small, &PARAMS, &input).unwrap();
+        let reused = sys.solve_with(&small, &PARAMS, &input, Factor::Reuse).unwrap();
+        assert_eq!(sys.factor_counts(), (1, 1));
+        let err = relative(&reused, &fresh);
+        assert!(err < 1e-10 && reused.residual <= REUSE_REFINE.accept, "{err:e}, residual {:e}", reused.residual);
+        assert_eq!(reused.timings.factor, 0.0);
+        // A large move: refinement with the old factor does not converge, and the solve
+        // falls back to a fresh factorisation (the same answer as a fresh system's, bit for bit).
+        let large = moved(0.15);
+        let fresh = StokesSystem::new(&large).solve(&large, &PARAMS, &input).unwrap();
+        let fallback = sys.solve_with(&large, &PARAMS, &input, Factor::Reuse).unwrap();
+        assert_eq!(sys.factor_counts(), (2, 1), "a refactorisation");
+        assert_eq!(fallback.velocity, fresh.velocity);
+        assert_eq!(fallback.expansion_rate, fresh.expansion_rate);
     }
 
     #[test]

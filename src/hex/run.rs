@@ -314,6 +314,8 @@ struct Run<'a> {
     progress: Progress,
     /// Seconds in Stokes, diffusion, the rest of the steps, remeshing (this session of the run).
     cost: [f64; 4],
+    /// Stokes factorisations and reuses of earlier steppers (before the last remesh).
+    factors: (usize, usize),
 }
 
 /// Run `case` to `numerics.t_end`, streaming samples to `observer`, from the start or
@@ -417,6 +419,7 @@ impl<'a> Run<'a> {
             stepper,
             progress,
             cost: [0.0; 4],
+            factors: (0, 0),
         })
     }
 
@@ -631,6 +634,8 @@ impl<'a> Run<'a> {
             ),
         });
         self.state = next_state;
+        let (f, r) = self.stepper.factor_counts();
+        self.factors = (self.factors.0 + f, self.factors.1 + r);
         let rates = self.stepper.gas_rates().clone();
         self.stepper = Stepper::new(mesh, self.case.fluid, &self.state);
         self.stepper.set_reference(self.reference.0, self.reference.1);
@@ -676,12 +681,14 @@ impl<'a> Run<'a> {
         p.events.push(ModelEvent {
             t: self.state.t,
             what: format!(
-                "cost: {} steps ({} rejected), {:.2} s: Stokes {:.2} s, diffusion {:.2} s, A update and checks {:.2} s, \
-                 remeshing {:.2} s, output and diagnostics {:.2} s",
+                "cost: {} steps ({} rejected), {:.2} s: Stokes {:.2} s ({} factorisations, {} solves reusing one), \
+                 diffusion {:.2} s, A update and checks {:.2} s, remeshing {:.2} s, output and diagnostics {:.2} s",
                 p.stats.steps,
                 p.stats.rejected,
                 wall,
                 self.cost[0],
+                self.factors.0 + self.stepper.factor_counts().0,
+                self.factors.1 + self.stepper.factor_counts().1,
                 self.cost[1],
                 self.cost[2],
                 self.cost[3],

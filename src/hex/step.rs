@@ -67,7 +67,9 @@ use crate::fem::diffusion::{
 use crate::fem::domain::Point;
 use crate::fem::measures;
 use crate::fem::mesh::Mesh;
-use crate::fem::stokes::{Forcing, StokesError, StokesInput, StokesParams, StokesSolution, StokesSystem, identities};
+use crate::fem::stokes::{
+    Factor, Forcing, StokesError, StokesInput, StokesParams, StokesSolution, StokesSystem, identities,
+};
 use crate::physics::gas::GasLaw;
 use crate::physics::oldroyd_b::advance_sym2;
 use crate::physics::params::Dimensionless;
@@ -350,7 +352,7 @@ impl Stepper {
         self.history = None;
     }
 
-    fn stokes(&mut self, state: &HexState) -> Result<(StokesSolution, f64), StepError> {
+    fn stokes(&mut self, state: &HexState, factor: Factor) -> Result<(StokesSolution, f64), StepError> {
         state.apply_geometry(&mut self.mesh);
         if let Some((element, det)) = min_det(&self.mesh) {
             return Err(StepError::Inverted { element, det });
@@ -368,14 +370,14 @@ impl Stepper {
             forcing: Forcing::default(),
         };
         self.solves += 1;
-        let sol = self.stokes.solve(&self.mesh, &self.params, &input)?;
+        let sol = self.stokes.solve_with(&self.mesh, &self.params, &input, factor)?;
         let defect = identities(&self.mesh, &self.params, &input, &sol).defect();
         Ok((sol, defect))
     }
 
     /// Stokes at `state` and the slopes it gives.
-    fn slopes(&mut self, state: &HexState) -> Result<(Slopes, f64), StepError> {
-        let (solution, defect) = self.stokes(state)?;
+    fn slopes(&mut self, state: &HexState, factor: Factor) -> Result<(Slopes, f64), StepError> {
+        let (solution, defect) = self.stokes(state, factor)?;
         let grads = velocity_gradients(&self.mesh, &solution.velocity);
         let offset_rates = state.offsets.iter().map(|o| solution.expansion_rate * o).collect();
         let a_rates = state.a.iter().zip(&grads).map(|(a, l)| oldroyd_rate(a, l)).collect();
@@ -553,15 +555,15 @@ impl Stepper {
         let start = self.start_of_step(state);
         // The three stages.
         let t = std::time::Instant::now();
-        let (k1, d1) = self.slopes(state)?;
+        let (k1, d1) = self.slopes(state, Factor::Fresh)?;
         seconds[0] += t.elapsed().as_secs_f64();
         let y2 = self.stage(state, &start.1, &[&k1], &[C[1]], h, C[1]);
         let t = std::time::Instant::now();
-        let (k2, d2) = self.slopes(&y2)?;
+        let (k2, d2) = self.slopes(&y2, Factor::Reuse)?;
         seconds[0] += t.elapsed().as_secs_f64();
         let y3 = self.stage(state, &start.1, &[&k2], &[C[2]], h, C[2]);
         let t = std::time::Instant::now();
-        let (k3, d3) = self.slopes(&y3)?;
+        let (k3, d3) = self.slopes(&y3, Factor::Reuse)?;
         seconds[0] += t.elapsed().as_secs_f64();
         drop((y2, y3));
         // Third-order geometry; A by the commutator-free Magnus method.
@@ -653,6 +655,12 @@ impl Stepper {
         std::mem::take(&mut self.solves)
     }
 
+    /// Numeric factorisations of the Stokes matrix by this stepper, and Stokes solves that
+    /// reused the step's first factorisation ([`Factor::Reuse`]).
+    pub fn factor_counts(&self) -> (usize, usize) {
+        self.stokes.factor_counts()
+    }
+
     /// The BDF2 history (for a checkpoint).
     pub fn history(&self) -> Option<&History> {
         self.history.as_ref()
@@ -675,7 +683,7 @@ impl Stepper {
 
     /// The flow of `state` (velocity, pressure, ε), for output.
     pub fn flow(&mut self, state: &HexState) -> Result<StokesSolution, StepError> {
-        Ok(self.stokes(state)?.0)
+        Ok(self.stokes(state, Factor::Fresh)?.0)
     }
 
     /// Keep the last candidate step, which ends at `t`: its start becomes the BDF2
