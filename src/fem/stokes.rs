@@ -741,8 +741,24 @@ pub struct Identities {
 impl Identities {
     /// Largest relative defect of the trace identity and eq (22), scaled by the size of their terms.
     pub fn defect(&self) -> f64 {
-        let rel = |a: f64, b: f64| (a - b).abs() / a.abs().max(b.abs()).max(1e-300);
-        rel(self.trace_lhs, self.trace_rhs).max(rel(self.work_lhs, self.work_rhs))
+        self.defect_above([0.0; 2])
+    }
+
+    /// The size of each identity's terms: `max(|lhs|, |rhs|)` of the trace identity and of eq (22).
+    pub fn scales(&self) -> [f64; 2] {
+        [
+            self.trace_lhs.abs().max(self.trace_rhs.abs()),
+            self.work_lhs.abs().max(self.work_rhs.abs()),
+        ]
+    }
+
+    /// [`Identities::defect`] with each identity's defect scaled by at least `floor` (its
+    /// own terms can vanish: at rest both sides of both identities tend to zero, and their
+    /// difference, the solver's residual, stays at its absolute level).
+    pub fn defect_above(&self, floor: [f64; 2]) -> f64 {
+        let [s_trace, s_work] = self.scales();
+        let rel = |a: f64, b: f64, s: f64, f: f64| (a - b).abs() / s.max(f).max(1e-300);
+        rel(self.trace_lhs, self.trace_rhs, s_trace, floor[0]).max(rel(self.work_lhs, self.work_rhs, s_work, floor[1]))
     }
 }
 
@@ -1020,7 +1036,12 @@ mod tests {
             m
         };
         let relative = |x: &StokesSolution, y: &StokesSolution| {
-            let num = x.velocity.iter().zip(&y.velocity).map(|(u, v)| (u[0] - v[0]).hypot(u[1] - v[1])).fold(0.0, f64::max);
+            let num = x
+                .velocity
+                .iter()
+                .zip(&y.velocity)
+                .map(|(u, v)| (u[0] - v[0]).hypot(u[1] - v[1]))
+                .fold(0.0, f64::max);
             let den = y.velocity.iter().map(|v| v[0].hypot(v[1])).fold(0.0, f64::max);
             (num / den).max(((x.expansion_rate - y.expansion_rate) / y.expansion_rate).abs())
         };
@@ -1033,7 +1054,11 @@ mod tests {
         let reused = sys.solve_with(&small, &PARAMS, &input, Factor::Reuse).unwrap();
         assert_eq!(sys.factor_counts(), (1, 1));
         let err = relative(&reused, &fresh);
-        assert!(err < 1e-10 && reused.residual <= REUSE_REFINE.accept, "{err:e}, residual {:e}", reused.residual);
+        assert!(
+            err < 1e-10 && reused.residual <= REUSE_REFINE.accept,
+            "{err:e}, residual {:e}",
+            reused.residual
+        );
         assert_eq!(reused.timings.factor, 0.0);
         // A large move: refinement with the old factor does not converge, and the solve
         // falls back to a fresh factorisation (the same answer as a fresh system's, bit for bit).
@@ -1043,6 +1068,36 @@ mod tests {
         assert_eq!(sys.factor_counts(), (2, 1), "a refactorisation");
         assert_eq!(fallback.velocity, fresh.velocity);
         assert_eq!(fallback.expansion_rate, fresh.expansion_rate);
+    }
+
+    #[test]
+    fn identity_defects_are_relative_to_their_terms_or_to_a_floor() {
+        let ids = Identities {
+            trace_lhs: 2.0,
+            trace_rhs: 2.0 + 2e-12,
+            work_lhs: -3.0,
+            work_rhs: -3.0,
+            gas_rate: 0.0,
+            cell_rate: 0.0,
+        };
+        assert!((ids.defect() - 1e-12).abs() < 1e-15);
+        assert_eq!(ids.scales(), [2.0 + 2e-12, 3.0]);
+        // At rest: terms of 1e-15 with a residual-level difference read as a defect of
+        // order 1 unless a floor (a fraction of the initial terms) scales them.
+        let rest = Identities {
+            trace_lhs: 1e-15,
+            trace_rhs: -1e-15,
+            work_lhs: 3e-16,
+            work_rhs: 0.0,
+            ..ids
+        };
+        assert!(rest.defect() > 0.5);
+        assert!(
+            (rest.defect_above([2e-6, 3e-6]) - 1e-9).abs() < 1e-12,
+            "2e-15 against a floor of 2e-6"
+        );
+        // A floor below the terms changes nothing.
+        assert_eq!(ids.defect_above([1e-6, 1e-6]), ids.defect());
     }
 
     #[test]

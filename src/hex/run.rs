@@ -306,7 +306,7 @@ struct Run<'a> {
     gas0: f64,
     /// The total gas and the error length scale, fixed at t = 0 (a remesh or a resume
     /// must not re-evaluate them, or a resumed run would differ in the last bits).
-    reference: (f64, f64),
+    reference: (f64, f64, [f64; 2]),
     spec: Option<CheckpointSpec>,
     input: serde_json::Value,
     state: HexState,
@@ -349,8 +349,11 @@ impl<'a> Run<'a> {
         let initial = HexState::initial(&template, &gas, case.fluid.n.is_infinite());
         let d0 = diagnostics(&template, &initial, &gas);
         let reference = {
-            let s = Stepper::new(template.clone(), case.fluid, &initial);
-            (s.total_gas(), s.length_scale())
+            let mut s = Stepper::new(template.clone(), case.fluid, &initial);
+            let scales = s
+                .identity_scales(&initial)
+                .map_err(|e| ModelError::Mesh(format!("the flow at t = 0 cannot be solved: {e}")))?;
+            (s.total_gas(), s.length_scale(), scales)
         };
         let cols = columns(d0.areas.len());
         observer.start(&cols)?;
@@ -359,7 +362,7 @@ impl<'a> Run<'a> {
             Some(cp) => {
                 let mesh = cp.mesh.mesh(&template, &cp.state);
                 let mut stepper = Stepper::new(mesh, case.fluid, &cp.state);
-                stepper.set_reference(reference.0, reference.1);
+                stepper.set_reference(reference.0, reference.1, reference.2);
                 stepper.set_history(cp.history);
                 stepper.set_gas_rates(cp.gas_rates);
                 for (t, r) in &cp.progress.rows {
@@ -369,6 +372,7 @@ impl<'a> Run<'a> {
             }
             None => {
                 let mut stepper = Stepper::new(template.clone(), case.fluid, &initial);
+                stepper.set_reference(reference.0, reference.1, reference.2);
                 let eps0 = stepper
                     .flow(&initial)
                     .map_err(|e| ModelError::Mesh(format!("the flow at t = 0 cannot be solved: {e}")))?
@@ -638,7 +642,8 @@ impl<'a> Run<'a> {
         self.factors = (self.factors.0 + f, self.factors.1 + r);
         let rates = self.stepper.gas_rates().clone();
         self.stepper = Stepper::new(mesh, self.case.fluid, &self.state);
-        self.stepper.set_reference(self.reference.0, self.reference.1);
+        self.stepper
+            .set_reference(self.reference.0, self.reference.1, self.reference.2);
         self.stepper.set_gas_rates(rates);
         Ok(())
     }

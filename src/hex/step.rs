@@ -68,7 +68,7 @@ use crate::fem::domain::Point;
 use crate::fem::measures;
 use crate::fem::mesh::Mesh;
 use crate::fem::stokes::{
-    Factor, Forcing, StokesError, StokesInput, StokesParams, StokesSolution, StokesSystem, identities,
+    Factor, Forcing, Identities, StokesError, StokesInput, StokesParams, StokesSolution, StokesSystem, identities,
 };
 use crate::physics::gas::GasLaw;
 use crate::physics::oldroyd_b::advance_sym2;
@@ -81,6 +81,13 @@ type Grad = [[f64; 2]; 2];
 const C: [f64; 3] = [0.0, 0.5, 0.75];
 /// Its weights (third order).
 const B: [f64; 3] = [2.0 / 9.0, 1.0 / 3.0, 4.0 / 9.0];
+/// The identity defects are relative to the size of their terms, but at least this fraction
+/// of their size at the initial state: near rest (Fig. 4 to t = 100) both sides of both
+/// identities fall to 1e-15 of their initial size, and their difference, the solver's
+/// relative residual (1e-12 with a reused factor) times the initial size, would read as
+/// a relative defect of order 1.
+pub const IDENTITY_FLOOR: f64 = 1e-6;
+
 /// Order of the error estimate: err = O(h^(ORDER + 1)).
 pub const ORDER: u32 = 2;
 
@@ -206,6 +213,8 @@ pub struct Stepper {
     gas: GasLaw,
     /// Total gas at the start (N = ∞ mode keeps it exactly).
     total_gas: f64,
+    /// [`Stepper::identity_scales`] of the initial state (0 until set).
+    identity_scales: [f64; 2],
     /// Length scale of the error estimate on node positions (the initial cell size).
     mesh_size: f64,
     /// Stokes solves since the last [`Stepper::take_solves`].
@@ -309,6 +318,7 @@ impl Stepper {
             fluid,
             gas,
             total_gas: 0.0,
+            identity_scales: [0.0; 2],
             mesh_size: 1.0,
             solves: 0,
             mesh,
@@ -336,10 +346,19 @@ impl Stepper {
         self.mesh_size
     }
 
-    /// Use the run's total gas and length scale (after a remesh or on resume).
-    pub fn set_reference(&mut self, total_gas: f64, length_scale: f64) {
+    /// Use the run's total gas, length scale and identity scales ([`Stepper::identity_scales`]
+    /// of the initial state; after a remesh or on resume).
+    pub fn set_reference(&mut self, total_gas: f64, length_scale: f64, identity_scales: [f64; 2]) {
         self.total_gas = total_gas;
         self.mesh_size = length_scale;
+        self.identity_scales = identity_scales;
+    }
+
+    /// The size of the terms of the trace identity and of eq (22) for the flow at `state`
+    /// ([`Identities::scales`]): taken at the initial state, they scale the run's identity
+    /// defects once the terms themselves fade (at rest, [`IDENTITY_FLOOR`]).
+    pub fn identity_scales(&mut self, state: &HexState) -> Result<[f64; 2], StepError> {
+        Ok(self.stokes(state, Factor::Fresh)?.2.scales())
     }
 
     /// The fluid parameters.
@@ -352,7 +371,7 @@ impl Stepper {
         self.history = None;
     }
 
-    fn stokes(&mut self, state: &HexState, factor: Factor) -> Result<(StokesSolution, f64), StepError> {
+    fn stokes(&mut self, state: &HexState, factor: Factor) -> Result<(StokesSolution, f64, Identities), StepError> {
         state.apply_geometry(&mut self.mesh);
         if let Some((element, det)) = min_det(&self.mesh) {
             return Err(StepError::Inverted { element, det });
@@ -371,13 +390,14 @@ impl Stepper {
         };
         self.solves += 1;
         let sol = self.stokes.solve_with(&self.mesh, &self.params, &input, factor)?;
-        let defect = identities(&self.mesh, &self.params, &input, &sol).defect();
-        Ok((sol, defect))
+        let ids = identities(&self.mesh, &self.params, &input, &sol);
+        let floor = self.identity_scales.map(|s| IDENTITY_FLOOR * s);
+        Ok((sol, ids.defect_above(floor), ids))
     }
 
     /// Stokes at `state` and the slopes it gives.
     fn slopes(&mut self, state: &HexState, factor: Factor) -> Result<(Slopes, f64), StepError> {
-        let (solution, defect) = self.stokes(state, factor)?;
+        let (solution, defect, _) = self.stokes(state, factor)?;
         let grads = velocity_gradients(&self.mesh, &solution.velocity);
         let offset_rates = state.offsets.iter().map(|o| solution.expansion_rate * o).collect();
         let a_rates = state.a.iter().zip(&grads).map(|(a, l)| oldroyd_rate(a, l)).collect();

@@ -1011,7 +1011,9 @@ pub fn nodal_peak(a: &[[f64; 3]]) -> f64 {
                     l[c] += wq * lq[c];
                 }
             }
-            sym2::eigenvalue_difference(&sym2::exp(&l))
+            // λ_max − λ_min of exp L, eigenvalues e^{mean ± r}.
+            let (mean, r) = (0.5 * l[0] + 0.5 * l[2], (0.5 * l[0] - 0.5 * l[2]).hypot(l[1]));
+            2.0 * mean.exp() * r.sinh()
         });
         at_nodes.fold(sym2::peak_eigenvalue_difference(values), f64::max)
     };
