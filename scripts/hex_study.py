@@ -13,7 +13,9 @@ an observed order between 0.5 and 6. Where they are not (the changes are of mixe
 as remeshing at step-dependent times makes them at the 0.1 % level), no limit is
 extrapolated; the error bar of the shipped value is then the largest distance between the
 three levels (`spread`), which bounds it as long as the finest level is closer to the
-limit than the spread. Standard library only:
+limit than the spread. One-signed changes with an order below 0.5 converge too slowly for
+that: unless all of them are below a quarter of the tolerance (noise), the error bar is
+unknown (`slow`) and the acceptance is not established. Standard library only:
 
     python3 scripts/hex_study.py CENTER H_COARSE H_FINE RTOL_COARSE RTOL_FINE > docs/results/hex_study.md
 """
@@ -45,7 +47,7 @@ def runs(root):
     return out
 
 
-def study(q1, q2, q3, rho):
+def study(q1, q2, q3, rho, tol):
     """q1 coarse, q2 shipped, q3 fine; rho the refinement ratio. Returns
     (order or None, limit or None, relative error bar of q2, how)."""
     if any(math.isnan(q) for q in (q1, q2, q3)):
@@ -59,8 +61,19 @@ def study(q1, q2, q3, rho):
         if 0.5 <= p <= 6:
             lim = q3 + (q3 - q2) / (rho ** p - 1)
             return p, lim, abs(q2 - lim) / abs(lim), "Richardson"
+        spread = max(abs(d1), abs(d2), abs(q1 - q3)) / scale
+        if p < 0.5 and spread > tol / 4:
+            # One-signed, slow and not small: the limit may lie well beyond the levels.
+            return p, None, float("inf"), "slow"
+        if p < 0.5:
+            # One-signed but all changes below a quarter of the tolerance: noise-level.
+            return p, None, spread, "spread"
         return p, None, max(abs(d1), abs(d2)) / scale, "spread"
     return None, None, max(abs(d1), abs(d2), abs(q1 - q3)) / scale, "spread"
+
+
+def pct(x):
+    return "?" if math.isinf(x) else f"{100 * x:.3f} %"
 
 
 def fmt(x, spec):
@@ -81,7 +94,10 @@ def main(argv):
           f"rtol = {t[0]:g}, {t[1]:g} (shipped), {t[2]:g} at h = {any_run['h']:g}.")
     print(f"Acceptance: area ratio within {100 * RATIO_TOL:g} % and peak within {100 * PEAK_TOL:g} % "
           "of the limit in each study. `R` = Richardson limit (order p), `s` = no asymptotic range, "
-          "the error bar is the spread of the three levels.\n")
+          "the error bar is the spread of the three levels; `slow` = one-signed changes with an "
+          "observed order below 0.5 and a spread above a quarter of the tolerance, so the limit may lie "
+          "beyond the levels and no error bar is given (below a quarter of the tolerance such changes "
+          "count as noise and the spread is the error bar).\n")
     fails = []
     for qty, tol, label in (("ratio", RATIO_TOL, "Final area ratio"), ("peak", PEAK_TOL, "Peak of λ_max − λ_min over the run")):
         print(f"### {label}\n")
@@ -90,15 +106,15 @@ def main(argv):
         for n in names:
             c = center[n]
             get = lambda r: r.get(n, {}).get(qty, float("nan"))
-            ph, lh, eh, how_h = study(get(hc), c[qty], get(hf), rho_h)
-            pt, lt, et, how_t = study(get(tc), c[qty], get(tf), rho_t)
-            ok = eh <= tol and et <= tol
+            ph, lh, eh, how_h = study(get(hc), c[qty], get(hf), rho_h, tol)
+            pt, lt, et, how_t = study(get(tc), c[qty], get(tf), rho_t, tol)
+            ok = eh <= tol and et <= tol  # False for an unknown (infinite) error bar
             if not ok:
                 fails.append(f"{n} ({qty})")
-            mark = lambda how: {"Richardson": "R", "spread": "s", "converged": "c", "failed": "!"}[how]
+            mark = lambda how: {"Richardson": "R", "spread": "s", "slow": "slow", "converged": "c", "failed": "!"}[how]
             print(f"| {n} | {fmt(get(hc), '.5f')} | {c[qty]:.5f} | {fmt(get(hf), '.5f')} | {fmt(ph, '.2f')} | "
-                  f"{100 * eh:.3f} % {mark(how_h)} | {fmt(get(tc), '.5f')} | {c[qty]:.5f} | {fmt(get(tf), '.5f')} | "
-                  f"{fmt(pt, '.2f')} | {100 * et:.3f} % {mark(how_t)} | {'yes' if ok else '**no**'} |")
+                  f"{pct(eh)} {mark(how_h)} | {fmt(get(tc), '.5f')} | {c[qty]:.5f} | {fmt(get(tf), '.5f')} | "
+                  f"{fmt(pt, '.2f')} | {pct(et)} {mark(how_t)} | {'yes' if ok else '**no**'} |")
         print()
     print("### Cost of the levels (accepted steps, wall seconds; two runs at a time)\n")
     print(f"| run | h = {h[0]:g} | {h[1]:g} (shipped) | {h[2]:g} | rtol = {t[0]:g} | {t[2]:g} | time_error_area_ratio (shipped) |")
@@ -107,7 +123,7 @@ def main(argv):
         cell = lambda r: f"{r[n]['steps']}, {r[n]['wall']:.0f} s" if n in r else "–"
         print(f"| {n} | {cell(hc)} | {cell(center)} | {cell(hf)} | {cell(tc)} | {cell(tf)} | {center[n]['time_error']:.1e} |")
     print()
-    print("Every run holds." if not fails else "Not held: " + ", ".join(fails) + ".")
+    print("Every run holds." if not fails else "Not held or not established: " + ", ".join(fails) + ".")
 
 
 if __name__ == "__main__":

@@ -11,7 +11,7 @@ cargo build --release --quiet
 fg=target/release/foamgrowth
 hex_figures=2,3,4,5,7,8,10,11,12,14
 r=docs/results
-[ -f $r/paper/claims.json ] || $fg paper --out $r/paper --quiet
+$fg paper --out $r/paper --quiet
 $fg paper --out $r/paper_h0.16 --figures $hex_figures --hex-h 0.16 --quiet
 $fg paper --out $r/paper_rtol3e-3 --figures $hex_figures --hex-rtol 3e-3 --quiet
 $fg paper --out $r/paper_rtol3e-4 --figures $hex_figures --hex-rtol 3e-4 --quiet

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Regenerate everything under docs/results/ (the outputs behind docs/*.md).
-# Takes about 25 minutes on the 2-core machine.
+# Takes about 45 minutes on the 2-core machine (25 of them the hex resolution study).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --quiet
@@ -15,12 +15,9 @@ $fg run --out docs/results/default --quiet
 cp docs/results/default/plot.png docs/images/default.png
 $fg run cases/examples/two_spheres.toml --out docs/results/two_spheres --quiet
 cp docs/results/two_spheres/profiles.png docs/images/default_profiles.png
-# Every figure of the paper and docs/reproduction.md (4.5 minutes), compared with the same
-# at a coarser (2.5 minutes) and a finer (8.5 minutes) resolution.
-$fg paper --out docs/results/paper_coarse --hex-h 0.16 --hex-rtol 3e-3 --quiet
-$fg paper --out docs/results/paper_fine --hex-rtol 3e-4 --quiet
-$fg paper --out docs/results/paper --compare docs/results/paper_coarse --compare docs/results/paper_fine \
-  --report docs/reproduction.md --quiet
+# Every figure of the paper, the resolution study of its hex runs (docs/results/hex_study.md)
+# and docs/reproduction.md with each statement's numbers at the study's other resolutions.
+scripts/hex_study.sh
 for k in h rtol; do
   $fg run cases/studies/fig5_beta05_refine_$k.toml --out docs/results/fig5_refine_$k --quiet
 done

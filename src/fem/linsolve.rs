@@ -836,7 +836,8 @@ impl SymmetricIndefiniteSolver {
         self.solve_mat_with(a, b, &self.options.refine)
     }
 
-    /// `solve_mat` with other stopping rules for the refinement. `a` may differ from the matrix factorised last (same structure): the
+    /// [`SymmetricIndefiniteSolver::solve_mat`] with other stopping rules for the
+    /// refinement. `a` may differ from the matrix factorised last (same structure): the
     /// factor then preconditions a stationary iteration against `a`, which converges while
     /// `‖I − F⁻¹a‖ < 1` (a matrix of a slightly moved mesh) and is reported as
     /// [`SolveError::NotConverged`] when it does not reach `refine.accept`.
@@ -1067,20 +1068,6 @@ impl SpdSolver {
         a: &SparseColMat<usize, f64>,
         b: MatRef<'_, f64>,
     ) -> Result<(Mat<f64>, Vec<SolveInfo>), SolveError> {
-        self.solve_mat_with(a, b, &self.options)
-    }
-
-    /// `solve_mat` with other stopping rules for the refinement. `a` may differ from the matrix factorised last (same structure): the
-    /// factor then preconditions a stationary iteration against `a`, which converges while
-    /// `‖I − F⁻¹a‖ < 1` (a matrix of a slightly moved mesh) and is reported as
-    /// [`SolveError::NotConverged`] when it does not reach `refine.accept`.
-    pub fn solve_mat_with(
-        &self,
-        a: &SparseColMat<usize, f64>,
-        b: MatRef<'_, f64>,
-        refine: &RefineOptions,
-    ) -> Result<(Mat<f64>, Vec<SolveInfo>), SolveError> {
-        refine.validate()?;
         if !self.factored {
             return Err(SolveError::NotFactored);
         }
@@ -1095,7 +1082,7 @@ impl SpdSolver {
             llt.solve_in_place_with_conj(Conj::No, rhs, par, MemStack::new(&mut buf));
             Ok(())
         };
-        refined_solve(a, b, refine, &mut apply)
+        refined_solve(a, b, &self.options, &mut apply)
     }
 
     /// Number of unknowns.
@@ -1268,20 +1255,6 @@ impl LuSolver {
         a: &SparseColMat<usize, f64>,
         b: MatRef<'_, f64>,
     ) -> Result<(Mat<f64>, Vec<SolveInfo>), SolveError> {
-        self.solve_mat_with(a, b, &self.options)
-    }
-
-    /// `solve_mat` with other stopping rules for the refinement. `a` may differ from the matrix factorised last (same structure): the
-    /// factor then preconditions a stationary iteration against `a`, which converges while
-    /// `‖I − F⁻¹a‖ < 1` (a matrix of a slightly moved mesh) and is reported as
-    /// [`SolveError::NotConverged`] when it does not reach `refine.accept`.
-    pub fn solve_mat_with(
-        &self,
-        a: &SparseColMat<usize, f64>,
-        b: MatRef<'_, f64>,
-        refine: &RefineOptions,
-    ) -> Result<(Mat<f64>, Vec<SolveInfo>), SolveError> {
-        refine.validate()?;
         if !self.factored {
             return Err(SolveError::NotFactored);
         }
@@ -1289,7 +1262,7 @@ impl LuSolver {
         check_solve_matrix(a, &self.structure)?;
         check_rhs(b, self.n)?;
         let mut apply = |rhs: MatMut<'_, f64>| self.apply(rhs);
-        refined_solve(a, b, refine, &mut apply)
+        refined_solve(a, b, &self.options, &mut apply)
     }
 
     /// Number of unknowns.

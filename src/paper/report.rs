@@ -123,20 +123,27 @@ pub fn render(rep: &Reproduction, out: &Path, link_base: &Path) -> String {
         rep.resolution.describe()
     );
     for &(dir, other) in &compare {
-        let same = evaluated
+        // The other reproduction may hold only some of the figures (a study of the hex ones).
+        let there: Vec<_> = evaluated.iter().filter(|(c, _)| other.get(c.id).is_some()).collect();
+        let same = there
             .iter()
             .filter(|(c, e)| {
                 let mine = e.as_ref().map_or("not evaluated", |e| e.verdict.word());
                 other.get(c.id).is_some_and(|o| o.verdict == mine)
             })
             .count();
+        let scope = if there.len() == evaluated.len() {
+            String::new()
+        } else {
+            format!(" (it evaluated {} of the {} statements)", there.len(), evaluated.len())
+        };
         let _ = writeln!(
             s,
-            "Compared with the reproduction in `{}` (hex resolution {}): {same} of {} verdicts are the same there; \
+            "Compared with the reproduction in `{}` (hex resolution {}): {same} of {} verdicts are the same there{scope}; \
              each statement below gives that reproduction's numbers too.\n",
             dir.display(),
             other.resolution.describe(),
-            evaluated.len()
+            there.len()
         );
     }
     for f in &rep.plan.figures {
@@ -156,16 +163,18 @@ pub fn render(rep: &Reproduction, out: &Path, link_base: &Path) -> String {
 /// What the resolution is and why it is enough (the evidence is in docs/).
 const RESOLUTION: &str = "## Resolution\n\n\
 Hex runs: P2–P1 Taylor–Hood elements of size h = 0.08 R0 (films get at least 4 elements across \
-after each remesh), adaptive predictor–corrector time steps with rtol = 10⁻³ and Δt ≤ 0.1 τ. \
-Evidence that this is converged for what the statements test: the refinement study of Fig. 5, \
-β = 1/2 (`docs/results/fig5_refine.md`): the area ratio changes by at most 1.4 × 10⁻² from h = 0.16 to \
-0.08 and 1.8 × 10⁻³ from 0.08 to 0.04 (order ≈ 3), and by 2.9 × 10⁻² then 9.9 × 10⁻³ from rtol = 3 × 10⁻³ \
-to 10⁻³ to 3 × 10⁻⁴ (first order: about 0.25 % at the default). For the statements themselves, \
-the whole reproduction is repeated at a coarser (h = 0.16, rtol = 3 × 10⁻³) and a finer (rtol = \
-3 × 10⁻⁴) resolution: how many verdicts stay is counted below, and under each statement the \
-numbers of those reproductions show how far each one moves. The run-time invariants of every run (gas \
-conserved, the trace identity and eq. 22, A positive definite) are in the run tables. 1-D runs: \
-their own grid and tolerance studies are in `docs/results/fig13_refine.md` and `docs/crosscheck.md`.";
+after each remesh), an embedded third-order Runge–Kutta pair with rtol = 10⁻³ and Δt ≤ 0.1 τ, \
+A moved on remeshes by a peak-keeping transfer. Evidence that this is converged for what the \
+statements test: the resolution study of every hex run (`docs/results/hex_study.md`, \
+`scripts/hex_study.sh`): h = 0.16, 0.08, 0.04 and rtol = 3 × 10⁻³, 10⁻³, 3 × 10⁻⁴; the final area \
+ratio of every run is within 0.1 % of its finer-mesh values and within 0.25 % of its tighter-tolerance \
+values, the peak of λ_max − λ_min within 1.4 % (docs/hex.md, \"Resolution study\", for the runs \
+where no convergence order could be measured). For the statements themselves, the hex figures are \
+reproduced at those four other resolutions: how many verdicts stay is counted below, and under \
+each statement the numbers of those reproductions show how far each one moves: they are its error \
+bars. The run-time invariants of every run (gas conserved, the trace identity and eq. 22, A positive \
+definite) are in the run tables. 1-D runs: their own grid and tolerance studies are in \
+`docs/results/fig13_refine.md` and `docs/crosscheck.md`.";
 
 /// What every figure section needs.
 struct Section<'a> {
