@@ -138,7 +138,7 @@ pub enum StokesError {
 /// symbolic factorisation, kept while the connectivity is unchanged.
 ///
 /// Everything a solve needs besides the numbers is built on the first solve and kept
-/// ([`Layout`]): each element's reduced unknowns, the CSC structure of the matrix and,
+/// (`Layout`): each element's reduced unknowns, the CSC structure of the matrix and,
 /// for every entry an element adds, its position in the CSC value array (the scatter
 /// map of [`SparsePattern::slots`]). A solve then computes the element matrices into a
 /// reused buffer and adds them straight into the kept matrix: no triplet list, no sort,

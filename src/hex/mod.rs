@@ -6,8 +6,8 @@
 //! * [`early`] — the t = 0⁺ flow: initial growth rates against the `circles` model.
 //! * [`run`] — a case run to its end: adaptive steps, invariants, samples.
 //! * [`state`] — what evolves (nodes, A on material points, c, π) and the diagnostics.
-//! * [`step`] — one predictor–corrector time step.
-//! * [`transfer`] — moving fields between meshes on a remesh (A kept SPD, gas conserved).
+//! * [`step`] — one time step: an embedded Runge–Kutta pair of orders 3 and 2 (A by exact flows).
+//! * [`transfer`] — moving fields between meshes on a remesh (A kept SPD and its peaks, gas conserved).
 pub mod case;
 pub mod checkpoint;
 pub mod early;
