@@ -35,7 +35,7 @@
 use super::basis::{EdgeValues, ReferenceValues};
 use super::domain::{Point, SideKind};
 use super::linsolve::{Solve, SolveError, SpdSolver};
-use super::mesh::Mesh;
+use super::mesh::{Connectivity, Mesh};
 use super::quadrature::{self, Rule};
 use super::sparse::SparsePattern;
 use super::stokes::PhaseTimes;
@@ -142,9 +142,7 @@ pub struct DiffusionSystem {
 
 /// What depends only on the connectivity and on whether the arcs are coupled.
 struct Layout {
-    triangles: Vec<[usize; 6]>,
-    edges: Vec<([usize; 3], usize)>,
-    n_nodes: usize,
+    connectivity: Connectivity,
     coupled: bool,
     /// Entries element t adds (its (i, j) pairs with both columns unknown, row-major) are
     /// `slots[slot_start[t]..slot_start[t + 1]]`.
@@ -157,15 +155,7 @@ struct Layout {
 
 impl Layout {
     fn fits(&self, mesh: &Mesh, coupled: bool) -> bool {
-        self.coupled == coupled
-            && self.n_nodes == mesh.n_nodes()
-            && self.triangles == mesh.triangles
-            && self.edges.len() == mesh.boundary_edges.len()
-            && self
-                .edges
-                .iter()
-                .zip(&mesh.boundary_edges)
-                .all(|(a, e)| a.0 == e.nodes && a.1 == e.side)
+        self.coupled == coupled && self.connectivity.matches(mesh)
     }
 }
 
@@ -498,9 +488,7 @@ impl DiffusionSystem {
         let matrix = pattern.matrix(&vec![0.0; pairs.len()])?;
         let slots = pattern.slots();
         Ok(Layout {
-            triangles: mesh.triangles.clone(),
-            edges: mesh.boundary_edges.iter().map(|e| (e.nodes, e.side)).collect(),
-            n_nodes: mesh.n_nodes(),
+            connectivity: Connectivity::of(mesh),
             coupled,
             slot_start,
             bubble_slots: slots[bubble_start..].to_vec(),

@@ -48,6 +48,42 @@ pub struct Mesh {
 /// sit on edges (0,1), (1,2), (2,0).
 pub const EDGE_VERTICES: [[usize; 2]; 3] = [[0, 1], [1, 2], [2, 0]];
 
+/// The connectivity of a mesh (its triangles, boundary edges and counts), without the node
+/// positions: what an operator's kept sparsity pattern depends on. A mesh whose nodes moved
+/// still [`Connectivity::matches`]; a remeshed one does not.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Connectivity {
+    triangles: Vec<[usize; 6]>,
+    edges: Vec<([usize; 3], usize)>,
+    n_nodes: usize,
+    n_sides: usize,
+}
+
+impl Connectivity {
+    /// The connectivity of `mesh`.
+    pub fn of(mesh: &Mesh) -> Self {
+        Self {
+            triangles: mesh.triangles.clone(),
+            edges: mesh.boundary_edges.iter().map(|e| (e.nodes, e.side)).collect(),
+            n_nodes: mesh.n_nodes(),
+            n_sides: mesh.sides.len(),
+        }
+    }
+
+    /// Whether `mesh` has this connectivity.
+    pub fn matches(&self, mesh: &Mesh) -> bool {
+        self.n_nodes == mesh.n_nodes()
+            && self.n_sides == mesh.sides.len()
+            && self.triangles == mesh.triangles
+            && self.edges.len() == mesh.boundary_edges.len()
+            && self
+                .edges
+                .iter()
+                .zip(&mesh.boundary_edges)
+                .all(|(a, e)| a.0 == e.nodes && a.1 == e.side)
+    }
+}
+
 impl Mesh {
     /// Number of nodes (P2 unknowns per scalar field).
     pub fn n_nodes(&self) -> usize {

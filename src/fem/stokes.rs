@@ -43,7 +43,7 @@ use super::basis::{ReferenceValues, edge_point};
 use super::dofs::VelocityDofs;
 use super::domain::{Point, SideKind};
 use super::linsolve::{RefineOptions, SolveError, SymmetricIndefiniteSolver};
-use super::mesh::Mesh;
+use super::mesh::{Connectivity, Mesh};
 use super::quadrature::{self, Rule};
 use super::sparse::SparsePattern;
 use faer::sparse::SparseColMat;
@@ -214,10 +214,7 @@ struct ElementDofs {
 /// What depends only on the connectivity of the mesh (see [`StokesSystem`]).
 struct Layout {
     /// The connectivity the layout was built for (to detect a different mesh).
-    triangles: Vec<[usize; 6]>,
-    edges: Vec<([usize; 3], usize)>,
-    n_nodes: usize,
-    n_sides: usize,
+    connectivity: Connectivity,
     elements: Vec<ElementDofs>,
     /// Entries of element t are `slots[slot_start[t]..slot_start[t + 1]]`, in the order
     /// the assembly loop adds them.
@@ -286,10 +283,7 @@ impl Layout {
             .filter(|(_, s)| !s.is_empty())
             .collect();
         Ok(Self {
-            triangles: mesh.triangles.clone(),
-            edges: mesh.boundary_edges.iter().map(|e| (e.nodes, e.side)).collect(),
-            n_nodes: mesh.n_nodes(),
-            n_sides: mesh.sides.len(),
+            connectivity: Connectivity::of(mesh),
             elements,
             slot_start,
             slots: pattern.slots().to_vec(),
@@ -353,15 +347,7 @@ impl Layout {
 
     /// Whether `mesh` has the connectivity this layout was built for.
     fn fits(&self, mesh: &Mesh) -> bool {
-        self.n_nodes == mesh.n_nodes()
-            && self.n_sides == mesh.sides.len()
-            && self.triangles == mesh.triangles
-            && self.edges.len() == mesh.boundary_edges.len()
-            && self
-                .edges
-                .iter()
-                .zip(&mesh.boundary_edges)
-                .all(|(a, e)| a.0 == e.nodes && a.1 == e.side)
+        self.connectivity.matches(mesh)
     }
 }
 
