@@ -226,6 +226,8 @@ struct Layout {
     matrix: SparseColMat<usize, f64>,
     rhs: Vec<f64>,
     k_eps: Vec<f64>,
+    /// `k_εε` of the last assembly (the corner of the bordered expansion system).
+    k_ee: f64,
 }
 
 impl Layout {
@@ -291,6 +293,7 @@ impl Layout {
             matrix,
             rhs: vec![0.0; n],
             k_eps: vec![0.0; n],
+            k_ee: 0.0,
         })
     }
 
@@ -411,6 +414,91 @@ impl StokesSystem {
         (self.factorizations, self.reused)
     }
 
+    /// The flow driven by a unit gas pressure on each bubble in turn, with no polymer
+    /// stress, surface tension or forcing: the columns `∂(u, ε)/∂P_g,j` of the (linear)
+    /// response of the Stokes solution to the gas pressures, which a linearly implicit
+    /// time step needs (docs/hex.md, "The bubbles' pressure–volume coupling"). The loads
+    /// are assembled on `mesh` and solved with the matrix and factorisation of the last
+    /// solve, which must have been a fresh factorisation of this geometry
+    /// ([`Factor::Fresh`]); the pressures of the solutions are not needed and left empty.
+    pub fn pressure_responses(
+        &mut self,
+        mesh: &Mesh,
+        params: &StokesParams,
+    ) -> Result<Vec<StokesSolution>, StokesError> {
+        let nb = mesh.bubbles.len();
+        let nu = self.dofs.n;
+        let n = nu + self.n_p;
+        let (Some(layout), Some(solver)) = (self.layout.as_ref(), self.solver.as_ref()) else {
+            return Err(StokesError::Input(
+                "pressure responses need a solve of this mesh first".into(),
+            ));
+        };
+        if !layout.fits(mesh) || !solver.is_factored() {
+            return Err(StokesError::Input(
+                "pressure responses need a solve of this mesh first".into(),
+            ));
+        }
+        let unit = StokesParams {
+            inv_capillary: 0.0,
+            ..*params
+        };
+        let mut loads = Vec::with_capacity(nb);
+        for j in 0..nb {
+            let pressure: Vec<f64> = (0..nb).map(|k| if k == j { 1.0 } else { 0.0 }).collect();
+            let input = StokesInput {
+                gas_pressure: &pressure,
+                polymer_stress: None,
+                forcing: Forcing::default(),
+            };
+            let mut rhs = vec![0.0; n];
+            let mut f_eps = 0.0;
+            boundary_loads(
+                &self.dofs,
+                &self.edge_rule,
+                mesh,
+                &unit,
+                &input,
+                &layout.boundary_nodes,
+                &mut rhs,
+                &mut f_eps,
+            );
+            loads.push((rhs, f_eps));
+        }
+        let expansion = self.dofs.expansion;
+        let mut columns: Vec<&[f64]> = loads.iter().map(|(r, _)| r.as_slice()).collect();
+        if expansion {
+            columns.push(layout.k_eps.as_slice());
+        }
+        let (sol, _) = solver.solve_many_with(&layout.matrix, &columns, &solver.options().refine)?;
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+        (0..nb)
+            .map(|j| {
+                let (w, eps) = if expansion {
+                    let z2 = &sol[nb];
+                    let schur = layout.k_ee - dot(&layout.k_eps, z2);
+                    if schur.abs() <= 1e-14 * layout.k_ee.abs() {
+                        return Err(StokesError::SingularExpansion(schur));
+                    }
+                    let eps = (loads[j].1 - dot(&layout.k_eps, &sol[j])) / schur;
+                    (sol[j].iter().zip(z2).map(|(a, b)| a - eps * b).collect::<Vec<_>>(), eps)
+                } else {
+                    (sol[j].clone(), 0.0)
+                };
+                if !eps.is_finite() || w.iter().any(|v| !v.is_finite()) {
+                    return Err(StokesError::Input("a pressure response is not finite".into()));
+                }
+                Ok(StokesSolution {
+                    velocity: self.dofs.expand(mesh, &w[..nu], eps),
+                    pressure: Vec::new(),
+                    expansion_rate: eps,
+                    residual: 0.0,
+                    timings: PhaseTimes::default(),
+                })
+            })
+            .collect()
+    }
+
     /// Assemble and solve, factorising as `factor` says.
     pub fn solve_with(
         &mut self,
@@ -480,6 +568,7 @@ impl StokesSystem {
             });
         }
         let (k_ee, mut f_eps) = layout.assemble(mesh, &self.locals, nu);
+        layout.k_ee = k_ee;
         boundary_loads(
             &self.dofs,
             &self.edge_rule,
@@ -850,6 +939,51 @@ mod tests {
             assert!(id.defect() < 1e-10, "{conf:?}: {id:?}");
             assert!((id.gas_rate - id.cell_rate).abs() < 1e-10 * id.gas_rate.abs(), "{id:?}");
         }
+    }
+
+    #[test]
+    fn the_flow_is_the_pressure_free_flow_plus_the_pressure_responses() {
+        // Linearity in the gas pressures: u(P) = u(0) + Σ_j P_j r_j, with r_j from
+        // `pressure_responses` after a fresh solve of the same geometry.
+        let mesh = hex(Configuration::OneLargeTwoSmall, 0.15);
+        let nq = StokesSystem::stress_rule().len();
+        let tau: Vec<[f64; 3]> = (0..mesh.triangles.len() * nq)
+            .map(|i| [0.2 * (i as f64 * 0.29).cos(), 0.05, -0.1])
+            .collect();
+        let params = StokesParams {
+            de: 9.0,
+            beta: 0.5,
+            inv_capillary: 0.3,
+        };
+        let pg = [0.8, -0.35];
+        let mut system = StokesSystem::new(&mesh);
+        let input = |p: &'static [f64; 2]| StokesInput {
+            gas_pressure: p,
+            polymer_stress: Some(&tau),
+            forcing: Forcing::default(),
+        };
+        let full = system.solve(&mesh, &params, &input(&[0.8, -0.35])).unwrap();
+        let free = system.solve(&mesh, &params, &input(&[0.0, 0.0])).unwrap();
+        let responses = system.pressure_responses(&mesh, &params).unwrap();
+        assert_eq!(responses.len(), 2);
+        let scale = full.velocity.iter().fold(0.0f64, |m, v| m.max(v[0].hypot(v[1])));
+        for (k, v) in full.velocity.iter().enumerate() {
+            for a in 0..2 {
+                let sum =
+                    free.velocity[k][a] + pg[0] * responses[0].velocity[k][a] + pg[1] * responses[1].velocity[k][a];
+                assert!((v[a] - sum).abs() < 1e-11 * scale, "node {k}: {} vs {sum}", v[a]);
+            }
+        }
+        let eps = free.expansion_rate + pg[0] * responses[0].expansion_rate + pg[1] * responses[1].expansion_rate;
+        assert!((full.expansion_rate - eps).abs() < 1e-11 * full.expansion_rate.abs());
+        // Each response grows its own bubble most.
+        for (j, r) in responses.iter().enumerate() {
+            let own = measures::bubble_area_rate(&mesh, j, &r.velocity, r.expansion_rate);
+            let other = measures::bubble_area_rate(&mesh, 1 - j, &r.velocity, r.expansion_rate);
+            assert!(own > 0.0 && own > other.abs(), "bubble {j}: {own} vs {other}");
+        }
+        // Without a solve of the geometry first, the call is an error.
+        assert!(StokesSystem::new(&mesh).pressure_responses(&mesh, &params).is_err());
     }
 
     #[test]

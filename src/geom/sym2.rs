@@ -107,6 +107,20 @@ pub fn exp(l: &Sym2) -> Sym2 {
     [e * (c + s * half), e * s * l[1], e * (c - s * half)]
 }
 
+/// The congruence `G A Gᵀ` of a symmetric tensor by any 2 × 2 matrix `g`, packed: SPD
+/// whenever `a` is and `g` is invertible.
+pub fn congruence(g: &[[f64; 2]; 2], a: &Sym2) -> Sym2 {
+    let t00 = g[0][0] * a[0] + g[0][1] * a[1];
+    let t01 = g[0][0] * a[1] + g[0][1] * a[2];
+    let t10 = g[1][0] * a[0] + g[1][1] * a[1];
+    let t11 = g[1][0] * a[1] + g[1][1] * a[2];
+    [
+        t00 * g[0][0] + t01 * g[0][1],
+        t00 * g[1][0] + t01 * g[1][1],
+        t10 * g[1][0] + t11 * g[1][1],
+    ]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -120,7 +120,7 @@ impl Default for HexMesh {
             h: 0.08,
             elements_across: 4.0,
             dt_init: 1e-3,
-            dt_max: 0.1,
+            dt_max: 1.0,
             dt_min: 1e-9,
             remesh: true,
         }

@@ -6,7 +6,8 @@
 //! * [`early`] — the t = 0⁺ flow: initial growth rates against the `circles` model.
 //! * [`run`] — a case run to its end: adaptive steps, invariants, samples.
 //! * [`state`] — what evolves (nodes, A on material points, c, π) and the diagnostics.
-//! * [`step`] — one time step: an embedded Runge–Kutta pair of orders 3 and 2 (A by exact flows).
+//! * [`step`] — one time step: a linearly implicit W-method of orders 3 and 2 (the bubbles'
+//!   pressure–volume coupling and the relaxation of A implicit).
 //! * [`transfer`] — moving fields between meshes on a remesh (A kept SPD and its peaks, gas conserved).
 pub mod case;
 pub mod checkpoint;

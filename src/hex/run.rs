@@ -1,7 +1,7 @@
 //! Running a hex case: adaptive time steps, run-time invariants, samples, snapshots,
 //! checkpoints, and remeshing.
 //!
-//! The loop takes embedded Runge–Kutta steps ([`Stepper::step`]) with the step size
+//! The loop takes embedded W-method steps ([`Stepper::step`]) with the step size
 //! controlled by the O(h³) error estimate (`Δt ← Δt·clamp(0.9 (tol/err)^{1/3}, 0.2, 2)`),
 //! lands exactly on every sample and snapshot time, and after every accepted step checks
 //! the invariants of docs/model.md §6: total gas (relative to its initial value), the trace
@@ -316,6 +316,8 @@ struct Run<'a> {
     cost: [f64; 4],
     /// Stokes factorisations and reuses of earlier steppers (before the last remesh).
     factors: (usize, usize),
+    /// Material points whose A came from the deformation update (`Stepper::spd_fallbacks`), of earlier steppers.
+    fallbacks: usize,
 }
 
 /// Run `case` to `numerics.t_end`, streaming samples to `observer`, from the start or
@@ -424,6 +426,7 @@ impl<'a> Run<'a> {
             progress,
             cost: [0.0; 4],
             factors: (0, 0),
+            fallbacks: 0,
         })
     }
 
@@ -640,6 +643,7 @@ impl<'a> Run<'a> {
         self.state = next_state;
         let (f, r) = self.stepper.factor_counts();
         self.factors = (self.factors.0 + f, self.factors.1 + r);
+        self.fallbacks += self.stepper.spd_fallbacks();
         let rates = self.stepper.gas_rates().clone();
         self.stepper = Stepper::new(mesh, self.case.fluid, &self.state);
         self.stepper
@@ -687,7 +691,8 @@ impl<'a> Run<'a> {
             t: self.state.t,
             what: format!(
                 "cost: {} steps ({} rejected), {:.2} s: Stokes {:.2} s ({} factorisations, {} solves reusing one), \
-                 diffusion {:.2} s, A update and checks {:.2} s, remeshing {:.2} s, output and diagnostics {:.2} s",
+                 diffusion {:.2} s, A update and checks {:.2} s ({} material-point updates from the deformation), \
+                 remeshing {:.2} s, output and diagnostics {:.2} s",
                 p.stats.steps,
                 p.stats.rejected,
                 wall,
@@ -696,6 +701,7 @@ impl<'a> Run<'a> {
                 self.factors.1 + self.stepper.factor_counts().1,
                 self.cost[1],
                 self.cost[2],
+                self.fallbacks + self.stepper.spd_fallbacks(),
                 self.cost[3],
                 wall - self.cost.iter().sum::<f64>()
             ),

@@ -65,6 +65,23 @@ impl HexState {
         }
     }
 
+    /// Scale the geometry (nodes, mirror offsets, bubble centres, lattice scale) by
+    /// `factor` about the origin, the lattice point the cell's mirrors are offset from.
+    pub fn dilate(&mut self, factor: f64) {
+        for x in &mut self.nodes {
+            x[0] *= factor;
+            x[1] *= factor;
+        }
+        for o in &mut self.offsets {
+            *o *= factor;
+        }
+        for c in &mut self.centres {
+            c[0] *= factor;
+            c[1] *= factor;
+        }
+        self.scale *= factor;
+    }
+
     /// Put this state's geometry (nodes, mirror offsets, centres) into `mesh`, which must
     /// have the same connectivity.
     pub fn apply_geometry(&self, mesh: &mut Mesh) {

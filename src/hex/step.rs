@@ -1,6 +1,7 @@
-//! One time step of the hex problem: Stokes, mesh motion, the exact Oldroyd-B update on
-//! material points, and conservative gas diffusion, as an embedded Runge–Kutta pair of
-//! orders 3 and 2 whose difference is the error estimate.
+//! One time step of the hex problem: Stokes, mesh motion, the Oldroyd-B update on
+//! material points, and conservative gas diffusion, as a linearly implicit Rosenbrock-type
+//! (W-) method of order 3 with an embedded order-2 solution whose difference is the error
+//! estimate.
 //!
 //! # The system
 //!
@@ -18,32 +19,52 @@
 //! kinematics and A form an ODE whose right-hand side costs one Stokes solve; the gas is
 //! stiff and is integrated implicitly.
 //!
+//! # The stiff part: the bubbles' pressure–volume coupling
+//!
+//! A bubble's gas pressure depends on its own area, `π_i = G_i/(w_i a_i)` (or the global
+//! balance when N = ∞), and its area grows with the pressure through the Stokes flow. Taken
+//! explicitly this loop is a relaxation of rate `λ ≈ De π/(1 − β)` that caps the step near
+//! rest at about `2.5/λ`, whatever the tolerance (docs/hex.md, "The bubbles'
+//! pressure–volume coupling"). Its Jacobian is small and known: with `R_k` the flow of a unit
+//! gas pressure on bubble k ([`StokesSystem::pressure_responses`]), `Q = ∂P_g/∂a` and `B`
+//! the bubbles' area rates of a flow ([`measures::bubble_area_rate`]),
+//!
+//! ```text
+//! J = R Q B          (rank = number of bubbles; in area space Λ = B R Q, nb × nb).
+//! ```
+//!
 //! # The step from tⁿ to tⁿ + h
 //!
-//! **Kinematics and A: Ralston's third-order method** (the third-order member of the
-//! Bogacki–Shampine pair), stages at `c = (0, 1/2, 3/4)`:
+//! **Kinematics: ROS34PW2 as a W-method** (Rang and Angermann; the tableau of
+//! [`crate::ode::rosenbrock`], whose order conditions hold for any J), with J above frozen
+//! at the start of the step and acting on the geometry only:
 //!
 //! ```text
-//! k₁ = f(yⁿ),   Y₂ = yⁿ + (h/2) k₁,   k₂ = f(Y₂),   Y₃ = yⁿ + (3h/4) k₂,   k₃ = f(Y₃)
-//! x̃ = xⁿ + h (2/9 u₁ + 1/3 u₂ + 4/9 u₃)          (third order, propagated)
-//! x̂ = xⁿ + h u₂                                   (midpoint rule, second order)
+//! Yᵢ = yⁿ + h Σⱼ aᵢⱼ Kⱼ,    (I − γhJ) Kᵢ = f(Yᵢ) + hJ Σⱼ γᵢⱼ Kⱼ,
+//! yⁿ⁺¹ = yⁿ + h Σ bᵢ Kᵢ,     ŷ = yⁿ + h Σ b̂ᵢ Kᵢ   (second order).
 //! ```
 //!
-//! The stage values of A are the same linear combinations (they only feed the stage Stokes
-//! solves). The propagated A is not: it is the flow of (13) for the velocity gradient L(t)
-//! interpolated quadratically through the three stage values, integrated by the fourth-order
-//! commutator-free Magnus method of Blanes and Moan — two exact constant-L flows of h/2,
+//! Because J = R Q B, the stage equation is solved in area space: `ζᵢ = B Kᵢ` from
+//! `(I − γhΛ) ζᵢ = B f(Yᵢ) + hΛ Σ γᵢⱼ ζⱼ` (nb × nb), then
+//! `Kᵢ = f(Yᵢ) + Σₖ cₖ Rₖ` with the pressure increments `c = h Q (γ ζᵢ + Σ γᵢⱼ ζⱼ)`. Each stage
+//! costs one Stokes solve (the first factorises; the others refine with that factor,
+//! [`Factor::Reuse`]) and the responses R cost nb more right-hand sides of the first.
 //!
-//! ```text
-//! Aⁿ⁺¹ = Φ_{h/2}( Φ_{h/2}(Aⁿ; 2(α₂ L_a + α₁ L_b)); 2(α₁ L_a + α₂ L_b) ),
-//! α₁,₂ = 1/4 ∓ √3/6,   L_a, L_b = L(tⁿ + (1/2 ∓ √3/6) h),
-//! ```
+//! **A.** The relaxation `−(A − I)` is the A rows' part of J (`−I`), so the stage rates
+//! are `Kᴬᵢ = (f_A(Yᵢ) − h Σ γᵢⱼ Kᴬⱼ)/(1 + γh)` with `f_A = L A + A Lᵀ − (A − I)` at the
+//! stage's own flow; stage values of A only feed the stage Stokes solves. The propagated A
+//! is the method's combination `Aⁿ + h Σ bᵢ Kᴬᵢ` at every material point where that is SPD;
+//! where it is not (a step too long for a polynomial to follow an exponential stretch) the
+//! point takes [`advance_deformed`], the exact solution in the frame of the step's start
+//! with the deformation gradient `F = ∂xⁿ⁺¹/∂xⁿ` of the mesh's motion and the start
+//! gradient: third order and SPD for any h, so Aⁿ⁺¹ is SPD for any h (an inverted element
+//! stops the step). The embedded A is the `b̂` combination.
 //!
-//! with Φ the exact solution of (13) for a constant gradient ([`advance_sym2`]). Each Φ
-//! maps SPD tensors to SPD tensors for any step, so Aⁿ⁺¹ is SPD for any h; and because the
-//! quadrature the interpolant implies has Ralston's weights (2/9, 1/3, 4/9), the stage errors
-//! cancel as they do for the position, so A is third order too. The embedded A is
-//! `Φ_h(Aⁿ; L₂)`. The derivation and the observed orders are in docs/hex.md.
+//! **The fluid area** is an invariant of the semi-discrete flow but not of a finite step
+//! (the cell's area is nonlinear in the nodes, and the frozen responses are
+//! divergence-free on the start mesh only): the step ends with the dilation of the cell
+//! about its lattice centre that restores it exactly, an O(h⁴) projection. The error
+//! estimate uses the positions before it.
 //!
 //! **Gas.** The stage Stokes solves need only the bubbles' gas pressures. With N finite each
 //! bubble's gas content `G_i = w_i a_i π_i` is extrapolated from its rate (`F = dG/dt`,
@@ -70,17 +91,22 @@ use crate::fem::mesh::Mesh;
 use crate::fem::stokes::{
     Factor, Forcing, Identities, StokesError, StokesInput, StokesParams, StokesSolution, StokesSystem, identities,
 };
+use crate::ode::linalg::DenseLu;
+use crate::ode::rosenbrock as ros;
 use crate::physics::gas::GasLaw;
-use crate::physics::oldroyd_b::advance_sym2;
+use crate::physics::oldroyd_b::{advance_deformed, rate_sym2};
 use crate::physics::params::Dimensionless;
 
 /// A velocity gradient `L[i][j] = ∂u_i/∂x_j`.
 type Grad = [[f64; 2]; 2];
 
-/// Stage times of Ralston's method, in units of the step.
-const C: [f64; 3] = [0.0, 0.5, 0.75];
-/// Its weights (third order).
-const B: [f64; 3] = [2.0 / 9.0, 1.0 / 3.0, 4.0 / 9.0];
+/// Stages of the W-method (ROS34PW2).
+const STAGES: usize = 4;
+
+/// Stage time of stage `i`, in units of the step: `Σⱼ aᵢⱼ`.
+fn stage_time(i: usize) -> f64 {
+    ros::A[i].iter().sum()
+}
 /// The identity defects are relative to the size of their terms, but at least this fraction
 /// of their size at the initial state: near rest (Fig. 4 to t = 100) both sides of both
 /// identities fall to 1e-15 of their initial size, and their difference, the solver's
@@ -219,16 +245,55 @@ pub struct Stepper {
     mesh_size: f64,
     /// Stokes solves since the last [`Stepper::take_solves`].
     solves: usize,
+    /// Material points whose A came from [`advance_deformed`] (module docs), so far.
+    spd_fallbacks: usize,
 }
 
-/// One stage's slopes: nodal velocities, offset rates `ε·offset`, and the velocity
-/// gradients at the material points.
-struct Slopes {
+/// One stage of the W-method: the Stokes solution at the stage, `f(Yᵢ)`, and the stage
+/// slope `Kᵢ` of the geometry it gives (module docs).
+struct Stage {
+    /// The flow at the stage state (velocity, pressure, ε): `f(Yᵢ)`.
     solution: StokesSolution,
-    offset_rates: Vec<f64>,
+    /// Velocity gradients of that flow at the material points.
     grads: Vec<Grad>,
-    /// `L A + A Lᵀ − (A − I)` at the stage's A.
+    /// `L A + A Lᵀ − (A − I)` at the stage's A and those gradients.
     a_rates: Vec<Sym2>,
+    /// The slope `Kᵢ` of the nodes: the flow plus the pressure responses `Σ cₖ Rₖ`.
+    velocity: Vec<[f64; 2]>,
+    /// Its expansion rate, and the offsets' rates `ε·offset`.
+    expansion_rate: f64,
+    offset_rates: Vec<f64>,
+    /// `ζᵢ = B Kᵢ`: the bubbles' area rates of the slope (at the start geometry).
+    area_rates: Vec<f64>,
+}
+
+/// The frozen Jacobian of the pressure–volume coupling over one step (module docs).
+struct Coupling {
+    /// `Rₖ`: the flow of a unit gas pressure on bubble k at the start geometry.
+    responses: Vec<StokesSolution>,
+    /// `Q = ∂P_g/∂a` (row-major, nb × nb).
+    q: Vec<f64>,
+    /// `Λ = B R Q` (row-major, nb × nb).
+    lambda: Vec<f64>,
+    /// The start geometry, on which `B` (the area rates) is evaluated, and its mirror
+    /// offsets.
+    mesh: Mesh,
+    mesh_offsets: Vec<f64>,
+}
+
+impl Coupling {
+    /// `B` of the flow `(u, ε)`: the bubbles' whole-area rates at the start geometry.
+    fn area_rates(&self, u: &[[f64; 2]], eps: f64) -> Vec<f64> {
+        (0..self.responses.len())
+            .map(|b| measures::bubble_area_rate(&self.mesh, b, u, eps))
+            .collect()
+    }
+}
+
+/// `m v` for a row-major square matrix.
+fn mat_vec(m: &[f64], v: &[f64]) -> Vec<f64> {
+    let n = v.len();
+    (0..n).map(|i| (0..n).map(|j| m[i * n + j] * v[j]).sum()).collect()
 }
 
 fn velocity_gradients(mesh: &Mesh, u: &[[f64; 2]]) -> Vec<Grad> {
@@ -261,42 +326,6 @@ fn min_det(mesh: &Mesh) -> Option<(usize, f64)> {
     })
 }
 
-/// The right-hand side of (13): `L A + A Lᵀ − (A − I)`.
-fn oldroyd_rate(a: &Sym2, l: &Grad) -> Sym2 {
-    let (xx, xy, yy) = (a[0], a[1], a[2]);
-    [
-        2.0 * (l[0][0] * xx + l[0][1] * xy) - (xx - 1.0),
-        l[0][0] * xy + l[0][1] * yy + xx * l[1][0] + xy * l[1][1] - xy,
-        2.0 * (l[1][0] * xy + l[1][1] * yy) - (yy - 1.0),
-    ]
-}
-
-fn combine(l: &[&Grad], w: &[f64]) -> Grad {
-    std::array::from_fn(|i| std::array::from_fn(|j| l.iter().zip(w).map(|(g, w)| w * g[i][j]).sum()))
-}
-
-/// Weights of the quadratic interpolant through the stage times [`C`] at `s` (units of h).
-fn lagrange(s: f64) -> [f64; 3] {
-    std::array::from_fn(|i| (0..3).filter(|&j| j != i).map(|j| (s - C[j]) / (C[i] - C[j])).product())
-}
-
-/// The constant gradients of the two half-step flows of the commutator-free Magnus method
-/// (module docs), from the three stage gradients.
-fn magnus_gradients(l: [&Grad; 3]) -> [Grad; 2] {
-    let r3 = 3f64.sqrt();
-    let (a1, a2) = (0.25 - r3 / 6.0, 0.25 + r3 / 6.0);
-    let wa = lagrange(0.5 - r3 / 6.0);
-    let wb = lagrange(0.5 + r3 / 6.0);
-    let w1: [f64; 3] = std::array::from_fn(|i| 2.0 * (a2 * wa[i] + a1 * wb[i]));
-    let w2: [f64; 3] = std::array::from_fn(|i| 2.0 * (a1 * wa[i] + a2 * wb[i]));
-    [combine(&l, &w1), combine(&l, &w2)]
-}
-
-/// The exact flow of (13) over `dt` for the constant gradient `l` (SPD for any `dt`).
-fn exact_flow(a: &Sym2, l: &Grad, dt: f64) -> Sym2 {
-    advance_sym2(a, l, dt)
-}
-
 impl Stepper {
     /// Operators for `mesh`, fluid `fluid`, at `state`. The total gas to conserve and the
     /// length scale of the error estimate are taken from `state` (call
@@ -321,6 +350,7 @@ impl Stepper {
             identity_scales: [0.0; 2],
             mesh_size: 1.0,
             solves: 0,
+            spd_fallbacks: 0,
             mesh,
         };
         state.apply_geometry(&mut s.mesh);
@@ -395,30 +425,153 @@ impl Stepper {
         Ok((sol, ids.defect_above(floor), ids))
     }
 
-    /// Stokes at `state` and the slopes it gives.
-    fn slopes(&mut self, state: &HexState, factor: Factor) -> Result<(Slopes, f64), StepError> {
+    /// The flow at the stage state `state`: a stage whose slope is that flow until
+    /// [`Stepper::couple`] adds the pressure responses.
+    fn solve_stage(&mut self, state: &HexState, factor: Factor) -> Result<(Stage, f64), StepError> {
         let (solution, defect, _) = self.stokes(state, factor)?;
         let grads = velocity_gradients(&self.mesh, &solution.velocity);
-        let offset_rates = state.offsets.iter().map(|o| solution.expansion_rate * o).collect();
-        let a_rates = state.a.iter().zip(&grads).map(|(a, l)| oldroyd_rate(a, l)).collect();
+        let a_rates = state.a.iter().zip(&grads).map(|(a, l)| rate_sym2(a, l)).collect();
+        let velocity = solution.velocity.clone();
+        let expansion_rate = solution.expansion_rate;
+        let offset_rates = state.offsets.iter().map(|o| expansion_rate * o).collect();
         Ok((
-            Slopes {
+            Stage {
                 solution,
-                offset_rates,
                 grads,
                 a_rates,
+                velocity,
+                expansion_rate,
+                offset_rates,
+                area_rates: Vec::new(),
             },
             defect,
         ))
     }
 
-    /// The geometry `xⁿ + h Σ w_k u_k` (nodes, offsets, and with them the lattice scale and
+    /// Complete stage `i` (0-based; `stages` are the earlier ones): solve the area-space
+    /// stage equation `(I − γhΛ) ζᵢ = B f(Yᵢ) + hΛ Σⱼ γᵢⱼ ζⱼ` and add the pressure responses
+    /// `Σₖ cₖ Rₖ`, `c = h Q (γ ζᵢ + Σⱼ γᵢⱼ ζⱼ)`, to the slope (module docs).
+    fn couple(stage: &mut Stage, stages: &[Stage], coupling: &Coupling, h: f64) -> Result<(), StepError> {
+        let i = stages.len();
+        let nb = coupling.responses.len();
+        let gamma = ros::GAMMA;
+        let past: Vec<f64> = (0..nb)
+            .map(|b| {
+                stages
+                    .iter()
+                    .enumerate()
+                    .map(|(j, s)| ros::G[i][j] * s.area_rates[b])
+                    .sum()
+            })
+            .collect();
+        let lp = mat_vec(&coupling.lambda, &past);
+        let mut zeta: Vec<f64> = coupling
+            .area_rates(&stage.solution.velocity, stage.solution.expansion_rate)
+            .iter()
+            .zip(&lp)
+            .map(|(z, l)| z + h * l)
+            .collect();
+        let w: Vec<f64> = (0..nb * nb)
+            .map(|k| f64::from(u8::from(k / nb == k % nb)) - h * gamma * coupling.lambda[k])
+            .collect();
+        let lu = DenseLu::factor(w, nb).ok_or(StepError::NonFinite("pressure–volume coupling matrix"))?;
+        lu.solve(&mut zeta);
+        let increments: Vec<f64> = (0..nb).map(|b| h * (gamma * zeta[b] + past[b])).collect();
+        let dp = mat_vec(&coupling.q, &increments);
+        let mut eps = 0.0;
+        for (r, p) in coupling.responses.iter().zip(&dp) {
+            for (v, rv) in stage.velocity.iter_mut().zip(&r.velocity) {
+                v[0] += p * rv[0];
+                v[1] += p * rv[1];
+            }
+            eps += p * r.expansion_rate;
+        }
+        // The responses move the mirrors as they were at the start (their boundary
+        // condition is u·n = ε d on the start geometry), so the nodes stay on the mirrors.
+        stage.expansion_rate += eps;
+        for (rate, d) in stage.offset_rates.iter_mut().zip(&coupling.mesh_offsets) {
+            *rate += eps * d;
+        }
+        stage.area_rates = zeta;
+        // The relaxation of A, −(A − I), is the A rows' part of J (−I): linearly implicit,
+        // so the step is not limited by it near rest. `Kᴬᵢ = (f_A(Yᵢ) − h Σⱼ γᵢⱼ Kᴬⱼ)/(1 + γh)`.
+        let scale = 1.0 / (1.0 + gamma * h);
+        for (q, r) in stage.a_rates.iter_mut().enumerate() {
+            for k in 0..3 {
+                let past: f64 = stages
+                    .iter()
+                    .enumerate()
+                    .map(|(j, s)| ros::G[i][j] * s.a_rates[q][k])
+                    .sum();
+                r[k] = scale * (r[k] - h * past);
+            }
+        }
+        Ok(())
+    }
+
+    /// The frozen Jacobian of the pressure–volume coupling at `state` (whose flow was just
+    /// solved with a fresh factorisation, so the responses reuse it exactly).
+    fn coupling(&mut self, state: &HexState) -> Result<Coupling, StepError> {
+        state.apply_geometry(&mut self.mesh);
+        let responses = self.stokes.pressure_responses(&self.mesh, &self.params)?;
+        let nb = responses.len();
+        let areas: Vec<f64> = (0..nb).map(|b| measures::bubble_area(&self.mesh, b)).collect();
+        // dP_g/dπ of the gas law (P_g is affine in the absolute pressure π).
+        let slope = self.gas.excess(1.0) - self.gas.excess(0.0);
+        let mut q = vec![0.0; nb * nb];
+        if self.diffusion.is_none() {
+            // π = G / (Σ w_j a_j + Φ A_f) for every bubble.
+            let weights: Vec<f64> = (0..nb).map(|b| self.mesh.bubbles[b].weight).collect();
+            let d: f64 =
+                (0..nb).map(|b| weights[b] * areas[b]).sum::<f64>() + self.gas.phi * measures::fluid_area(&self.mesh);
+            for i in 0..nb {
+                for j in 0..nb {
+                    q[i * nb + j] = -slope * state.pi[i] * weights[j] / d;
+                }
+            }
+        } else {
+            // π_i = G_i / (w_i a_i).
+            for b in 0..nb {
+                q[b * nb + b] = -slope * state.pi[b] / areas[b];
+            }
+        }
+        let coupling = Coupling {
+            q,
+            lambda: Vec::new(),
+            mesh: self.mesh.clone(),
+            mesh_offsets: state.offsets.clone(),
+            responses,
+        };
+        // Λ = (B R) Q.
+        let mut br = vec![0.0; nb * nb];
+        for (k, r) in coupling.responses.iter().enumerate() {
+            for (j, z) in coupling
+                .area_rates(&r.velocity, r.expansion_rate)
+                .into_iter()
+                .enumerate()
+            {
+                br[j * nb + k] = z;
+            }
+        }
+        let lambda = (0..nb * nb)
+            .map(|k| {
+                let (i, j) = (k / nb, k % nb);
+                (0..nb).map(|m| br[i * nb + m] * coupling.q[m * nb + j]).sum()
+            })
+            .collect();
+        if coupling.q.iter().any(|v| !v.is_finite()) {
+            return Err(StepError::NonFinite("pressure–volume coupling"));
+        }
+        Ok(Coupling { lambda, ..coupling })
+    }
+
+    /// The geometry `xⁿ + h Σ w_k K_k` (nodes, offsets, and with them the lattice scale and
     /// the bubble centres); A and the gas as in `start`.
-    fn moved(&self, start: &HexState, slopes: &[&Slopes], w: &[f64], h: f64) -> HexState {
+    fn moved(&self, start: &HexState, stages: &[Stage], w: &[f64], h: f64) -> HexState {
         let mut s = start.clone();
         for (k, x) in s.nodes.iter_mut().enumerate() {
-            for (sl, wk) in slopes.iter().zip(w) {
-                let v = sl.solution.velocity[k];
+            for (sl, wk) in stages.iter().zip(w) {
+                let v = sl.velocity[k];
                 x[0] += h * wk * v[0];
                 x[1] += h * wk * v[1];
             }
@@ -427,7 +580,7 @@ impl Stepper {
         for (k, off) in s.offsets.iter_mut().enumerate() {
             if *off != 0.0 {
                 let new = *off
-                    + h * slopes
+                    + h * stages
                         .iter()
                         .zip(w)
                         .map(|(sl, wk)| wk * sl.offset_rates[k])
@@ -444,19 +597,29 @@ impl Stepper {
         s
     }
 
-    /// A stage of the Runge–Kutta method: `Y = yⁿ + h Σ w_k k_k` in the geometry and in A,
-    /// with the gas pressures the stage's Stokes solve needs (module docs).
-    fn stage(&mut self, start: &HexState, gas0: &[f64], slopes: &[&Slopes], w: &[f64], h: f64, c: f64) -> HexState {
-        let mut s = self.moved(start, slopes, w, h);
-        s.t = start.t + c * h;
-        for (q, a) in s.a.iter_mut().enumerate() {
-            for (sl, wk) in slopes.iter().zip(w) {
+    /// `Aⁿ + h Σ w_k (rate of A)_k` at every material point (the stage and embedded A).
+    fn combined_a(start: &HexState, stages: &[Stage], w: &[f64], h: f64) -> Vec<Sym2> {
+        let mut a = start.a.clone();
+        for (q, a) in a.iter_mut().enumerate() {
+            for (sl, wk) in stages.iter().zip(w) {
                 let r = sl.a_rates[q];
                 for i in 0..3 {
                     a[i] += h * wk * r[i];
                 }
             }
         }
+        a
+    }
+
+    /// Stage state `Yᵢ = yⁿ + h Σ aᵢⱼ Kⱼ` in the geometry and in A, with the gas pressures
+    /// the stage's Stokes solve needs (module docs).
+    fn stage(&mut self, start: &HexState, gas0: &[f64], stages: &[Stage], h: f64) -> HexState {
+        let i = stages.len();
+        let c = stage_time(i);
+        let w = &ros::A[i][..i];
+        let mut s = self.moved(start, stages, w, h);
+        s.t = start.t + c * h;
+        s.a = Self::combined_a(start, stages, w, h);
         s.apply_geometry(&mut self.mesh);
         let nb = s.pi.len();
         let areas: Vec<f64> = (0..nb).map(|b| measures::bubble_area(&self.mesh, b)).collect();
@@ -573,35 +736,54 @@ impl Stepper {
         let clock = std::time::Instant::now();
         let mut seconds = [0.0; 3];
         let start = self.start_of_step(state);
-        // The three stages.
+        // Stage 1 at the start state (a fresh factorisation), the frozen coupling, then the
+        // other stages.
         let t = std::time::Instant::now();
-        let (k1, d1) = self.slopes(state, Factor::Fresh)?;
+        let mut defect: f64 = 0.0;
+        let mut stages: Vec<Stage> = Vec::with_capacity(STAGES);
+        let (mut first, d) = self.solve_stage(state, Factor::Fresh)?;
+        defect = defect.max(d);
+        let coupling = self.coupling(state)?;
+        Self::couple(&mut first, &stages, &coupling, h)?;
+        stages.push(first);
+        for _ in 1..STAGES {
+            let y = self.stage(state, &start.1, &stages, h);
+            let (mut k, d) = self.solve_stage(&y, Factor::Reuse)?;
+            defect = defect.max(d);
+            Self::couple(&mut k, &stages, &coupling, h)?;
+            stages.push(k);
+        }
         seconds[0] += t.elapsed().as_secs_f64();
-        let y2 = self.stage(state, &start.1, &[&k1], &[C[1]], h, C[1]);
-        let t = std::time::Instant::now();
-        let (k2, d2) = self.slopes(&y2, Factor::Reuse)?;
-        seconds[0] += t.elapsed().as_secs_f64();
-        let y3 = self.stage(state, &start.1, &[&k2], &[C[2]], h, C[2]);
-        let t = std::time::Instant::now();
-        let (k3, d3) = self.slopes(&y3, Factor::Reuse)?;
-        seconds[0] += t.elapsed().as_secs_f64();
-        drop((y2, y3));
-        // Third-order geometry; A by the commutator-free Magnus method.
-        let mut next = self.moved(state, &[&k1, &k2, &k3], &B, h);
+        // Third-order geometry; A from its deformation.
+        let mut next = self.moved(state, &stages, &ros::B, h);
         next.t = state.t + h;
+        let unprojected = next.nodes.clone();
         next.apply_geometry(&mut self.mesh);
         if let Some((element, det)) = min_det(&self.mesh) {
             return Err(StepError::Inverted { element, det });
         }
-        next.a = state
-            .a
-            .iter()
-            .enumerate()
-            .map(|(q, a)| {
-                let [l1, l2] = magnus_gradients([&k1.grads[q], &k2.grads[q], &k3.grads[q]]);
-                exact_flow(&exact_flow(a, &l1, 0.5 * h), &l2, 0.5 * h)
-            })
-            .collect();
+        // The fluid area is an invariant of the semi-discrete flow (the pressure space holds
+        // the constants, so ∫ div u = 0 exactly); the step keeps it by a dilation of the
+        // cell about the origin (its lattice centre), an O(h⁴) projection (docs/hex.md).
+        let dilation = (measures::fluid_area(&coupling.mesh) / measures::fluid_area(&self.mesh)).sqrt();
+        if !dilation.is_finite() || (dilation - 1.0).abs() > 0.1 {
+            return Err(StepError::NonFinite("fluid area of the moved cell"));
+        }
+        next.dilate(dilation);
+        next.apply_geometry(&mut self.mesh);
+        // A: the W-method's third-order value where it is SPD; where it is not (a step
+        // too long for a polynomial to follow an exponential stretch), the update from
+        // the deformation of the mesh, SPD for any step.
+        next.a = Self::combined_a(state, &stages, &ros::B, h);
+        let mut deformation: Option<Vec<Grad>> = None;
+        for (point, a) in next.a.iter_mut().enumerate() {
+            if !(a[0] > 0.0 && crate::geom::sym2::min_eigenvalue(a) > 0.0) {
+                let f = deformation.get_or_insert_with(|| velocity_gradients(&coupling.mesh, &next.nodes));
+                *a = advance_deformed(&state.a[point], &f[point], &stages[0].grads[point], h)
+                    .ok_or(StepError::NotPositiveDefinite { point, value: f64::NAN })?;
+                self.spd_fallbacks += 1;
+            }
+        }
         let t = std::time::Instant::now();
         let (history, rates) = self.gas_step(&start, &mut next, h)?;
         seconds[1] += t.elapsed().as_secs_f64();
@@ -625,21 +807,19 @@ impl Stepper {
         }
         // Error estimate against the embedded second-order solution.
         let size = state.scale * self.mesh_size;
+        let embedded = self.moved(state, &stages, &ros::BHAT, h);
         let mut err: f64 = 0.0;
-        for (k, (x, x0)) in next.nodes.iter().zip(&state.nodes).enumerate() {
-            let v = k2.solution.velocity[k];
-            let embedded = [x0[0] + h * v[0], x0[1] + h * v[1]];
-            err = err.max((x[0] - embedded[0]).hypot(x[1] - embedded[1]) / size);
+        for (x, e) in unprojected.iter().zip(&embedded.nodes) {
+            err = err.max((x[0] - e[0]).hypot(x[1] - e[1]) / size);
         }
         let nb = next.pi.len();
         let areas: Vec<f64> = (0..nb).map(|b| measures::bubble_area(&self.mesh, b)).collect();
-        self.moved(state, &[&k2], &[1.0], h).apply_geometry(&mut self.mesh);
+        embedded.apply_geometry(&mut self.mesh);
         let area_error = (0..nb)
             .map(|b| ((areas[b] - measures::bubble_area(&self.mesh, b)) / areas[b]).abs())
             .collect();
         next.apply_geometry(&mut self.mesh);
-        for (q, (a, a0)) in next.a.iter().zip(&state.a).enumerate() {
-            let e = exact_flow(a0, &k2.grads[q], h);
+        for (a, e) in next.a.iter().zip(Self::combined_a(state, &stages, &ros::BHAT, h)) {
             let d = (a[0] - e[0]).abs().max((a[1] - e[1]).abs()).max((a[2] - e[2]).abs());
             err = err.max(d / (1.0 + a[0].abs().max(a[2].abs())));
         }
@@ -653,7 +833,7 @@ impl Stepper {
         }
         self.pending = Some((history, rates));
         seconds[2] = clock.elapsed().as_secs_f64() - seconds[0] - seconds[1];
-        let Slopes { solution, .. } = k1;
+        let Stage { solution, .. } = stages.swap_remove(0);
         Ok((
             next,
             StepReport {
@@ -662,7 +842,7 @@ impl Stepper {
                 expansion_rate: solution.expansion_rate,
                 velocity: solution.velocity,
                 pressure: solution.pressure,
-                identity_defect: d1.max(d2).max(d3),
+                identity_defect: defect,
                 area_error,
                 seconds,
             },
@@ -679,6 +859,12 @@ impl Stepper {
     /// reused the step's first factorisation ([`Factor::Reuse`]).
     pub fn factor_counts(&self) -> (usize, usize) {
         self.stokes.factor_counts()
+    }
+
+    /// Material points whose A was taken from [`advance_deformed`] because the method's
+    /// combination was not SPD (module docs), by this stepper.
+    pub fn spd_fallbacks(&self) -> usize {
+        self.spd_fallbacks
     }
 
     /// The BDF2 history (for a checkpoint).

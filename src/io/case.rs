@@ -567,7 +567,7 @@ struct RawNumerics {
     elements_across: Option<Num>,
     /// hex: first time step (τ), finite, > 0. Default 1e-3.
     dt_init: Option<Num>,
-    /// hex: largest time step (τ), finite, > 0. Default 0.1.
+    /// hex: largest time step (τ), finite, > 0. Default 1 (one relaxation time).
     dt_max: Option<Num>,
     /// hex: smallest time step (τ) before the run is declared failed, finite, > 0, at most
     /// `dt_init`. Default 1e-9.

@@ -18,18 +18,22 @@ use super::StructuredSystem;
 use super::linalg::{ShiftedSolver, StructuredJacobian, Tridiagonal};
 use crate::model::SolverStats;
 
-// Coefficients as published (17 significant digits).
+// Coefficients as published (17 significant digits). They are public so that the
+// hex step (a W-method with the same tableau) uses this one copy.
+/// The diagonal γ of ROS34PW2 (`W = I − γhJ`).
 #[allow(clippy::excessive_precision)]
-const GAMMA: f64 = 4.358_665_215_084_590e-1;
+pub const GAMMA: f64 = 4.358_665_215_084_590e-1;
+/// The stage coefficients a_ij (j < i) of ROS34PW2.
 #[allow(clippy::excessive_precision)]
-const A: [[f64; 3]; 4] = [
+pub const A: [[f64; 3]; 4] = [
     [0.0, 0.0, 0.0],
     [8.717_330_430_169_180e-1, 0.0, 0.0],
     [8.445_706_001_536_942e-1, -1.129_906_423_639_798e-1, 0.0],
     [0.0, 0.0, 1.0],
 ];
+/// The coupling coefficients γ_ij (j < i) of ROS34PW2.
 #[allow(clippy::excessive_precision)]
-const G: [[f64; 3]; 4] = [
+pub const G: [[f64; 3]; 4] = [
     [0.0, 0.0, 0.0],
     [-8.717_330_430_169_180e-1, 0.0, 0.0],
     [-9.033_805_701_304_408e-1, 5.418_067_238_809_533e-2, 0.0],
@@ -39,15 +43,17 @@ const G: [[f64; 3]; 4] = [
         5.452_602_553_351_021e-1,
     ],
 ];
+/// The weights of the third-order solution.
 #[allow(clippy::excessive_precision)]
-const B: [f64; 4] = [
+pub const B: [f64; 4] = [
     2.421_238_070_609_535e-1,
     -1.223_250_583_904_515,
     1.545_260_255_335_102,
     4.358_665_215_084_590e-1,
 ];
+/// The weights of the embedded second-order solution.
 #[allow(clippy::excessive_precision)]
-const BHAT: [f64; 4] = [
+pub const BHAT: [f64; 4] = [
     3.781_090_314_581_937e-1,
     -9.604_229_221_242_318e-2,
     0.5,

@@ -7,7 +7,8 @@
 //! A∇ = −(A − I),    A∇ = DA/Dt − L A − A Lᵀ,    L_ij = ∂u_i/∂x_j       (13), (6)
 //! ```
 //!
-//! Three forms are provided, all exact statements of (13):
+//! The rate itself in 2-D is [`rate_sym2`]. Four update forms are provided; the first,
+//! second and fourth are exact statements of (13):
 //!
 //! * [`principal_log_rate`]: the rate of `ln A_ii` along a material point whose
 //!   principal axes are fixed (radial flows: the 1-D models). Integrating the
@@ -19,13 +20,32 @@
 //!   symmetric positive definite for any Δt. The derivation and how each regime (rotation,
 //!   shear, strong extension, long and short steps) is evaluated without cancellation are
 //!   in [`flow2d`] and docs/hex.md ("The exact update of A in 2-D").
+//! * [`advance_deformed`]: the update over a step whose deformation gradient is known
+//!   (and the velocity gradient at its start): third order, SPD for any step with an
+//!   uninverted deformation; the update of the 2-D model's linearly implicit step
+//!   ([`deformed`]).
 //! * [`advance`]: the same update in any dimension through the exponential of a bordered
 //!   matrix (scaling and squaring). It is the test oracle of [`advance_sym2`] and the
 //!   form for 3-D; 2-D code uses [`advance_sym2`], about 50 times cheaper.
 
+use crate::geom::sym2::Sym2;
+
+pub mod deformed;
 pub mod flow2d;
 
+pub use deformed::advance_deformed;
 pub use flow2d::advance_sym2;
+
+/// The right-hand side of (13) for a 2-D configuration tensor (packed `[xx, xy, yy]`) in
+/// the velocity gradient `l` (`l[i][j] = ∂u_i/∂x_j`): `L A + A Lᵀ − (A − I)`.
+pub fn rate_sym2(a: &Sym2, l: &[[f64; 2]; 2]) -> Sym2 {
+    let (xx, xy, yy) = (a[0], a[1], a[2]);
+    [
+        2.0 * (l[0][0] * xx + l[0][1] * xy) - (xx - 1.0),
+        l[0][0] * xy + l[0][1] * yy + xx * l[1][0] + xy * l[1][1] - xy,
+        2.0 * (l[1][0] * xy + l[1][1] * yy) - (yy - 1.0),
+    ]
+}
 
 /// Rate of `ln A_ii` for a principal component under a stretch rate `l = L_ii`:
 /// `d(ln A)/dt = 2 l − (1 − 1/A)` (eq 13 divided by A).

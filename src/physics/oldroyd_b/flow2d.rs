@@ -93,7 +93,7 @@
 //! the semigroup property (2.6e-15), the divided differences against quadrature of their
 //! integrals (2e-15), and planar extension and simple shear against their closed forms.
 
-use crate::geom::sym2::Sym2;
+use crate::geom::sym2::{Sym2, congruence};
 
 /// Below this `|z₀| + |h|` the divided differences are summed as Taylor series.
 const SERIES_RADIUS: f64 = 1.5;
@@ -121,19 +121,6 @@ pub fn advance_sym2(a: &Sym2, l: &[[f64; 2]; 2], dt: f64) -> Sym2 {
     }
     let input_finite = a.iter().chain(l.iter().flatten()).all(|v| v.is_finite()) && dt.is_finite();
     if input_finite { [f64::INFINITY; 3] } else { out }
-}
-
-/// `G A Gᵀ`, packed.
-fn congruence(g: &[[f64; 2]; 2], a: &Sym2) -> Sym2 {
-    let t00 = g[0][0] * a[0] + g[0][1] * a[1];
-    let t01 = g[0][0] * a[1] + g[0][1] * a[2];
-    let t10 = g[1][0] * a[0] + g[1][1] * a[1];
-    let t11 = g[1][0] * a[1] + g[1][1] * a[2];
-    [
-        t00 * g[0][0] + t01 * g[0][1],
-        t00 * g[1][0] + t01 * g[1][1],
-        t10 * g[1][0] + t11 * g[1][1],
-    ]
 }
 
 /// `G = e^{−Δt/2} exp(Δt L) = e^{a} (C I + S N)` at `s = Δt`.
