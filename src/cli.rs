@@ -115,6 +115,12 @@ pub enum Command {
     Completions(CompletionsArgs),
     /// Print the JSON Schema of the case file (with --markdown, the reference docs/cases.md).
     Schema(SchemaArgs),
+    /// The case's fluid in start-up and steady shear, uniaxial and planar extension:
+    /// material functions as CSV and plots (docs/rheology.md).
+    Rheometry(rheometry::RheometryArgs),
+    /// Fit a discrete relaxation spectrum (non-negative least squares) to G'(omega), G''(omega)
+    /// from a CSV; print it as `[physical] modes` with the fit error, plot it against the data.
+    FitSpectrum(rheometry::FitSpectrumArgs),
 }
 
 /// Arguments of `foamgrowth completions`.
@@ -286,6 +292,7 @@ fn schema(args: &SchemaArgs) -> Result<ExitCode, Failure> {
 const INVALID: u8 = 2;
 
 mod paper;
+mod rheometry;
 
 /// Exit code of a run stopped by SIGINT or SIGTERM (after writing its checkpoint).
 const INTERRUPTED: u8 = 130;
@@ -336,6 +343,8 @@ where
             Ok(ExitCode::SUCCESS)
         }
         Command::Schema(a) => schema(&a),
+        Command::Rheometry(a) => rheometry::rheometry(&a),
+        Command::FitSpectrum(a) => rheometry::fit_spectrum(&a),
     };
     match result {
         Ok(code) => code,
@@ -389,7 +398,21 @@ fn input_failure(what: &str, e: &CaseError) -> Failure {
 }
 
 fn check(args: &CheckArgs) -> Result<ExitCode, Failure> {
-    let (input, _) = read_input(args.case.as_deref())?;
+    let (input, _) = match read_input(args.case.as_deref()) {
+        Ok(v) => v,
+        Err(f) => {
+            // A fluid the bubble models do not run yet: still show it and its scales.
+            if let Some(p) = &args.case
+                && !args.json
+                && let Ok(fluid) = crate::io::case::load_fluid(p)
+                && !fluid.rheology.is_paper_fluid()
+            {
+                out!("the fluid as understood (it runs in `foamgrowth rheometry`):");
+                out_raw!("{fluid}");
+            }
+            return Err(f);
+        }
+    };
     if args.json {
         return check_json(&input);
     }

@@ -19,6 +19,7 @@
 
 use crate::hex::run::{CellChoice, HexCase, HexMesh};
 use crate::io::output::format_f64;
+use crate::physics::constitutive::{Mode, Model, PhysicalSpectrum, Rheology};
 use crate::physics::geometry::{Configuration, DOMAIN_WEIGHTS, HexCell};
 use crate::physics::params::{Dimensionless, ParamError, Physical, Scales, require};
 use crate::radial::{Case, CirclesCase, Dimension, Numerics, Sampling, ShellCase, SpheresCase};
@@ -64,6 +65,34 @@ pub struct CaseFile {
     pub cell: Option<HexCell>,
     /// The `[plot]` table (defaults when absent).
     pub plot: PlotSpec,
+    /// The polymer: constitutive model and modes (the paper's one Oldroyd-B mode by default).
+    pub rheology: Rheology,
+}
+
+/// The fluid of a case alone, as `foamgrowth rheometry` reads it: the rheology and, for
+/// `[physical]` input, the scales that make it dimensionless.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FluidInput {
+    /// Constitutive model and modes, dimensionless.
+    pub rheology: Rheology,
+    /// The reference scales, when the fluid was given in SI units.
+    pub reference: Option<ReferenceScales>,
+}
+
+/// The scales of a physical fluid: multiply dimensionless rheology by these.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ReferenceScales {
+    /// Reference time τ_ref (s): the time unit, and the τ of De.
+    pub time: f64,
+    /// Zero-shear viscosity η₀ = μ + Σ G_i τ_i (Pa s).
+    pub viscosity: f64,
+}
+
+impl ReferenceScales {
+    /// Stress unit η₀/τ_ref (Pa).
+    pub fn stress(&self) -> f64 {
+        self.viscosity / self.time
+    }
 }
 
 /// Physical parameters as given in `[physical]`, with the scales of the conversion.
@@ -415,6 +444,59 @@ struct RawFluid {
     phi: Option<Num>,
     /// Ambient over initial gas pressure, p_a/p_g0: 0 < p_a/p_g0 < 1. Default 0.1.
     pa_over_pg0: Option<Num>,
+    /// Constitutive model of every polymer mode (docs/rheology.md): `oldroyd_b` (the
+    /// paper's, default), `giesekus` (needs `alpha`), `ptt_linear`, `ptt_exponential` (need
+    /// `epsilon`), `fene_p`, `fene_cr` (need `L2`). The bubble models run the paper's fluid
+    /// only (one Oldroyd-B mode at the reference time); every fluid runs in
+    /// `foamgrowth rheometry`.
+    model: Option<ConstitutiveKind>,
+    /// Giesekus mobility α: 0 ≤ α ≤ 1 (0 is Oldroyd-B). Only with `model = "giesekus"`.
+    alpha: Option<Num>,
+    /// PTT extensibility parameter ε: finite, ≥ 0 (0 is Oldroyd-B). Only with
+    /// `model = "ptt_linear"` or `"ptt_exponential"`.
+    epsilon: Option<Num>,
+    /// FENE extensibility L², the largest trace of A: > 3, or `"inf"` (Oldroyd-B). Only
+    /// with `model = "fene_p"` or `"fene_cr"`.
+    #[serde(rename = "L2")]
+    l2: Option<Num>,
+    /// Relaxation modes, instead of `beta`: `[{ beta = 0.3, ratio = 1 }, …]`, each with its
+    /// fraction β_i = G_i λ_i/η₀ of the zero-shear viscosity (0 < β_i < 1, Σβ_i < 1, the
+    /// rest is the solvent) and its relaxation time over the reference time τ of `De`
+    /// (`ratio` = λ_i/τ, finite, > 0).
+    modes: Option<Vec<RawMode>>,
+}
+
+/// One relaxation mode, dimensionless.
+#[derive(Debug, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, expecting = "a mode { beta, ratio }")]
+struct RawMode {
+    /// Fraction of the zero-shear viscosity β_i = G_i λ_i/η₀: 0 < β_i < 1.
+    beta: Num,
+    /// Relaxation time over the reference time, λ_i/τ: finite, > 0.
+    ratio: Num,
+}
+
+/// One relaxation mode, SI units.
+#[derive(Debug, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields, expecting = "a mode { G, tau }")]
+struct RawPhysicalMode {
+    /// Modulus G_i, Pa: finite, > 0.
+    #[serde(rename = "G")]
+    g: Num,
+    /// Relaxation time τ_i, s: finite, > 0.
+    tau: Num,
+}
+
+/// The constitutive models.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+enum ConstitutiveKind {
+    OldroydB,
+    Giesekus,
+    PttLinear,
+    PttExponential,
+    FeneP,
+    FeneCr,
 }
 
 /// The physical parameters of Table 2, SI units.
@@ -451,6 +533,20 @@ struct RawPhysical {
     /// Gas constant R, J/(mol K): finite, > 0. Default 8.3 (the paper's value).
     #[serde(rename = "R")]
     r: Option<Num>,
+    /// Constitutive model, as `fluid.model`. Default `oldroyd_b`.
+    model: Option<ConstitutiveKind>,
+    /// Giesekus mobility α, as `fluid.alpha`.
+    alpha: Option<Num>,
+    /// PTT ε, as `fluid.epsilon`.
+    epsilon: Option<Num>,
+    /// FENE L², as `fluid.L2`.
+    #[serde(rename = "L2")]
+    l2: Option<Num>,
+    /// Relaxation modes in SI units, instead of `G`: `[{ G = 1e4, tau = 0.5 }, …]` (Pa, s).
+    /// With them `tau` is the reference time (the unit of time, and the τ of De); without
+    /// `tau` it is the viscosity-weighted mean relaxation time Σ G_i τ_i² / Σ G_i τ_i
+    /// (`foamgrowth check` prints it). `mu` stays the solvent viscosity.
+    modes: Option<Vec<RawPhysicalMode>>,
 }
 
 /// How the fluid of a lattice is split between the bubbles.
@@ -935,42 +1031,27 @@ pub(crate) fn build(raw: RawCase) -> Result<CaseFile, CaseError> {
         field: "model".into(),
         allowed: "one of \"spheres\", \"circles\", \"shell\", \"hex\"".into(),
     })?;
-    let (groups, physical) = match (&raw.fluid, &raw.physical) {
-        (Some(_), Some(_)) => {
-            return Err(CaseError::Conflict {
-                first: "fluid".into(),
-                second: "physical".into(),
-                why: "give the fluid either as dimensionless groups [fluid] or as physical parameters [physical]"
-                    .into(),
-            });
-        }
-        (Some(f), None) => {
-            let g = fluid_groups(f);
-            g.validate("fluid")?;
-            (g, None)
-        }
-        (None, Some(p)) => {
-            let p = physical_params(p);
-            p.validate("physical")?;
-            let g = p.to_dimensionless();
-            g.validate("fluid").map_err(|mut e| {
-                e.field = format!("{} (converted from [physical])", e.field);
-                e
-            })?;
-            (
-                g,
-                Some(PhysicalInput {
-                    input: p,
-                    scales: p.scales(),
-                }),
-            )
-        }
-        (None, None) => {
-            let g = Dimensionless::default();
-            g.validate("fluid")?;
-            (g, None)
-        }
-    };
+    let (groups, physical, fluid) = fluid_input(&raw)?;
+    let rheology = fluid.rheology;
+    if !rheology.is_paper_fluid() {
+        let table = if raw.physical.is_some() { "physical" } else { "fluid" };
+        let with_modes = raw.fluid.as_ref().is_some_and(|f| f.modes.is_some())
+            || raw.physical.as_ref().is_some_and(|p| p.modes.is_some());
+        let key = if rheology.model.effective() == Model::OldroydB || with_modes {
+            "modes"
+        } else {
+            "model"
+        };
+        return Err(CaseError::NotApplicable {
+            field: format!("{table}.{key}"),
+            why: format!(
+                "the {} model runs the paper's fluid only (one Oldroyd-B mode at the reference time, given by                  `beta` or `G`); this fluid ({}, {} mode(s)) runs in `foamgrowth rheometry` until the bubble                  models adopt the constitutive models (docs/rheology.md)",
+                model.name(),
+                rheology.model,
+                rheology.modes.len()
+            ),
+        });
+    }
     let empty = RawBubbles::default();
     let b = raw.bubbles.as_ref().unwrap_or(&empty);
     let (case, cell) = match model {
@@ -1008,7 +1089,211 @@ pub(crate) fn build(raw: RawCase) -> Result<CaseFile, CaseError> {
         physical,
         cell,
         plot,
+        rheology,
     })
+}
+
+/// Read only the fluid of a case file (`[fluid]` or `[physical]`; the rest of the file must
+/// parse but is not validated): what `foamgrowth rheometry` needs.
+pub fn parse_fluid(text: &str) -> Result<FluidInput, CaseError> {
+    let raw = parse_raw(text)?;
+    Ok(fluid_input(&raw)?.2)
+}
+
+/// [`parse_fluid`] of a file.
+pub fn load_fluid(path: impl AsRef<Path>) -> Result<FluidInput, CaseError> {
+    parse_fluid(&read_text(path.as_ref())?)
+}
+
+/// The fluid of a raw case: the groups the models see, the physical input, the rheology.
+fn fluid_input(raw: &RawCase) -> Result<(Dimensionless, Option<PhysicalInput>, FluidInput), CaseError> {
+    match (&raw.fluid, &raw.physical) {
+        (Some(_), Some(_)) => Err(CaseError::Conflict {
+            first: "fluid".into(),
+            second: "physical".into(),
+            why: "give the fluid either as dimensionless groups [fluid] or as physical parameters [physical]".into(),
+        }),
+        (Some(f), None) => {
+            let (g, rheology) = fluid_rheology(f)?;
+            Ok((
+                g,
+                None,
+                FluidInput {
+                    rheology,
+                    reference: None,
+                },
+            ))
+        }
+        (None, Some(p)) => {
+            let (p, rheology) = physical_rheology(p)?;
+            let g = p.to_dimensionless();
+            g.validate("fluid").map_err(|mut e| {
+                e.field = format!("{} (converted from [physical])", e.field);
+                e
+            })?;
+            let reference = ReferenceScales {
+                time: p.tau,
+                viscosity: p.zero_shear_viscosity(),
+            };
+            Ok((
+                g,
+                Some(PhysicalInput {
+                    input: p,
+                    scales: p.scales(),
+                }),
+                FluidInput {
+                    rheology,
+                    reference: Some(reference),
+                },
+            ))
+        }
+        (None, None) => {
+            let g = Dimensionless::default();
+            g.validate("fluid")?;
+            Ok((
+                g,
+                None,
+                FluidInput {
+                    rheology: Rheology::oldroyd_b(g.beta),
+                    reference: None,
+                },
+            ))
+        }
+    }
+}
+
+/// The constitutive model of `prefix.model` and its parameter (`alpha`, `epsilon`, `L2`):
+/// the parameter its model needs, no other.
+fn constitutive_model(
+    prefix: &str,
+    kind: Option<ConstitutiveKind>,
+    alpha: Option<Num>,
+    epsilon: Option<Num>,
+    l2: Option<Num>,
+) -> Result<Model, CaseError> {
+    use ConstitutiveKind as K;
+    let kind = kind.unwrap_or(K::OldroydB);
+    let name = |k: &str| format!("{prefix}.{k}");
+    let params: [(&str, Option<Num>, &[K], &str); 3] = [
+        ("alpha", alpha, &[K::Giesekus], "\"giesekus\""),
+        (
+            "epsilon",
+            epsilon,
+            &[K::PttLinear, K::PttExponential],
+            "\"ptt_linear\" and \"ptt_exponential\"",
+        ),
+        ("L2", l2, &[K::FeneP, K::FeneCr], "\"fene_p\" and \"fene_cr\""),
+    ];
+    for (key, value, models, names) in params {
+        if value.is_some() && !models.contains(&kind) {
+            return Err(CaseError::NotApplicable {
+                field: name(key),
+                why: format!("it is the parameter of {prefix}.model = {names} only"),
+            });
+        }
+    }
+    let need = |key: &str, v: Option<Num>, allowed: &str| {
+        v.map(|n| n.0).ok_or_else(|| CaseError::Missing {
+            field: name(key),
+            allowed: allowed.into(),
+        })
+    };
+    let model = match kind {
+        K::OldroydB => Model::OldroydB,
+        K::Giesekus => Model::Giesekus {
+            alpha: need("alpha", alpha, "the Giesekus mobility, 0 <= alpha <= 1")?,
+        },
+        K::PttLinear => Model::PttLinear {
+            epsilon: need("epsilon", epsilon, "the PTT parameter, a finite number >= 0")?,
+        },
+        K::PttExponential => Model::PttExponential {
+            epsilon: need("epsilon", epsilon, "the PTT parameter, a finite number >= 0")?,
+        },
+        K::FeneP => Model::FeneP {
+            l2: need("L2", l2, "the FENE extensibility, a number > 3 or inf")?,
+        },
+        K::FeneCr => Model::FeneCr {
+            l2: need("L2", l2, "the FENE extensibility, a number > 3 or inf")?,
+        },
+    };
+    model.validate(prefix)?;
+    Ok(model)
+}
+
+/// `[fluid]`: the groups (β from the modes when given) and the rheology.
+fn fluid_rheology(f: &RawFluid) -> Result<(Dimensionless, Rheology), CaseError> {
+    let model = constitutive_model("fluid", f.model, f.alpha, f.epsilon, f.l2)?;
+    let mut g = fluid_groups(f);
+    let rheology = match &f.modes {
+        Some(modes) => {
+            if f.beta.is_some() {
+                return Err(CaseError::Conflict {
+                    first: "fluid.beta".into(),
+                    second: "fluid.modes".into(),
+                    why: "with modes, beta is the sum of their beta; give one or the other".into(),
+                });
+            }
+            let r = Rheology {
+                model,
+                modes: modes
+                    .iter()
+                    .map(|m| Mode {
+                        beta: m.beta.0,
+                        ratio: m.ratio.0,
+                    })
+                    .collect(),
+            };
+            r.validate("fluid")?;
+            g.beta = r.beta();
+            r
+        }
+        None => Rheology {
+            model,
+            ..Rheology::oldroyd_b(g.beta)
+        },
+    };
+    g.validate("fluid")?;
+    Ok((g, rheology))
+}
+
+/// `[physical]`: the parameters (with modes: `G` = Σ G_i τ_i/τ_ref and `tau` = τ_ref, so that
+/// η₀, β and De are those of the spectrum) and the dimensionless rheology.
+fn physical_rheology(raw: &RawPhysical) -> Result<(Physical, Rheology), CaseError> {
+    let model = constitutive_model("physical", raw.model, raw.alpha, raw.epsilon, raw.l2)?;
+    let mut p = physical_params(raw);
+    p.validate("physical")?;
+    let rheology = match &raw.modes {
+        Some(modes) => {
+            if raw.g.is_some() {
+                return Err(CaseError::Conflict {
+                    first: "physical.G".into(),
+                    second: "physical.modes".into(),
+                    why: "with modes, the moduli are theirs; give one or the other".into(),
+                });
+            }
+            let spectrum = PhysicalSpectrum {
+                modes: modes.iter().map(|m| (m.g.0, m.tau.0)).collect(),
+                mu: p.mu,
+            };
+            spectrum.validate("physical")?;
+            if raw.tau.is_none()
+                && let Some(t) = spectrum.reference_time()
+            {
+                p.tau = t;
+            }
+            p.g = (spectrum.zero_shear_viscosity() - p.mu) / p.tau;
+            p.validate("physical")?;
+            Rheology {
+                model,
+                modes: spectrum.dimensionless(p.tau),
+            }
+        }
+        None => Rheology {
+            model,
+            ..Rheology::oldroyd_b(p.to_dimensionless().beta)
+        },
+    };
+    Ok((p, rheology))
 }
 
 /// Longest title, in characters: a title is a label on a plot, not a document.
@@ -1294,6 +1579,52 @@ fn list(v: &[f64]) -> String {
     format!("[{}]", items.join(", "))
 }
 
+/// The rheology and its reference scales, as `foamgrowth check` and `rheometry` print them.
+impl fmt::Display for FluidInput {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let r = &self.rheology;
+        writeln!(
+            f,
+            "rheology: {}, {} mode(s), solvent fraction 1 - sum(beta_i) = {}",
+            r.model,
+            r.modes.len(),
+            format_f64(r.solvent())
+        )?;
+        for (i, m) in r.modes.iter().enumerate() {
+            write!(
+                f,
+                "  mode {}: beta = {}, lambda/tau_ref = {}, modulus beta/ratio = {}",
+                i + 1,
+                format_f64(m.beta),
+                format_f64(m.ratio),
+                format_f64(m.modulus())
+            )?;
+            match &self.reference {
+                Some(s) => writeln!(
+                    f,
+                    " (G = {} Pa, tau = {} s)",
+                    format_f64(m.modulus() * s.stress()),
+                    format_f64(m.ratio * s.time)
+                )?,
+                None => writeln!(f)?,
+            }
+        }
+        match &self.reference {
+            Some(s) => writeln!(
+                f,
+                "reference scales: time tau_ref = {} s, zero-shear viscosity eta0 = {} Pa s, stress eta0/tau_ref = {} Pa",
+                format_f64(s.time),
+                format_f64(s.viscosity),
+                format_f64(s.stress())
+            ),
+            None => writeln!(
+                f,
+                "reference scales: time tau_ref (the tau of De; unit of t and of the mode ratios), viscosity eta0 = mu + sum(G_i lambda_i), stress eta0/tau_ref"
+            ),
+        }
+    }
+}
+
 /// A multi-line description of the case as understood (used by `foamgrowth check`).
 impl fmt::Display for CaseFile {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -1323,6 +1654,18 @@ impl fmt::Display for CaseFile {
             writeln!(f, "  {k:<11} = {v}")?;
         }
         writeln!(f, "  (Pe = De/N = {})", self.groups.peclet())?;
+        let reference = self.physical.as_ref().map(|p| ReferenceScales {
+            time: p.input.tau,
+            viscosity: p.input.zero_shear_viscosity(),
+        });
+        write!(
+            f,
+            "{}",
+            FluidInput {
+                rheology: self.rheology.clone(),
+                reference,
+            }
+        )?;
         match &self.case {
             Case::Spheres(c) => {
                 writeln!(

@@ -11,6 +11,7 @@
 //! * [`plot`] — PNG and SVG plots of runs and sweeps.
 //! * [`vtu`] — VTK XML files (`.vtu`, `.pvd`) of fields for ParaView.
 //! * [`foam`] — the hex cell's snapshots reflected over a patch of the foam (`foam.pvd`).
+//! * [`rheometry`] — `foamgrowth rheometry`: material functions of a fluid as CSV and plots.
 //! * [`units`] — SI columns for cases given with `[physical]` inputs.
 //!
 //! [`parse_input`] and [`load_input`] read either kind of case file.
@@ -22,6 +23,7 @@ pub mod output;
 pub mod plot;
 pub mod profiles;
 pub mod reuse;
+pub mod rheometry;
 pub mod rundir;
 pub mod schema;
 pub mod sweep;

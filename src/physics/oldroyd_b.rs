@@ -25,7 +25,7 @@
 
 pub mod flow2d;
 
-pub use flow2d::advance_sym2;
+pub use flow2d::{advance_sym2, convect_sym2};
 
 /// Rate of `ln A_ii` for a principal component under a stretch rate `l = L_ii`:
 /// `d(ln A)/dt = 2 l − (1 − 1/A)` (eq 13 divided by A).

@@ -123,6 +123,21 @@ pub fn advance_sym2(a: &Sym2, l: &[[f64; 2]; 2], dt: f64) -> Sym2 {
     if input_finite { [f64::INFINITY; 3] } else { out }
 }
 
+/// The upper-convected part of the update alone: `F A Fᵀ` with `F = exp(Δt L)`, the exact
+/// flow of `Ȧ = L A + A Lᵀ` for a constant `L` (no relaxation). Congruence keeps `A`
+/// symmetric positive definite for any `dt`; the flow map is the one of [`advance_sym2`].
+/// The nonlinear constitutive models compose it with their relaxation
+/// ([`crate::physics::constitutive::update`]).
+pub fn convect_sym2(a: &Sym2, l: &[[f64; 2]; 2], dt: f64) -> Sym2 {
+    let tau = 0.5 * (l[0][0] + l[1][1]);
+    let p = 0.5 * (l[0][0] - l[1][1]);
+    let (q, r) = (l[0][1], l[1][0]);
+    let delta = p * p + q * r;
+    // `flow_matrix` returns e^{−Δt/2} exp(Δt L); shifting τ by ½ removes the factor.
+    let f = flow_matrix(tau + 0.5, p, q, r, delta, dt);
+    congruence(&f, a)
+}
+
 /// `G A Gᵀ`, packed.
 fn congruence(g: &[[f64; 2]; 2], a: &Sym2) -> Sym2 {
     let t00 = g[0][0] * a[0] + g[0][1] * a[1];
