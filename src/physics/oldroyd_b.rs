@@ -34,7 +34,7 @@ pub mod deformed;
 pub mod flow2d;
 
 pub use deformed::advance_deformed;
-pub use flow2d::advance_sym2;
+pub use flow2d::{advance_sym2, convect_sym2};
 
 /// The right-hand side of (13) for a 2-D configuration tensor (packed `[xx, xy, yy]`) in
 /// the velocity gradient `l` (`l[i][j] = ∂u_i/∂x_j`): `L A + A Lᵀ − (A − I)`.
