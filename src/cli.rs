@@ -2,6 +2,9 @@
 //!
 //! ```text
 //! foamgrowth run [CASE.toml] [--out DIR] [--resume] [--quiet]
+//! foamgrowth run PLAN_DIR [--member K]
+//! foamgrowth sweep plan CASE.toml [--out DIR] [--cpus-per-task N] [--time LIMIT] [--partition P]
+//! foamgrowth sweep collect PLAN_DIR
 //! foamgrowth check [CASE.toml]
 //! foamgrowth converge CASE.toml [--quantity COL] [--cells 16,32,..] [--rtols 1e-4,..] [--out FILE]
 //! foamgrowth verify [--out FILE]
@@ -20,6 +23,11 @@
 //!   an interrupted sweep loses nothing already computed
 //!   ([`sweep::load_finished`]); it prints how many members were reused. A
 //!   single case is always run.
+//! * `sweep plan` writes a sweep as a batch job array without running it: one case file
+//!   per member in the member directories above, a manifest and a Slurm script;
+//!   `run PLAN_DIR --member K` (K defaulting to `SLURM_ARRAY_TASK_ID`) runs one member,
+//!   resumably; `sweep collect` writes `sweep.csv` and its plot from the finished members
+//!   and lists the others (exit 1 if any) ([`crate::io::plan`], `cli/plan.rs`).
 //! * `check` parses and validates the case (every sweep member too) and prints
 //!   it as understood, without running; with `--json`, as the `input` of
 //!   `summary.json` (every member of a sweep).
@@ -115,6 +123,10 @@ pub enum Command {
     Completions(CompletionsArgs),
     /// Print the JSON Schema of the case file (with --markdown, the reference docs/cases.md).
     Schema(SchemaArgs),
+    /// A sweep as a batch job array: `plan` writes one input per member and an sbatch
+    /// script, `run DIR --member K` runs one member, `collect` writes sweep.csv.
+    #[command(subcommand)]
+    Sweep(plan::SweepCommand),
 }
 
 /// Arguments of `foamgrowth completions`.
@@ -205,6 +217,10 @@ pub struct RunArgs {
     /// at the end and on SIGINT/SIGTERM.
     #[arg(long, value_name = "SECONDS", default_value_t = crate::model::DEFAULT_CHECKPOINT_SECONDS)]
     pub checkpoint_every: f64,
+    /// With a plan directory (`foamgrowth sweep plan`) instead of a case file: the member
+    /// to run [default: the value of SLURM_ARRAY_TASK_ID].
+    #[arg(long, value_name = "K")]
+    pub member: Option<usize>,
 }
 
 impl RunArgs {
@@ -286,6 +302,7 @@ fn schema(args: &SchemaArgs) -> Result<ExitCode, Failure> {
 const INVALID: u8 = 2;
 
 mod paper;
+mod plan;
 
 /// Exit code of a run stopped by SIGINT or SIGTERM (after writing its checkpoint).
 const INTERRUPTED: u8 = 130;
@@ -336,6 +353,7 @@ where
             Ok(ExitCode::SUCCESS)
         }
         Command::Schema(a) => schema(&a),
+        Command::Sweep(c) => plan::sweep(&c, &command_line),
     };
     match result {
         Ok(code) => code,
@@ -675,6 +693,18 @@ fn short(x: f64) -> String {
 }
 
 fn run(args: &RunArgs, command_line: &[String]) -> Result<ExitCode, Failure> {
+    if let Some(dir) = args.case.as_deref().filter(|p| p.is_dir()) {
+        return plan::run_member(dir, args, command_line);
+    }
+    if let Some(k) = args.member {
+        return Err(Failure {
+            message: format!(
+                "--member {k}: a member is run from a plan directory written by `foamgrowth sweep plan` \
+                 (`foamgrowth run DIR --member K`), not from a case file"
+            ),
+            code: INVALID,
+        });
+    }
     let (input, stem) = read_input(args.case.as_deref())?;
     if !(args.checkpoint_every.is_finite() && args.checkpoint_every > 0.0) {
         return Err(Failure {
@@ -825,10 +855,9 @@ fn run_many(
         "[{elapsed_precise}] {bar:40} {pos}/{len} members, eta {eta}",
     );
     let on_done = |_: &MemberRun| pb.inc(1);
-    let time_plot = s.plot.x.as_deref() == Some("t");
     let options = sweep::SweepOptions {
         mode: args.mode(),
-        reused_series: time_plot,
+        reused_series: s.plot.x.as_deref() == Some("t"),
         checkpoint_every: args.checkpoint_every,
     };
     let result = sweep::run_sweep_with(s, out, command_line, &output::model_runner, &on_done, options);
@@ -837,23 +866,51 @@ fn run_many(
     if resume {
         report_resume(&run);
     }
+    let time_plot = s.plot.x.as_deref() == Some("t");
+    let (bad, files) = write_sweep_outputs(s, out, &run.members, &run.table, time_plot);
+    out!(
+        "sweep: {} members, {} completed, {} not ({:.2} s)",
+        run.members.len(),
+        run.members.len() - bad,
+        bad,
+        run.wall_time_s
+    );
+    out!("output: {} ({})", out.display(), files.join(", "));
+    if bad == 0 {
+        Ok(ExitCode::SUCCESS)
+    } else {
+        Err(Failure::new(format!(
+            "{bad} of {} sweep members did not complete",
+            run.members.len()
+        )))
+    }
+}
+
+/// After `sweep.csv` is written: the sweep's plot (`sweep.png`, `sweep.svg`), a warning
+/// for each member that did not finish; the number of those and the files written. The
+/// one copy of `run CASE_WITH_SWEEP` and `sweep collect`.
+fn write_sweep_outputs(
+    s: &Sweep,
+    out: &Path,
+    members: &[MemberRun],
+    table: &sweep::SweepTable,
+    time_plot: bool,
+) -> (usize, Vec<String>) {
     let mut files = vec![sweep::TABLE_FILE.to_string(), format!("{}/", sweep::MEMBERS_DIR)];
     let panel = if time_plot {
-        let members: Vec<(&str, &Collect)> = run
-            .members
+        let members: Vec<(&str, &Collect)> = members
             .iter()
             .filter_map(|m| m.record.as_ref().ok().map(|r| (m.info.label.as_str(), &r.series)))
             .collect();
         plot::sweep_time_panel(s, &members)
     } else {
-        plot::sweep_panel(s, &run.table)
+        plot::sweep_panel(s, table)
     };
     match panel.and_then(|p| plot::write_plots(out, "sweep", &[p])) {
         Ok(_) => files.extend(["sweep.png".to_string(), "sweep.svg".to_string()]),
         Err(e) => err!("warning: {e}"),
     }
-    let bad: Vec<&MemberRun> = run
-        .members
+    let bad: Vec<&MemberRun> = members
         .iter()
         .filter(|m| !m.record.as_ref().is_ok_and(RunRecord::finished))
         .collect();
@@ -873,23 +930,7 @@ fn run_many(
             bad.len() - SHOWN
         );
     }
-    out!(
-        "sweep: {} members, {} completed, {} not ({:.2} s)",
-        run.members.len(),
-        run.members.len() - bad.len(),
-        bad.len(),
-        run.wall_time_s
-    );
-    out!("output: {} ({})", out.display(), files.join(", "));
-    if bad.is_empty() {
-        Ok(ExitCode::SUCCESS)
-    } else {
-        Err(Failure::new(format!(
-            "{} of {} sweep members did not complete",
-            bad.len(),
-            run.members.len()
-        )))
-    }
+    (bad.len(), files)
 }
 
 /// With `--resume`: how many members were reused, and why the others were run.

@@ -4,6 +4,8 @@
 //! * [`schema`] — the JSON Schema of the case file and the reference `docs/cases.md`.
 //! * [`sweep`] — a case with a `[sweep]` table: many members, run in parallel,
 //!   tabulated in `sweep.csv`.
+//! * [`plan`] — a sweep planned for a batch scheduler (a Slurm job array): one input per
+//!   member, one member per job, collected into the sweep's `sweep.csv`.
 //! * [`output`] — the files of one run: `timeseries.csv` (streamed by
 //!   [`output::CsvObserver`]) and `summary.json`.
 //! * [`rundir`] — the output directory: one writer at a time, no silent overwrite.
@@ -19,6 +21,7 @@ pub mod case;
 pub mod fields;
 pub mod foam;
 pub mod output;
+pub mod plan;
 pub mod plot;
 pub mod profiles;
 pub mod reuse;

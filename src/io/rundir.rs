@@ -43,6 +43,10 @@ pub const RUN_FILES: &[&str] = &[
     "sweep.png",
     "sweep.svg",
     "members",
+    "plan.json",
+    "plan.sweep.toml",
+    "plan.sbatch",
+    "plan.logs",
 ];
 
 /// What a run may do with the results already in its directory.

@@ -740,29 +740,12 @@ pub fn run_sweep_with(
             }
             // The sweep owns its members' directories: a member resumes from its own
             // checkpoint if it has a valid one, and otherwise starts again.
-            let ctx = RunContext {
-                command_line,
-                member: Some(&m.info),
-                mode: if resume {
-                    WriteMode::Resume { or_replace: true }
-                } else {
-                    WriteMode::Replace
-                },
-                checkpoint_every: options.checkpoint_every,
+            let mode = if resume {
+                WriteMode::Resume { or_replace: true }
+            } else {
+                WriteMode::Replace
             };
-            let record = match catch_unwind(AssertUnwindSafe(|| {
-                output::run_to_dir(&m.case, &mdir, &ctx, runner, None)
-            })) {
-                Ok(Ok(r)) => Ok(r),
-                Ok(Err(e)) => Err(e.to_string()),
-                Err(p) => Err(format!("panic: {}", output::panic_message(p.as_ref()))),
-            };
-            let run = MemberRun {
-                info: m.info.clone(),
-                dir: mdir,
-                record,
-                reused: false,
-            };
+            let run = run_member(m, &mdir, command_line, runner, mode, options.checkpoint_every, None);
             on_done(&run);
             (run, why)
         })
@@ -775,15 +758,98 @@ pub fn run_sweep_with(
         }
         members.push(run);
     }
-    let table = SweepTable::new(sweep, &members);
-    let path = dir.join(TABLE_FILE);
-    table.write_csv(&path).map_err(OutputError::at(&path))?;
+    let table = write_table(sweep, dir, &members)?;
     Ok(SweepRun {
         members,
         table,
         wall_time_s: start.elapsed().as_secs_f64(),
         not_reused,
     })
+}
+
+/// Run one member of a sweep into its directory `mdir` with `mode` ([`output::run_to_dir`],
+/// the member recorded in its summary); `extra` also receives the samples. A refusal,
+/// a failure to write or a panic outside the model is recorded in the returned run, not
+/// raised. The one copy used by [`run_sweep_with`] and by a planned member
+/// ([`crate::io::plan`]).
+pub fn run_member(
+    member: &Member,
+    mdir: &Path,
+    command_line: &[String],
+    runner: Runner<'_>,
+    mode: WriteMode,
+    checkpoint_every: f64,
+    extra: Option<&mut dyn crate::model::Observer>,
+) -> MemberRun {
+    let ctx = RunContext {
+        command_line,
+        member: Some(&member.info),
+        mode,
+        checkpoint_every,
+    };
+    let record = match catch_unwind(AssertUnwindSafe(|| {
+        output::run_to_dir(&member.case, mdir, &ctx, runner, extra)
+    })) {
+        Ok(Ok(r)) => Ok(r),
+        Ok(Err(e)) => Err(e.to_string()),
+        Err(p) => Err(format!("panic: {}", output::panic_message(p.as_ref()))),
+    };
+    MemberRun {
+        info: member.info.clone(),
+        dir: mdir.to_path_buf(),
+        record,
+        reused: false,
+    }
+}
+
+/// Tabulate `members` (the runs of `sweep`, in index order) and write `dir/sweep.csv`.
+pub fn write_table(sweep: &Sweep, dir: &Path, members: &[MemberRun]) -> Result<SweepTable, OutputError> {
+    let table = SweepTable::new(sweep, members);
+    let path = dir.join(TABLE_FILE);
+    table.write_csv(&path).map_err(OutputError::at(&path))?;
+    Ok(table)
+}
+
+/// What the member directories of `sweep` under `dir` hold, without running anything:
+/// each member's finished run read back ([`load_finished`]; with its time series when
+/// `with_series`), or, for a member without one, a run recorded as `error` whose
+/// message says why (no summary, a run that did not complete, another input, damaged
+/// files), with that reason. Rows of read-back members are those a sweep that ran
+/// them writes, wall time included, so [`write_table`] of the result is the sweep's
+/// own `sweep.csv` once every member has finished.
+pub fn collect(sweep: &Sweep, dir: &Path, with_series: bool) -> Vec<(MemberRun, Option<NotReusable>)> {
+    sweep
+        .members
+        .par_iter()
+        .map(|m| {
+            let mdir = sweep.member_dir(dir, m.info.index);
+            match load_finished(m, &mdir, with_series) {
+                Ok(run) => (run, None),
+                Err(why) => (
+                    MemberRun {
+                        info: m.info.clone(),
+                        dir: mdir,
+                        record: Err(format!("not finished: {why}")),
+                        reused: false,
+                    },
+                    Some(why),
+                ),
+            }
+        })
+        .collect()
+}
+
+/// The case table of one member as a case file would hold it: the sweep's file `text`
+/// without `[sweep]`, each swept path set to the member's value (`params`, as in
+/// [`MemberInfo::params`]). Parsing it ([`case::parse_case`]) gives the member's case.
+pub fn member_table(text: &str, params: &[(String, Value)]) -> Result<toml::Table, CaseError> {
+    let mut table: toml::Table = text.parse()?;
+    table.remove("sweep");
+    for (path, value) in params {
+        let segs = parse_path(path).map_err(|why| sweep_err(path, why))?;
+        set_path(&mut table, path, &segs, value.clone()).map_err(|why| sweep_err(path, why))?;
+    }
+    Ok(table)
 }
 
 // ---------------------------------------------------------------------------
