@@ -256,6 +256,12 @@ pub mod interrupt {
     pub fn requested() -> bool {
         REQUESTED.load(Ordering::SeqCst)
     }
+
+    /// Withdraw the request, once the loops it stopped have returned: a process that
+    /// goes on after an interrupted run (the Python module) can run again.
+    pub fn clear() {
+        REQUESTED.store(false, Ordering::SeqCst);
+    }
 }
 
 /// The outcome of one run.
