@@ -38,11 +38,12 @@ def case_text(case: CaseLike) -> str:
     if isinstance(case, os.PathLike):
         return Path(case).read_text(encoding="utf-8")
     if isinstance(case, str):
-        if "\n" not in case and "=" not in case:
-            p = Path(case)
-            if not p.is_file():
-                raise FileNotFoundError(f"case file `{case}` does not exist (a TOML string needs at least one `key = value`)")
-            return p.read_text(encoding="utf-8")
+        # One line naming a file is a path (member directories have `=` in their names);
+        # anything else with `=` is TOML text.
+        if "\n" not in case and Path(case).is_file():
+            return Path(case).read_text(encoding="utf-8")
+        if "=" not in case:
+            raise FileNotFoundError(f"case file `{case}` does not exist (a TOML string needs at least one `key = value`)")
         return case
     raise TypeError(f"a case is a path, a TOML string or a dict, not a {type(case).__name__}")
 

@@ -58,6 +58,12 @@ def test_a_toml_string_and_a_file_path_give_the_same_run(tmp_path):
     c = foamgrowth.run(tmp_path / "c.toml", tmp_path / "c")
     pd.testing.assert_frame_equal(a.timeseries, b.timeseries)
     pd.testing.assert_frame_equal(a.timeseries, c.timeseries)
+    # A path with `=` in it (as member directories have) is still a path.
+    d = tmp_path / "0_beta=0.5"
+    d.mkdir()
+    (d / "case.toml").write_text(text)
+    e = foamgrowth.run(str(d / "case.toml"), tmp_path / "e")
+    pd.testing.assert_frame_equal(a.timeseries, e.timeseries)
 
 
 def bad(case_change):
