@@ -10,6 +10,13 @@ use serde::{Deserialize, Serialize};
 
 pub mod checkpoint;
 
+/// The numerical methods whose results a run records, as a name that every change altering
+/// results (an integrator, a tolerance's meaning, a default of the numerics) replaces. It is
+/// written into `summary.json`; a finished run is reused instead of run again only by a
+/// program with the same value (`io::reuse`), so a new method never silently inherits the
+/// numbers of an old one.
+pub const NUMERICS_REVISION: &str = "2026-12-17 hex W-method";
+
 /// Write `bytes` to `path` through `<path>.tmp` and a rename, so that `path` is always
 /// either the old file or the whole new one. If writing fails (a full disk), the
 /// temporary file is removed and `path` is untouched.

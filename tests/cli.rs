@@ -449,6 +449,21 @@ fn run_sweep_resume_reuses_completed_members() {
     let o = foamgrowth(&dir, &resume);
     assert!(stdout(&o).contains("reused 3 of 3"), "{}", stdout(&o));
     assert_eq!(table_without_wall_time(&out.join("sweep.csv")), new_table);
+
+    // (e) A member made by other numerical methods (an older program) runs again.
+    let path = members[2].join("summary.json");
+    let text = std::fs::read_to_string(&path).expect("summary.json");
+    let here = format!("\"numerics_revision\": \"{}\"", foamgrowth::model::NUMERICS_REVISION);
+    assert!(text.contains(&here), "{text}");
+    std::fs::write(&path, text.replace(&here, "\"numerics_revision\": \"an older one\"")).expect("edit");
+    let o = foamgrowth(&dir, &resume);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("resume: reused 2 of 3 members, ran 1 (1 other numerics)"),
+        "{}",
+        stdout(&o)
+    );
+    assert!(std::fs::read_to_string(&path).expect("summary.json").contains(&here));
 }
 
 #[test]

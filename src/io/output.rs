@@ -729,6 +729,8 @@ pub struct Summary<'a> {
     pub foamgrowth_version: &'static str,
     /// The git revision the binary was built from ([`GIT_REVISION`]).
     pub git_revision: &'static str,
+    /// [`crate::model::NUMERICS_REVISION`] of the program that made the results.
+    pub numerics_revision: &'static str,
     /// When the summary was written, UTC, RFC 3339 ([`utc_timestamp`]).
     pub written_utc: String,
     /// Cores of the host (`std::thread::available_parallelism`; 0 if unknown).
@@ -782,6 +784,7 @@ impl<'a> Summary<'a> {
         Summary {
             foamgrowth_version: env!("CARGO_PKG_VERSION"),
             git_revision: GIT_REVISION,
+            numerics_revision: crate::model::NUMERICS_REVISION,
             written_utc: utc_timestamp(std::time::SystemTime::now()),
             host_cores: std::thread::available_parallelism().map_or(0, |n| n.get()),
             threads: rayon::current_num_threads(),

@@ -44,6 +44,15 @@ pub enum NotReusable {
         /// The recorded status.
         status: String,
     },
+    /// The recorded run was made by other numerical methods
+    /// ([`crate::model::NUMERICS_REVISION`]).
+    #[error("`{}` records results of other numerics (`numerics_revision` {found:?}, this program's is {:?})", path.display(), crate::model::NUMERICS_REVISION)]
+    OtherNumerics {
+        /// The summary file.
+        path: PathBuf,
+        /// The recorded revision (empty when there is none).
+        found: String,
+    },
     /// The recorded run is of a different input (the case file changed).
     #[error("`{}` records a different input: `input.{field}` is not the member's", path.display())]
     InputDiffers {
@@ -71,6 +80,7 @@ impl NotReusable {
             NotReusable::Unreadable { .. } => "unreadable files",
             NotReusable::Corrupt { .. } => "invalid summary.json",
             NotReusable::NotCompleted { .. } => "not completed",
+            NotReusable::OtherNumerics { .. } => "other numerics",
             NotReusable::InputDiffers { .. } => "input changed",
             NotReusable::Series { .. } => "unusable timeseries.csv",
         }
@@ -79,7 +89,8 @@ impl NotReusable {
 
 /// The run of `case` already in `dir`, if it may be reused instead of run again:
 /// `dir/summary.json` records a finished run (completed, or ended by a stated physical
-/// event such as every bubble dissolving) whose `input.case` and `input.numerics` are
+/// event such as every bubble dissolving) of this program's numerical methods
+/// ([`crate::model::NUMERICS_REVISION`]) whose `input.case` and `input.numerics` are
 /// exactly those of `case` (compared as JSON, numbers exactly), and `dir/timeseries.csv`
 /// is intact: its SHA-256 is the one the summary recorded, and it reads back as numbers
 /// ending at the recorded final state. With `with_series` the time series is returned
@@ -109,6 +120,13 @@ pub fn load_completed(case: &CaseFile, dir: &Path, with_series: bool) -> Result<
         return Err(NotReusable::NotCompleted {
             path,
             status: status.to_string(),
+        });
+    }
+    let numerics = summary.get("numerics_revision").and_then(serde_json::Value::as_str);
+    if numerics != Some(crate::model::NUMERICS_REVISION) {
+        return Err(NotReusable::OtherNumerics {
+            path,
+            found: numerics.unwrap_or_default().to_string(),
         });
     }
     let input = summary
