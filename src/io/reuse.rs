@@ -122,13 +122,6 @@ pub fn load_completed(case: &CaseFile, dir: &Path, with_series: bool) -> Result<
             status: status.to_string(),
         });
     }
-    let numerics = summary.get("numerics_revision").and_then(serde_json::Value::as_str);
-    if numerics != Some(crate::model::NUMERICS_REVISION) {
-        return Err(NotReusable::OtherNumerics {
-            path,
-            found: numerics.unwrap_or_default().to_string(),
-        });
-    }
     let input = summary
         .get("input")
         .filter(|i| i.is_object())
@@ -181,6 +174,15 @@ pub fn load_completed(case: &CaseFile, dir: &Path, with_series: bool) -> Result<
         .map(|c| c.name)
         .collect();
     let series = read_series(&bytes, &outcome, &si).map_err(series_err)?;
+    // Last: a sound record of other numerics is not reused (a broken one is reported as
+    // broken first).
+    let numerics = summary.get("numerics_revision").and_then(serde_json::Value::as_str);
+    if numerics != Some(crate::model::NUMERICS_REVISION) {
+        return Err(NotReusable::OtherNumerics {
+            path,
+            found: numerics.unwrap_or_default().to_string(),
+        });
+    }
     Ok(RunRecord {
         outcome: Ok(outcome),
         series: if with_series { series } else { Collect::default() },
