@@ -142,6 +142,13 @@ pub enum StepError {
         /// Its smallest eigenvalue.
         value: f64,
     },
+    /// The step changed the fluid area so much that restoring it would scale the cell by
+    /// more than 10 % (a step far too long; the run loop retries a shorter one).
+    #[error("the step changed the fluid area so much that restoring it scales the cell by {dilation}")]
+    FluidArea {
+        /// The dilation that would restore the fluid area.
+        dilation: f64,
+    },
     /// A non-finite value appeared.
     #[error("non-finite {0} after the step")]
     NonFinite(&'static str),
@@ -260,8 +267,7 @@ struct Stage {
     a_rates: Vec<Sym2>,
     /// The slope `Kᵢ` of the nodes: the flow plus the pressure responses `Σ cₖ Rₖ`.
     velocity: Vec<[f64; 2]>,
-    /// Its expansion rate, and the offsets' rates `ε·offset`.
-    expansion_rate: f64,
+    /// The offsets' rates `ε·offset` of the slope.
     offset_rates: Vec<f64>,
     /// `ζᵢ = B Kᵢ`: the bubbles' area rates of the slope (at the start geometry).
     area_rates: Vec<f64>,
@@ -275,6 +281,8 @@ struct Coupling {
     q: Vec<f64>,
     /// `Λ = B R Q` (row-major, nb × nb).
     lambda: Vec<f64>,
+    /// `I − γhΛ`, factorised once: the same stage matrix for every stage of the step.
+    stage_matrix: DenseLu,
     /// The start geometry, on which `B` (the area rates) is evaluated, and its mirror
     /// offsets.
     mesh: Mesh,
@@ -432,15 +440,13 @@ impl Stepper {
         let grads = velocity_gradients(&self.mesh, &solution.velocity);
         let a_rates = state.a.iter().zip(&grads).map(|(a, l)| rate_sym2(a, l)).collect();
         let velocity = solution.velocity.clone();
-        let expansion_rate = solution.expansion_rate;
-        let offset_rates = state.offsets.iter().map(|o| expansion_rate * o).collect();
+        let offset_rates = state.offsets.iter().map(|o| solution.expansion_rate * o).collect();
         Ok((
             Stage {
                 solution,
                 grads,
                 a_rates,
                 velocity,
-                expansion_rate,
                 offset_rates,
                 area_rates: Vec::new(),
             },
@@ -451,7 +457,7 @@ impl Stepper {
     /// Complete stage `i` (0-based; `stages` are the earlier ones): solve the area-space
     /// stage equation `(I − γhΛ) ζᵢ = B f(Yᵢ) + hΛ Σⱼ γᵢⱼ ζⱼ` and add the pressure responses
     /// `Σₖ cₖ Rₖ`, `c = h Q (γ ζᵢ + Σⱼ γᵢⱼ ζⱼ)`, to the slope (module docs).
-    fn couple(stage: &mut Stage, stages: &[Stage], coupling: &Coupling, h: f64) -> Result<(), StepError> {
+    fn couple(stage: &mut Stage, stages: &[Stage], coupling: &Coupling, h: f64) {
         let i = stages.len();
         let nb = coupling.responses.len();
         let gamma = ros::GAMMA;
@@ -471,11 +477,7 @@ impl Stepper {
             .zip(&lp)
             .map(|(z, l)| z + h * l)
             .collect();
-        let w: Vec<f64> = (0..nb * nb)
-            .map(|k| f64::from(u8::from(k / nb == k % nb)) - h * gamma * coupling.lambda[k])
-            .collect();
-        let lu = DenseLu::factor(w, nb).ok_or(StepError::NonFinite("pressure–volume coupling matrix"))?;
-        lu.solve(&mut zeta);
+        coupling.stage_matrix.solve(&mut zeta);
         let increments: Vec<f64> = (0..nb).map(|b| h * (gamma * zeta[b] + past[b])).collect();
         let dp = mat_vec(&coupling.q, &increments);
         let mut eps = 0.0;
@@ -488,7 +490,6 @@ impl Stepper {
         }
         // The responses move the mirrors as they were at the start (their boundary
         // condition is u·n = ε d on the start geometry), so the nodes stay on the mirrors.
-        stage.expansion_rate += eps;
         for (rate, d) in stage.offset_rates.iter_mut().zip(&coupling.mesh_offsets) {
             *rate += eps * d;
         }
@@ -506,12 +507,12 @@ impl Stepper {
                 r[k] = scale * (r[k] - h * past);
             }
         }
-        Ok(())
     }
 
     /// The frozen Jacobian of the pressure–volume coupling at `state` (whose flow was just
-    /// solved with a fresh factorisation, so the responses reuse it exactly).
-    fn coupling(&mut self, state: &HexState) -> Result<Coupling, StepError> {
+    /// solved with a fresh factorisation, so the responses reuse it exactly), and the stage
+    /// matrix `I − γhΛ` of a step of `h`.
+    fn coupling(&mut self, state: &HexState, h: f64) -> Result<Coupling, StepError> {
         state.apply_geometry(&mut self.mesh);
         let responses = self.stokes.pressure_responses(&self.mesh, &self.params)?;
         let nb = responses.len();
@@ -538,6 +539,7 @@ impl Stepper {
         let coupling = Coupling {
             q,
             lambda: Vec::new(),
+            stage_matrix: DenseLu::default(),
             mesh: self.mesh.clone(),
             mesh_offsets: state.offsets.clone(),
             responses,
@@ -553,16 +555,24 @@ impl Stepper {
                 br[j * nb + k] = z;
             }
         }
-        let lambda = (0..nb * nb)
+        let lambda: Vec<f64> = (0..nb * nb)
             .map(|k| {
                 let (i, j) = (k / nb, k % nb);
                 (0..nb).map(|m| br[i * nb + m] * coupling.q[m * nb + j]).sum()
             })
             .collect();
-        if coupling.q.iter().any(|v| !v.is_finite()) {
+        if coupling.q.iter().chain(&lambda).any(|v| !v.is_finite()) {
             return Err(StepError::NonFinite("pressure–volume coupling"));
         }
-        Ok(Coupling { lambda, ..coupling })
+        let w = (0..nb * nb)
+            .map(|k| f64::from(u8::from(k / nb == k % nb)) - h * ros::GAMMA * lambda[k])
+            .collect();
+        let stage_matrix = DenseLu::factor(w, nb).ok_or(StepError::NonFinite("pressure–volume coupling matrix"))?;
+        Ok(Coupling {
+            lambda,
+            stage_matrix,
+            ..coupling
+        })
     }
 
     /// The geometry `xⁿ + h Σ w_k K_k` (nodes, offsets, and with them the lattice scale and
@@ -743,14 +753,14 @@ impl Stepper {
         let mut stages: Vec<Stage> = Vec::with_capacity(STAGES);
         let (mut first, d) = self.solve_stage(state, Factor::Fresh)?;
         defect = defect.max(d);
-        let coupling = self.coupling(state)?;
-        Self::couple(&mut first, &stages, &coupling, h)?;
+        let coupling = self.coupling(state, h)?;
+        Self::couple(&mut first, &stages, &coupling, h);
         stages.push(first);
         for _ in 1..STAGES {
             let y = self.stage(state, &start.1, &stages, h);
             let (mut k, d) = self.solve_stage(&y, Factor::Reuse)?;
             defect = defect.max(d);
-            Self::couple(&mut k, &stages, &coupling, h)?;
+            Self::couple(&mut k, &stages, &coupling, h);
             stages.push(k);
         }
         seconds[0] += t.elapsed().as_secs_f64();
@@ -767,7 +777,7 @@ impl Stepper {
         // cell about the origin (its lattice centre), an O(h⁴) projection (docs/hex.md).
         let dilation = (measures::fluid_area(&coupling.mesh) / measures::fluid_area(&self.mesh)).sqrt();
         if !dilation.is_finite() || (dilation - 1.0).abs() > 0.1 {
-            return Err(StepError::NonFinite("fluid area of the moved cell"));
+            return Err(StepError::FluidArea { dilation });
         }
         next.dilate(dilation);
         next.apply_geometry(&mut self.mesh);
