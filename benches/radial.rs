@@ -4,9 +4,11 @@
 //!
 //! Run with `cargo bench --bench radial`; results are recorded in docs/benchmarks.md.
 
+use foamgrowth::case::Case;
 use foamgrowth::model::Collect;
+use foamgrowth::model::numerics::{Numerics, Sampling};
 use foamgrowth::physics::params::Dimensionless;
-use foamgrowth::radial::{Case, Numerics, Sampling, ShellCase, SpheresCase};
+use foamgrowth::radial::{ShellCase, SpheresCase};
 use rayon::prelude::*;
 
 fn main() {

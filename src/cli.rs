@@ -539,7 +539,7 @@ fn converge(args: &ConvergeArgs) -> Result<ExitCode, Failure> {
     // would report a "converged grid" that nothing varied.
     if let Some((_, c)) = members
         .iter()
-        .find(|(_, c)| matches!(c.case, crate::model::Case::Hex(_)))
+        .find(|(_, c)| matches!(c.case, crate::case::Case::Hex(_)))
     {
         return Err(Failure {
             message: format!(
@@ -645,7 +645,7 @@ fn valid_sizes(h: &[f64]) -> Result<(), Failure> {
 
 fn fem_convergence(args: &FemConvergenceArgs) -> Result<ExitCode, Failure> {
     valid_sizes(&args.h)?;
-    let text = crate::fem::verification::convergence_report(&args.h);
+    let text = crate::verify::manufactured::convergence_report(&args.h);
     write_report(args.out.as_deref(), &text)?;
     Ok(ExitCode::SUCCESS)
 }

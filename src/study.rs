@@ -13,8 +13,9 @@
 //! tolerances (the "order" is then the exponent of the error in rtol, ≈ 1
 //! for a well-behaved error control).
 
+use crate::case::Case;
+use crate::model::numerics::Numerics;
 use crate::model::{Collect, RunStatus};
-use crate::radial::{Case, Numerics};
 use rayon::prelude::*;
 use serde::Serialize;
 

@@ -5,7 +5,14 @@
 //! (`tests/verification.rs`); `foamgrowth verify` prints them all as the
 //! table recorded in `docs/verification.md`, so the documented numbers and the
 //! asserted ones come from the same code.
+//!
+//! [`manufactured`] holds the verification problems of the FEM core (manufactured
+//! solutions, the radial bubble) and their refinement tables (`foamgrowth fem-convergence`).
 
+pub mod manufactured;
+
+use crate::case::Case;
+use crate::model::numerics::{Numerics, Sampling};
 use crate::model::{Collect, RunOutcome, RunStatus};
 use crate::ode::{Integrator, Options, StructuredSystem};
 use crate::physics::gas::GasLaw;
@@ -14,7 +21,7 @@ use crate::physics::oldroyd_b::principal_log_rate;
 use crate::physics::params::{Dimensionless, Physical};
 use crate::radial::cell::RadialCell;
 use crate::radial::grid::LagrangianGrid;
-use crate::radial::{Case, CirclesCase, Dimension, Numerics, Sampling, ShellCase, SpheresCase, closed_form};
+use crate::radial::{CirclesCase, Dimension, ShellCase, SpheresCase, closed_form};
 use crate::study::observed_order;
 use serde::Serialize;
 

@@ -1,10 +1,10 @@
 //! The hex model end to end on coarse meshes: invariants, symmetry, limits, checkpoints.
 
 use foamgrowth::hex::run::{CellChoice, HexCase, HexMesh, run};
+use foamgrowth::model::numerics::{Numerics, Sampling};
 use foamgrowth::model::{CheckpointSpec, Collect, Observer, RunOutcome, RunStatus};
 use foamgrowth::physics::geometry::{Configuration, HexCell};
 use foamgrowth::physics::params::Dimensionless;
-use foamgrowth::radial::{Numerics, Sampling};
 
 fn fluid(de: f64, beta: f64, n: f64) -> Dimensionless {
     Dimensionless {

@@ -15,7 +15,6 @@
 //! * [`stokes`] — Taylor–Hood Stokes flow with slip, traction and the expansion unknown (eqs 12, 16, 22).
 //! * [`diffusion`] — implicit, conservative gas diffusion coupled to the bubbles (eqs 14, 17–19).
 //! * [`crosscheck`] — problems exported for an independent solution with scikit-fem.
-//! * [`verification`] — manufactured solutions and the radial bubble, for convergence studies.
 pub mod basis;
 pub mod crosscheck;
 pub mod diffusion;
@@ -31,4 +30,3 @@ pub mod quality;
 pub mod remesh;
 pub mod sparse;
 pub mod stokes;
-pub mod verification;

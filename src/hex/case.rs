@@ -75,7 +75,7 @@ impl CellChoice {
 
 /// A hex case: fluid, cell and the space–time discretisation. The time span, the
 /// sampling, the step budget, the error tolerance (`rtol`) and the snapshot times
-/// (`profile_times`) come from the shared [`crate::radial::Numerics`].
+/// (`profile_times`) come from the shared [`crate::model::numerics::Numerics`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct HexCase {
     /// Dimensionless groups.

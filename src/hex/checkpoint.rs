@@ -27,9 +27,9 @@ use super::step::{GasRates, History};
 use crate::fem::mesh::Mesh;
 use crate::fem::quality::signed_area;
 use crate::model::checkpoint::{read_sealed, write_sealed};
+use crate::model::numerics::Numerics;
 use crate::model::{ModelEvent, SolverStats};
 use crate::physics::gas::GasLaw;
-use crate::radial::Numerics;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 

@@ -20,12 +20,12 @@ use super::step::{StepReport, Stepper};
 use super::transfer::nodal_peak;
 use crate::fem::mesh::Mesh;
 use crate::fem::mesher::{MeshOptions, mesh_domain};
-use crate::io::vtu::{UnstructuredGrid, mesh_grid};
+use crate::model::frame::{UnstructuredGrid, mesh_grid};
+use crate::model::numerics::Numerics;
 use crate::model::{
     CheckpointSpec, InvariantReport, ModelError, ModelEvent, Observer, RunOutcome, RunStatus, SolverStats, interrupt,
 };
 use crate::physics::gas::GasLaw;
-use crate::radial::Numerics;
 
 /// Column names of the time series.
 pub fn columns(n_bubbles: usize) -> Vec<String> {

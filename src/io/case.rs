@@ -17,12 +17,14 @@
 //! [`parse_case`] reads a file without `[sweep]`; files with one are read by
 //! [`crate::io::parse_input`] (or [`crate::io::sweep::parse_sweep`]).
 
+use crate::case::Case;
 use crate::hex::run::{CellChoice, HexCase, HexMesh};
 use crate::io::output::format_f64;
+use crate::model::numerics::{Numerics, Sampling};
 use crate::physics::constitutive::{Mode, Model, PhysicalSpectrum, Rheology};
 use crate::physics::geometry::{Configuration, DOMAIN_WEIGHTS, HexCell};
 use crate::physics::params::{Dimensionless, ParamError, Physical, Scales, require};
-use crate::radial::{Case, CirclesCase, Dimension, Numerics, Sampling, ShellCase, SpheresCase};
+use crate::radial::{CirclesCase, Dimension, ShellCase, SpheresCase};
 use schemars::JsonSchema;
 use serde::de::{self, Deserializer, Unexpected, Visitor};
 use serde::{Deserialize, Serialize};

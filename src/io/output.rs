@@ -18,15 +18,17 @@
 //!
 //! [`run_to_dir`] runs a case and writes both files.
 
+use crate::case::Case;
+use crate::case::Resume;
 use crate::io::case::{CaseFile, PhysicalInput, PlotSpec, group_entries, model_name, physical_entries};
 use crate::io::rundir::{self, RunDirError, WriteMode};
 use crate::io::units::SiColumns;
-use crate::model::{Collect, Observer, Resume, RunOutcome, Tee};
+use crate::model::ModelError;
+use crate::model::numerics::Numerics;
+use crate::model::{Collect, Observer, RunOutcome, Tee};
 use crate::physics::geometry::HexCell;
 use crate::physics::params::Scales;
-use crate::radial::{Case, ModelError, Numerics};
-use serde::de::{self, Deserialize, Deserializer};
-use serde::ser::{self, Serialize, SerializeMap, Serializer};
+use serde::ser::{Serialize, SerializeMap, Serializer};
 use std::fs::File;
 use std::io::Write;
 use std::panic::{AssertUnwindSafe, catch_unwind};
@@ -133,23 +135,9 @@ impl<W: Write> Observer for CsvObserver<W> {
 }
 
 // ---------------------------------------------------------------------------
-// JSON with non-finite numbers.
+// JSON with non-finite numbers (the codec is `model::json`).
 
-/// Serializes the wrapped value with infinite floats replaced by the strings `"inf"` and
-/// `"-inf"` (inputs such as Γ = ∞), and NaN (an undefined value) by `null`; plain
-/// serde_json would write `null` for all three.
-pub struct JsonSafe<'a, T: ?Sized>(pub &'a T);
-
-impl<T: Serialize + ?Sized> Serialize for JsonSafe<'_, T> {
-    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
-        self.0.serialize(NonFinite(s))
-    }
-}
-
-/// `value` as pretty-printed JSON, non-finite numbers as strings.
-pub fn to_json_pretty<T: Serialize + ?Sized>(value: &T) -> serde_json::Result<String> {
-    serde_json::to_string_pretty(&JsonSafe(value))
-}
+pub use crate::model::json::{JsonSafe, de_f64, de_f64_vec, to_json_pretty};
 
 /// Write `value` to `path` as pretty-printed JSON, non-finite numbers as strings.
 ///
@@ -160,287 +148,6 @@ pub fn write_json<T: Serialize + ?Sized>(path: &Path, value: &T) -> std::io::Res
     let mut text = to_json_pretty(value).map_err(std::io::Error::other)?;
     text.push('\n');
     crate::model::write_atomically(path, text.as_bytes())
-}
-
-/// Deserializes an `f64` written by [`JsonSafe`]: a JSON number, or one of the
-/// strings `"inf"`, `"-inf"` and `"nan"` (for `#[serde(deserialize_with)]`).
-pub fn de_f64<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
-    JsonF64::deserialize(d).map(|x| x.0)
-}
-
-/// Deserializes a `Vec<f64>` written by [`JsonSafe`] (see [`de_f64`]).
-pub fn de_f64_vec<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
-    Vec::<JsonF64>::deserialize(d).map(|v| v.into_iter().map(|x| x.0).collect())
-}
-
-/// An `f64` that also reads from `"inf"`, `"-inf"` and `"nan"`.
-struct JsonF64(f64);
-
-impl<'de> Deserialize<'de> for JsonF64 {
-    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
-        struct V;
-        impl de::Visitor<'_> for V {
-            type Value = JsonF64;
-            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-                f.write_str("a number or one of the strings \"inf\", \"-inf\", \"nan\"")
-            }
-            fn visit_f64<E: de::Error>(self, v: f64) -> Result<JsonF64, E> {
-                Ok(JsonF64(v))
-            }
-            fn visit_i64<E: de::Error>(self, v: i64) -> Result<JsonF64, E> {
-                Ok(JsonF64(v as f64))
-            }
-            fn visit_u64<E: de::Error>(self, v: u64) -> Result<JsonF64, E> {
-                Ok(JsonF64(v as f64))
-            }
-            fn visit_unit<E: de::Error>(self) -> Result<JsonF64, E> {
-                Ok(JsonF64(f64::NAN))
-            }
-            fn visit_none<E: de::Error>(self) -> Result<JsonF64, E> {
-                Ok(JsonF64(f64::NAN))
-            }
-            fn visit_str<E: de::Error>(self, v: &str) -> Result<JsonF64, E> {
-                match v {
-                    "inf" => Ok(JsonF64(f64::INFINITY)),
-                    "-inf" => Ok(JsonF64(f64::NEG_INFINITY)),
-                    "nan" => Ok(JsonF64(f64::NAN)),
-                    _ => Err(E::invalid_value(de::Unexpected::Str(v), &self)),
-                }
-            }
-        }
-        d.deserialize_any(V)
-    }
-}
-
-fn non_finite(v: f64) -> &'static str {
-    if v.is_nan() {
-        "nan"
-    } else if v > 0.0 {
-        "inf"
-    } else {
-        "-inf"
-    }
-}
-
-/// A serializer adaptor: forwards everything, floats that are not finite as strings.
-struct NonFinite<S>(S);
-
-impl<S: Serializer> Serializer for NonFinite<S> {
-    type Ok = S::Ok;
-    type Error = S::Error;
-    type SerializeSeq = NonFinite<S::SerializeSeq>;
-    type SerializeTuple = NonFinite<S::SerializeTuple>;
-    type SerializeTupleStruct = NonFinite<S::SerializeTupleStruct>;
-    type SerializeTupleVariant = NonFinite<S::SerializeTupleVariant>;
-    type SerializeMap = NonFinite<S::SerializeMap>;
-    type SerializeStruct = NonFinite<S::SerializeStruct>;
-    type SerializeStructVariant = NonFinite<S::SerializeStructVariant>;
-
-    fn serialize_bool(self, v: bool) -> Result<S::Ok, S::Error> {
-        self.0.serialize_bool(v)
-    }
-    fn serialize_i8(self, v: i8) -> Result<S::Ok, S::Error> {
-        self.0.serialize_i8(v)
-    }
-    fn serialize_i16(self, v: i16) -> Result<S::Ok, S::Error> {
-        self.0.serialize_i16(v)
-    }
-    fn serialize_i32(self, v: i32) -> Result<S::Ok, S::Error> {
-        self.0.serialize_i32(v)
-    }
-    fn serialize_i64(self, v: i64) -> Result<S::Ok, S::Error> {
-        self.0.serialize_i64(v)
-    }
-    fn serialize_i128(self, v: i128) -> Result<S::Ok, S::Error> {
-        self.0.serialize_i128(v)
-    }
-    fn serialize_u8(self, v: u8) -> Result<S::Ok, S::Error> {
-        self.0.serialize_u8(v)
-    }
-    fn serialize_u16(self, v: u16) -> Result<S::Ok, S::Error> {
-        self.0.serialize_u16(v)
-    }
-    fn serialize_u32(self, v: u32) -> Result<S::Ok, S::Error> {
-        self.0.serialize_u32(v)
-    }
-    fn serialize_u64(self, v: u64) -> Result<S::Ok, S::Error> {
-        self.0.serialize_u64(v)
-    }
-    fn serialize_u128(self, v: u128) -> Result<S::Ok, S::Error> {
-        self.0.serialize_u128(v)
-    }
-    fn serialize_f32(self, v: f32) -> Result<S::Ok, S::Error> {
-        self.serialize_f64(v.into())
-    }
-    fn serialize_f64(self, v: f64) -> Result<S::Ok, S::Error> {
-        if v.is_finite() {
-            self.0.serialize_f64(v)
-        } else if v.is_nan() {
-            self.0.serialize_unit()
-        } else {
-            self.0.serialize_str(non_finite(v))
-        }
-    }
-    fn serialize_char(self, v: char) -> Result<S::Ok, S::Error> {
-        self.0.serialize_char(v)
-    }
-    fn serialize_str(self, v: &str) -> Result<S::Ok, S::Error> {
-        self.0.serialize_str(v)
-    }
-    fn serialize_bytes(self, v: &[u8]) -> Result<S::Ok, S::Error> {
-        self.0.serialize_bytes(v)
-    }
-    fn serialize_none(self) -> Result<S::Ok, S::Error> {
-        self.0.serialize_none()
-    }
-    fn serialize_some<T: Serialize + ?Sized>(self, v: &T) -> Result<S::Ok, S::Error> {
-        self.0.serialize_some(&JsonSafe(v))
-    }
-    fn serialize_unit(self) -> Result<S::Ok, S::Error> {
-        self.0.serialize_unit()
-    }
-    fn serialize_unit_struct(self, name: &'static str) -> Result<S::Ok, S::Error> {
-        self.0.serialize_unit_struct(name)
-    }
-    fn serialize_unit_variant(self, name: &'static str, index: u32, variant: &'static str) -> Result<S::Ok, S::Error> {
-        self.0.serialize_unit_variant(name, index, variant)
-    }
-    fn serialize_newtype_struct<T: Serialize + ?Sized>(self, name: &'static str, v: &T) -> Result<S::Ok, S::Error> {
-        self.0.serialize_newtype_struct(name, &JsonSafe(v))
-    }
-    fn serialize_newtype_variant<T: Serialize + ?Sized>(
-        self,
-        name: &'static str,
-        index: u32,
-        variant: &'static str,
-        v: &T,
-    ) -> Result<S::Ok, S::Error> {
-        self.0.serialize_newtype_variant(name, index, variant, &JsonSafe(v))
-    }
-    fn serialize_seq(self, len: Option<usize>) -> Result<Self::SerializeSeq, S::Error> {
-        self.0.serialize_seq(len).map(NonFinite)
-    }
-    fn serialize_tuple(self, len: usize) -> Result<Self::SerializeTuple, S::Error> {
-        self.0.serialize_tuple(len).map(NonFinite)
-    }
-    fn serialize_tuple_struct(self, name: &'static str, len: usize) -> Result<Self::SerializeTupleStruct, S::Error> {
-        self.0.serialize_tuple_struct(name, len).map(NonFinite)
-    }
-    fn serialize_tuple_variant(
-        self,
-        name: &'static str,
-        index: u32,
-        variant: &'static str,
-        len: usize,
-    ) -> Result<Self::SerializeTupleVariant, S::Error> {
-        self.0.serialize_tuple_variant(name, index, variant, len).map(NonFinite)
-    }
-    fn serialize_map(self, len: Option<usize>) -> Result<Self::SerializeMap, S::Error> {
-        self.0.serialize_map(len).map(NonFinite)
-    }
-    fn serialize_struct(self, name: &'static str, len: usize) -> Result<Self::SerializeStruct, S::Error> {
-        self.0.serialize_struct(name, len).map(NonFinite)
-    }
-    fn serialize_struct_variant(
-        self,
-        name: &'static str,
-        index: u32,
-        variant: &'static str,
-        len: usize,
-    ) -> Result<Self::SerializeStructVariant, S::Error> {
-        self.0
-            .serialize_struct_variant(name, index, variant, len)
-            .map(NonFinite)
-    }
-    fn is_human_readable(&self) -> bool {
-        self.0.is_human_readable()
-    }
-}
-
-impl<S: ser::SerializeSeq> ser::SerializeSeq for NonFinite<S> {
-    type Ok = S::Ok;
-    type Error = S::Error;
-    fn serialize_element<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), S::Error> {
-        self.0.serialize_element(&JsonSafe(v))
-    }
-    fn end(self) -> Result<S::Ok, S::Error> {
-        self.0.end()
-    }
-}
-
-impl<S: ser::SerializeTuple> ser::SerializeTuple for NonFinite<S> {
-    type Ok = S::Ok;
-    type Error = S::Error;
-    fn serialize_element<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), S::Error> {
-        self.0.serialize_element(&JsonSafe(v))
-    }
-    fn end(self) -> Result<S::Ok, S::Error> {
-        self.0.end()
-    }
-}
-
-impl<S: ser::SerializeTupleStruct> ser::SerializeTupleStruct for NonFinite<S> {
-    type Ok = S::Ok;
-    type Error = S::Error;
-    fn serialize_field<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), S::Error> {
-        self.0.serialize_field(&JsonSafe(v))
-    }
-    fn end(self) -> Result<S::Ok, S::Error> {
-        self.0.end()
-    }
-}
-
-impl<S: ser::SerializeTupleVariant> ser::SerializeTupleVariant for NonFinite<S> {
-    type Ok = S::Ok;
-    type Error = S::Error;
-    fn serialize_field<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), S::Error> {
-        self.0.serialize_field(&JsonSafe(v))
-    }
-    fn end(self) -> Result<S::Ok, S::Error> {
-        self.0.end()
-    }
-}
-
-impl<S: ser::SerializeMap> ser::SerializeMap for NonFinite<S> {
-    type Ok = S::Ok;
-    type Error = S::Error;
-    fn serialize_key<T: Serialize + ?Sized>(&mut self, k: &T) -> Result<(), S::Error> {
-        self.0.serialize_key(&JsonSafe(k))
-    }
-    fn serialize_value<T: Serialize + ?Sized>(&mut self, v: &T) -> Result<(), S::Error> {
-        self.0.serialize_value(&JsonSafe(v))
-    }
-    fn end(self) -> Result<S::Ok, S::Error> {
-        self.0.end()
-    }
-}
-
-impl<S: ser::SerializeStruct> ser::SerializeStruct for NonFinite<S> {
-    type Ok = S::Ok;
-    type Error = S::Error;
-    fn serialize_field<T: Serialize + ?Sized>(&mut self, key: &'static str, v: &T) -> Result<(), S::Error> {
-        self.0.serialize_field(key, &JsonSafe(v))
-    }
-    fn skip_field(&mut self, key: &'static str) -> Result<(), S::Error> {
-        self.0.skip_field(key)
-    }
-    fn end(self) -> Result<S::Ok, S::Error> {
-        self.0.end()
-    }
-}
-
-impl<S: ser::SerializeStructVariant> ser::SerializeStructVariant for NonFinite<S> {
-    type Ok = S::Ok;
-    type Error = S::Error;
-    fn serialize_field<T: Serialize + ?Sized>(&mut self, key: &'static str, v: &T) -> Result<(), S::Error> {
-        self.0.serialize_field(key, &JsonSafe(v))
-    }
-    fn skip_field(&mut self, key: &'static str) -> Result<(), S::Error> {
-        self.0.skip_field(key)
-    }
-    fn end(self) -> Result<S::Ok, S::Error> {
-        self.0.end()
-    }
 }
 
 // ---------------------------------------------------------------------------
@@ -989,7 +696,7 @@ pub(crate) mod tests {
     pub(crate) fn fake_runner(
         case: &CaseFile,
         o: &mut dyn Observer,
-        _: Option<crate::model::Resume>,
+        _: Option<crate::case::Resume>,
     ) -> Result<RunOutcome, ModelError> {
         let columns: Vec<String> = ["size_1", "size_2", "pg_1", "pg_2"]
             .iter()
@@ -1208,7 +915,7 @@ pub(crate) mod tests {
         };
         // While the model runs (and could be killed), no summary describes the new time series.
         let runner =
-            |c: &CaseFile, o: &mut dyn Observer, _: Option<crate::model::Resume>| -> Result<RunOutcome, ModelError> {
+            |c: &CaseFile, o: &mut dyn Observer, _: Option<crate::case::Resume>| -> Result<RunOutcome, ModelError> {
                 assert!(!summary.exists(), "stale summary during the run");
                 fake_runner(c, o, None)
             };
@@ -1222,7 +929,7 @@ pub(crate) mod tests {
     fn run_to_dir_writes_files() {
         let dir = temp_dir("run");
         let mut case = crate::io::parse_case(crate::io::case::SPHERES_EXAMPLE).unwrap();
-        case.numerics.sampling = crate::radial::Sampling::Linear { n: 4 };
+        case.numerics.sampling = crate::model::numerics::Sampling::Linear { n: 4 };
         let cl = vec!["foamgrowth".to_string(), "run".to_string()];
         let ctx = RunContext {
             command_line: &cl,
@@ -1259,7 +966,7 @@ pub(crate) mod tests {
         let case = crate::io::parse_case(crate::io::case::SPHERES_EXAMPLE).unwrap();
         let ctx = RunContext::default();
         let panicking =
-            |_: &CaseFile, o: &mut dyn Observer, _: Option<crate::model::Resume>| -> Result<RunOutcome, ModelError> {
+            |_: &CaseFile, o: &mut dyn Observer, _: Option<crate::case::Resume>| -> Result<RunOutcome, ModelError> {
                 o.start(&["size_1".into()])?;
                 o.sample(0.0, &[1.0])?;
                 panic!("model bug")
@@ -1277,7 +984,7 @@ pub(crate) mod tests {
         assert!(v["outcome"].is_null());
 
         let failing =
-            |_: &CaseFile, _: &mut dyn Observer, _: Option<crate::model::Resume>| -> Result<RunOutcome, ModelError> {
+            |_: &CaseFile, _: &mut dyn Observer, _: Option<crate::case::Resume>| -> Result<RunOutcome, ModelError> {
                 Err(crate::physics::params::ParamError::new("bubbles.volumes", 3, "less").into())
             };
         let replace = RunContext {

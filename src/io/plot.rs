@@ -20,7 +20,7 @@
 use crate::io::case::{CaseFile, PlotSpec};
 use crate::io::sweep::{Sweep, SweepTable, label_value};
 use crate::model::Collect;
-use crate::radial::Sampling;
+use crate::model::numerics::Sampling;
 use plotters::coord::Shift;
 use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::prelude::*;

@@ -1041,11 +1041,12 @@ impl SweepTable {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::case::Case;
     use crate::io::output::tests::{fake_runner, temp_dir};
     use crate::io::output::{SUMMARY_FILE, TIMESERIES_FILE};
+    use crate::model::ModelError;
     use crate::model::RunStatus;
     use crate::model::{Observer, RunOutcome};
-    use crate::radial::{Case, ModelError};
 
     const BASE: &str = "model = \"spheres\"\n[fluid]\nDe = 1.5\n[bubbles]\nvolumes = [1.0, 0.5]\nreservoir = 10\n";
 
@@ -1227,7 +1228,7 @@ mod tests {
     fn run_sweep_tabulates_and_survives_failures() {
         let s = sweep("\"fluid.beta\" = [0.0, 0.5, 0.75]\n[numerics]\nsampling = { kind = \"linear\", n = 4 }\n");
         let runner =
-            |c: &CaseFile, o: &mut dyn Observer, _: Option<crate::model::Resume>| -> Result<RunOutcome, ModelError> {
+            |c: &CaseFile, o: &mut dyn Observer, _: Option<crate::case::Resume>| -> Result<RunOutcome, ModelError> {
                 let beta = c.groups.beta;
                 if beta == 0.5 {
                     panic!("boom at beta {beta}");
@@ -1295,7 +1296,7 @@ mod tests {
     /// A fake runner that counts its calls and fails (a model error) at beta = 0.75.
     fn counting(
         calls: &std::sync::atomic::AtomicUsize,
-    ) -> impl Fn(&CaseFile, &mut dyn Observer, Option<crate::model::Resume>) -> Result<RunOutcome, ModelError> + Sync + '_
+    ) -> impl Fn(&CaseFile, &mut dyn Observer, Option<crate::case::Resume>) -> Result<RunOutcome, ModelError> + Sync + '_
     {
         move |c, o, _| {
             calls.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -1387,7 +1388,7 @@ mod tests {
         let s = sweep(RESUMABLE);
         let dir = temp_dir("load-failed");
         let stopping =
-            |c: &CaseFile, o: &mut dyn Observer, _: Option<crate::model::Resume>| -> Result<RunOutcome, ModelError> {
+            |c: &CaseFile, o: &mut dyn Observer, _: Option<crate::case::Resume>| -> Result<RunOutcome, ModelError> {
                 let mut out = fake_runner(c, o, None)?;
                 if c.groups.beta == 0.5 {
                     out.status = RunStatus::Failed {

@@ -33,10 +33,11 @@
 //! profiles attaches to its frames. Points stay in units of R0. For a case without
 //! `[physical]` it passes everything through unchanged.
 
+use crate::case::Case;
 use crate::io::case::{CaseFile, PhysicalInput};
 use crate::io::vtu::UnstructuredGrid;
 use crate::model::{CheckpointSpec, Observer, Profile, RunOutcome};
-use crate::radial::{Case, Dimension};
+use crate::radial::Dimension;
 use std::f64::consts::PI;
 
 /// The name of the field-data value that carries R0 in metres.

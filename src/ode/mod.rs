@@ -27,6 +27,19 @@ pub mod rosenbrock;
 pub use linalg::Tridiagonal;
 pub use rosenbrock::{Integrator, Options, SolverError};
 
+/// Integrator statistics, as every run reports them (`summary.json`).
+#[derive(Debug, Clone, Default, serde::Serialize, serde::Deserialize)]
+pub struct SolverStats {
+    /// Accepted steps.
+    pub steps: usize,
+    /// Rejected steps.
+    pub rejected: usize,
+    /// Right-hand-side evaluations.
+    pub rhs_evaluations: usize,
+    /// Jacobian evaluations.
+    pub jacobians: usize,
+}
+
 /// An autonomous ODE system `y' = φ(y, g(y))` with tridiagonal `∂φ/∂y|_g`.
 pub trait StructuredSystem {
     /// Number of unknowns n.

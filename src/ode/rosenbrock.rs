@@ -14,9 +14,9 @@
 //! from cubic Hermite interpolation, which is third order like the method and,
 //! being linear in (y, f), keeps every linear invariant of the system.
 
+use super::SolverStats;
 use super::StructuredSystem;
 use super::linalg::{ShiftedSolver, StructuredJacobian, Tridiagonal};
-use crate::model::SolverStats;
 
 // Coefficients as published (17 significant digits). They are public so that the
 // hex step (a W-method with the same tableau) uses this one copy.

@@ -1146,9 +1146,9 @@ mod tests {
     /// rises (s > 0) or falls (s < 0) from 4, more for larger N.
     fn fake_ratio(
         s: f64,
-    ) -> impl Fn(&CaseFile, &mut dyn Observer, Option<crate::model::Resume>) -> Result<RunOutcome, ModelError> + Sync
+    ) -> impl Fn(&CaseFile, &mut dyn Observer, Option<crate::case::Resume>) -> Result<RunOutcome, ModelError> + Sync
     {
-        move |case: &CaseFile, o: &mut dyn Observer, _: Option<crate::model::Resume>| {
+        move |case: &CaseFile, o: &mut dyn Observer, _: Option<crate::case::Resume>| {
             let columns = vec!["area_ratio".to_string()];
             o.start(&columns)?;
             let n = case.groups.n;
@@ -1202,7 +1202,7 @@ mod tests {
         let fig2 = crate::paper::plan::figure("fig2").unwrap();
         let plan = Plan::load(&cases, &[fig2]).unwrap();
         let out = crate::io::output::tests::temp_dir("claims-failed");
-        let failing = |case: &CaseFile, o: &mut dyn Observer, _: Option<crate::model::Resume>| {
+        let failing = |case: &CaseFile, o: &mut dyn Observer, _: Option<crate::case::Resume>| {
             let mut outcome = fake_ratio(0.1)(case, o, None)?;
             outcome.status = RunStatus::Failed {
                 t: outcome.t_final,

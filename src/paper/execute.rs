@@ -15,11 +15,12 @@
 //! run on the same pool.
 
 use super::plan::{Plan, PlannedRun};
+use crate::case::Case;
 use crate::io::fields::CHECKPOINT_FILE;
 use crate::io::output::{self, OutputError, RunContext, Runner};
 use crate::io::rundir::WriteMode;
 use crate::io::sweep::{self, MemberRun, NotReusable};
-use crate::model::{Case, Observer};
+use crate::model::Observer;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
 use std::sync::Mutex;

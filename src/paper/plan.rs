@@ -184,7 +184,7 @@ impl PlannedRun {
     /// A rough cost (simulated time × model weight), to start the longest runs first.
     pub fn cost(&self) -> f64 {
         let weight = match self.member.case.case {
-            crate::model::Case::Hex(_) => 1000.0,
+            crate::case::Case::Hex(_) => 1000.0,
             _ => 1.0,
         };
         weight * self.member.case.numerics.t_end
@@ -192,7 +192,7 @@ impl PlannedRun {
 
     /// True for a run of the hex model.
     pub fn is_hex(&self) -> bool {
-        matches!(self.member.case.case, crate::model::Case::Hex(_))
+        matches!(self.member.case.case, crate::case::Case::Hex(_))
     }
 }
 
@@ -356,7 +356,7 @@ impl Plan {
     /// Runs that were equal stay equal, so the plan keeps its shape and names.
     pub fn override_hex(&mut self, resolution: &HexResolution) {
         for run in &mut self.runs {
-            if let crate::model::Case::Hex(h) = &mut run.member.case.case {
+            if let crate::case::Case::Hex(h) = &mut run.member.case.case {
                 if let Some(v) = resolution.h {
                     h.mesh.h = v;
                 }
@@ -506,7 +506,7 @@ mod tests {
         assert_eq!(plan.runs.len(), n);
         for r in &plan.runs {
             match &r.member.case.case {
-                crate::model::Case::Hex(h) => {
+                crate::case::Case::Hex(h) => {
                     assert_eq!(h.mesh.h, 0.16);
                     assert_eq!(r.member.case.numerics.rtol, 3e-3);
                 }

@@ -9,7 +9,7 @@ use super::claims::{self, Claim, Evaluation, Verdict};
 use super::execute::Provenance;
 use super::plan::PlannedFigure;
 use super::results::{Lookup, Results};
-use crate::model::Case;
+use crate::case::Case;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 

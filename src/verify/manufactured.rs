@@ -1,4 +1,6 @@
 //! Verification problems for the FEM core: manufactured solutions and the radial bubble.
+//! (Here, above the models, because the radial bubble is checked against the 1-D
+//! `circles` growth law of `radial::cell`.)
 //!
 //! Each function meshes a domain at element size `h`, solves, and returns error norms
 //! against the exact solution, so that [`crate::study`]-style tables give observed orders.
@@ -17,15 +19,15 @@
 //!   radial polymer stress: the growth rate against the 1-D `circles` growth law
 //!   ([`RadialCell::relative_growth_rate`]), which is exact for this flow.
 
-use super::basis::ElementValues;
-use super::diffusion::{ArcCondition, DiffusionForcing, DiffusionStep, DiffusionSystem};
-use super::domain::{Domain, Point};
-use super::jet::Jet;
-use super::measures;
-use super::mesh::Mesh;
-use super::mesher::{MeshOptions, mesh_domain};
-use super::quadrature;
-use super::stokes::{Forcing, StokesInput, StokesParams, StokesSystem};
+use crate::fem::basis::ElementValues;
+use crate::fem::diffusion::{ArcCondition, DiffusionForcing, DiffusionStep, DiffusionSystem};
+use crate::fem::domain::{Domain, Point};
+use crate::fem::jet::Jet;
+use crate::fem::measures;
+use crate::fem::mesh::Mesh;
+use crate::fem::mesher::{MeshOptions, mesh_domain};
+use crate::fem::quadrature;
+use crate::fem::stokes::{Forcing, StokesInput, StokesParams, StokesSystem};
 use crate::physics::geometry::{Configuration, HexCell};
 use crate::physics::params::Dimensionless;
 use crate::radial::cell::{Dimension, RadialCell};
