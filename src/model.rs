@@ -68,7 +68,7 @@ pub trait Observer {
 }
 
 /// Checkpointing of a long run (where, and how often); resuming is decided before the
-/// run starts ([`Case::load_checkpoint`], [`Case::run_from`]).
+/// run starts (`case::Case::load_checkpoint`, `case::Case::run_from`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct CheckpointSpec {
     /// The checkpoint file.

@@ -76,6 +76,7 @@ use super::mesh::Mesh;
 use super::mesher::{MeshError, MeshOptions, mesh_domain};
 use super::quality::quality;
 use crate::geom::Affine;
+use crate::geom::buckets::BucketGrid;
 use crate::geom::symmetry::near_images;
 use std::collections::HashMap;
 
@@ -255,13 +256,8 @@ fn side_path(mesh: &Mesh, k: usize) -> Result<Vec<[usize; 3]>, MeshError> {
 #[derive(Debug, Clone)]
 pub struct FilmThickness {
     cap: f64,
-    origin: Point,
-    cell: f64,
-    nx: usize,
-    ny: usize,
-    /// CSR buckets: the pieces of cell `c` are `items[start[c]..start[c + 1]]`.
-    start: Vec<u32>,
-    items: Vec<u32>,
+    /// The pieces, bucketed by their boxes.
+    grid: BucketGrid,
     pieces: Vec<[Point; 2]>,
     piece_wall: Vec<u32>,
     /// Wall samples of the domain's own sides: (point, side, parameter, wall).
@@ -375,41 +371,14 @@ impl FilmThickness {
         cell = cell.max((wx * wy / 250_000.0).sqrt()).max(delta).max(1e-300);
         let nx = ((wx / cell).ceil() as usize).max(1);
         let ny = ((wy / cell).ceil() as usize).max(1);
-        let cell_range = |a: f64, b: f64, o: f64, n: usize| {
-            let i0 = (((a.min(b) - o) / cell).floor().max(0.0) as usize).min(n - 1);
-            let i1 = (((a.max(b) - o) / cell).floor().max(0.0) as usize).min(n - 1);
-            i0..=i1
-        };
-        let mut count = vec![0u32; nx * ny + 1];
-        for p in &pieces {
-            for iy in cell_range(p[0][1], p[1][1], glo[1], ny) {
-                for ix in cell_range(p[0][0], p[1][0], glo[0], nx) {
-                    count[iy * nx + ix + 1] += 1;
-                }
-            }
-        }
-        for c in 1..count.len() {
-            count[c] += count[c - 1];
-        }
-        let start = count.clone();
-        let mut items = vec![0u32; start[nx * ny] as usize];
-        for (i, p) in pieces.iter().enumerate() {
-            for iy in cell_range(p[0][1], p[1][1], glo[1], ny) {
-                for ix in cell_range(p[0][0], p[1][0], glo[0], nx) {
-                    let c = iy * nx + ix;
-                    items[count[c] as usize] = i as u32;
-                    count[c] += 1;
-                }
-            }
-        }
+        let boxes: Vec<[f64; 4]> = pieces
+            .iter()
+            .map(|[a, b]| [a[0].min(b[0]), a[1].min(b[1]), a[0].max(b[0]), a[1].max(b[1])])
+            .collect();
+        let grid = BucketGrid::new(glo, cell, nx, ny, &boxes);
         Self {
             cap,
-            origin: glo,
-            cell,
-            nx,
-            ny,
-            start,
-            items,
+            grid,
             pieces,
             piece_wall,
             samples,
@@ -477,22 +446,15 @@ impl FilmThickness {
         let none = u32::MAX;
         // Squared distances while searching.
         let mut best = [(f64::INFINITY, none), (f64::INFINITY, none)];
-        let fx = (x[0] - self.origin[0]) / self.cell;
-        let fy = (x[1] - self.origin[1]) / self.cell;
-        let (ix, iy) = (fx.floor() as i64, fy.floor() as i64);
-        let (nx, ny) = (self.nx as i64, self.ny as i64);
-        let visit = |cx: i64, cy: i64, best: &mut [(f64, u32); 2]| {
-            if cx < 0 || cy < 0 || cx >= nx || cy >= ny {
-                return;
-            }
+        let f = self.grid.position(x);
+        let (ix, iy) = (f[0].floor() as i64, f[1].floor() as i64);
+        let visit = |cx: usize, cy: usize, best: &mut [(f64, u32); 2]| {
             // Nothing in a cell farther than the second-best wall can change the answer.
-            let gx = (cx as f64 - fx).max(fx - (cx + 1) as f64).max(0.0) * self.cell;
-            let gy = (cy as f64 - fy).max(fy - (cy + 1) as f64).max(0.0) * self.cell;
+            let [gx, gy] = self.grid.gap(f, cx, cy);
             if gx * gx + gy * gy >= best[1].0 {
                 return;
             }
-            let c = (cy * nx + cx) as usize;
-            for &p in &self.items[self.start[c] as usize..self.start[c + 1] as usize] {
+            for &p in self.grid.items(cx, cy) {
                 let d = segment_distance2(x, self.pieces[p as usize]);
                 if d >= best[1].0 {
                     continue;
@@ -515,21 +477,10 @@ impl FilmThickness {
         };
         let mut r = 0i64;
         loop {
-            if r == 0 {
-                visit(ix, iy, &mut best);
-            } else {
-                for cx in ix - r..=ix + r {
-                    visit(cx, iy - r, &mut best);
-                    visit(cx, iy + r, &mut best);
-                }
-                for cy in iy - r + 1..iy + r {
-                    visit(ix - r, cy, &mut best);
-                    visit(ix + r, cy, &mut best);
-                }
-            }
+            self.grid.ring(ix, iy, r, |cx, cy| visit(cx, cy, &mut best));
             // Every piece not visited yet is at least `bound` away.
-            let bound = r as f64 * self.cell;
-            let covered = ix - r <= 0 && iy - r <= 0 && ix + r >= nx - 1 && iy + r >= ny - 1;
+            let bound = r as f64 * self.grid.cell();
+            let covered = self.grid.covered(ix, iy, r);
             let b2 = bound * bound;
             if covered || best[1].0 <= b2 || best[0].0.min(b2).sqrt() + best[1].0.min(b2).sqrt() >= cap {
                 return best.map(|(d, w)| (d.sqrt(), w));

@@ -1,6 +1,7 @@
 //! Plane geometry without model knowledge: isometries of the plane ([`affine`]), the
 //! reflection group of a kaleidoscopic cell, the p6mm images of the hex unit cell
-//! ([`symmetry`]), and symmetric 2 × 2 tensors with their eigenvalues ([`sym2`]).
+//! ([`symmetry`]), symmetric 2 × 2 tensors with their eigenvalues ([`sym2`]), and bucket
+//! grids for nearest-item searches ([`buckets`]).
 //!
 //! This layer sits below `fem` and `paper`: the film-thickness size field of remeshing
 //! (`fem::remesh`), the field maps of Figs 11–12 (`paper::fieldmap`) and the foam-patch
@@ -10,6 +11,7 @@
 //! transfer.
 
 pub mod affine;
+pub mod buckets;
 pub mod sym2;
 pub mod symmetry;
 

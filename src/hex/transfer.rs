@@ -36,6 +36,7 @@ use crate::fem::basis::{edge_derivatives, edge_values, p2_gradients, p2_values};
 use crate::fem::domain::{Point, SideKind};
 use crate::fem::mesh::{EDGE_VERTICES, Mesh};
 use crate::fem::{measures, quadrature};
+use crate::geom::buckets::BucketGrid;
 use crate::geom::sym2::{self, min_eigenvalue};
 use rayon::prelude::*;
 
@@ -252,13 +253,8 @@ pub struct Location {
 pub struct Locator {
     elements: Vec<[Point; 6]>,
     boxes: Vec<[f64; 4]>,
-    origin: Point,
-    cell: f64,
-    nx: usize,
-    ny: usize,
-    /// CSR: elements whose box overlaps cell `i + nx j` are `items[start[c]..start[c + 1]]`.
-    start: Vec<usize>,
-    items: Vec<u32>,
+    /// The elements, bucketed by their boxes.
+    grid: BucketGrid,
     tol: f64,
 }
 
@@ -283,59 +279,18 @@ impl Locator {
         let cell = (w * h / elements.len() as f64).sqrt().max(w.max(h) / 4096.0);
         let nx = ((w / cell).ceil() as usize).max(1);
         let ny = ((h / cell).ceil() as usize).max(1);
-        let mut loc = Self {
+        let grid = BucketGrid::new([bounds[0], bounds[1]], cell, nx, ny, &boxes);
+        Self {
             elements,
             boxes,
-            origin: [bounds[0], bounds[1]],
-            cell,
-            nx,
-            ny,
-            start: vec![0; nx * ny + 1],
-            items: Vec::new(),
+            grid,
             tol: LOCATE_TOL,
-        };
-        for b in &loc.boxes {
-            let (i0, j0) = loc.cell_of([b[0], b[1]]);
-            let (i1, j1) = loc.cell_of([b[2], b[3]]);
-            for j in j0..=j1 {
-                for i in i0..=i1 {
-                    loc.start[i + nx * j + 1] += 1;
-                }
-            }
         }
-        for c in 0..nx * ny {
-            loc.start[c + 1] += loc.start[c];
-        }
-        let mut fill = loc.start.clone();
-        loc.items = vec![0; loc.start[nx * ny]];
-        for (e, b) in loc.boxes.iter().enumerate() {
-            let (i0, j0) = loc.cell_of([b[0], b[1]]);
-            let (i1, j1) = loc.cell_of([b[2], b[3]]);
-            for j in j0..=j1 {
-                for i in i0..=i1 {
-                    let c = i + nx * j;
-                    loc.items[fill[c]] = e as u32;
-                    fill[c] += 1;
-                }
-            }
-        }
-        loc
     }
 
     /// Number of elements of the mesh located in.
     pub fn n_elements(&self) -> usize {
         self.elements.len()
-    }
-
-    /// The cell holding `p`, clamped to the grid.
-    fn cell_of(&self, p: Point) -> (usize, usize) {
-        let f = |v: f64, o: f64, n: usize| (((v - o) / self.cell).floor().max(0.0) as usize).min(n - 1);
-        (f(p[0], self.origin[0], self.nx), f(p[1], self.origin[1], self.ny))
-    }
-
-    fn cell_items(&self, i: usize, j: usize) -> &[u32] {
-        let c = i + self.nx * j;
-        &self.items[self.start[c]..self.start[c + 1]]
     }
 
     /// The element containing `p` and the reference coordinates (ξ, η) of `p` in it, found by
@@ -344,8 +299,8 @@ impl Locator {
         if !(p[0].is_finite() && p[1].is_finite()) {
             return None;
         }
-        let (i, j) = self.cell_of(p);
-        for &e in self.cell_items(i, j) {
+        let (i, j) = self.grid.cell_of(p);
+        for &e in self.grid.items(i, j) {
             let e = e as usize;
             let b = &self.boxes[e];
             if p[0] < b[0] || p[0] > b[2] || p[1] < b[1] || p[1] > b[3] {
@@ -379,48 +334,35 @@ impl Locator {
                 distance: f64::INFINITY,
             };
         }
-        let (ci, cj) = self.cell_of(p);
+        let (ci, cj) = self.grid.cell_of(p);
         let mut best = Location {
             element: 0,
             xi: [0.0; 2],
             distance: f64::INFINITY,
         };
-        let max_ring = self.nx.max(self.ny);
-        for r in 0..=max_ring {
-            // The cells at Chebyshev distance r from (ci, cj).
-            let (i0, i1) = (ci as isize - r as isize, ci as isize + r as isize);
-            let (j0, j1) = (cj as isize - r as isize, cj as isize + r as isize);
-            for j in j0..=j1 {
-                if j < 0 || j >= self.ny as isize {
-                    continue;
-                }
-                let on_edge_row = j == j0 || j == j1;
-                let mut i = i0;
-                while i <= i1 {
-                    if i >= 0 && i < self.nx as isize {
-                        for &e in self.cell_items(i as usize, j as usize) {
-                            let e = e as usize;
-                            let b = &self.boxes[e];
-                            let dx = (b[0] - p[0]).max(p[0] - b[2]).max(0.0);
-                            let dy = (b[1] - p[1]).max(p[1] - b[3]).max(0.0);
-                            if dx.hypot(dy) >= best.distance {
-                                continue;
-                            }
-                            let (d, xi) = closest_on_element(&self.elements[e], p);
-                            if d < best.distance {
-                                best = Location {
-                                    element: e,
-                                    xi,
-                                    distance: d,
-                                };
-                            }
-                        }
+        let (nx, ny) = self.grid.dims();
+        for r in 0..=nx.max(ny) {
+            self.grid.ring(ci as i64, cj as i64, r as i64, |i, j| {
+                for &e in self.grid.items(i, j) {
+                    let e = e as usize;
+                    let b = &self.boxes[e];
+                    let dx = (b[0] - p[0]).max(p[0] - b[2]).max(0.0);
+                    let dy = (b[1] - p[1]).max(p[1] - b[3]).max(0.0);
+                    if dx.hypot(dy) >= best.distance {
+                        continue;
                     }
-                    i = if on_edge_row || i == i1 { i + 1 } else { i1 };
+                    let (d, xi) = closest_on_element(&self.elements[e], p);
+                    if d < best.distance {
+                        best = Location {
+                            element: e,
+                            xi,
+                            distance: d,
+                        };
+                    }
                 }
-            }
+            });
             // Elements not yet seen lie outside the block of rings 0..=r: at least r cells away.
-            if best.distance <= r as f64 * self.cell {
+            if best.distance <= r as f64 * self.grid.cell() {
                 break;
             }
         }
