@@ -32,6 +32,7 @@ fn numerics() -> Numerics {
 
 fn two_spheres(beta: f64, de: f64, ratio: f64) -> Case {
     Case::Spheres(SpheresCase {
+        rheology: Default::default(),
         fluid: fluid(beta, de),
         volumes: vec![1.0, ratio],
         reservoir: 10.0,
@@ -85,6 +86,7 @@ fn fig13_case_file() {
 #[divan::bench]
 fn shell_sphere() {
     let case = Case::Shell(ShellCase {
+        rheology: Default::default(),
         fluid: Dimensionless {
             de: 4.5,
             beta: 0.5,

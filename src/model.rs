@@ -390,12 +390,17 @@ impl Case {
     /// The estimated size of a run, before anything is allocated: the memory of its
     /// dominant allocations, and the case-file fields that set it.
     pub fn estimate(&self, numerics: &Numerics) -> SizeEstimate {
-        // The 1-D models: n bubbles of `cells` cells, two log-stretches per cell, the
-        // concentration with diffusion; the integrator keeps a few dense blocks of
-        // (unknowns × couplings) for the low-rank part of the Jacobian (ode::linalg).
-        let radial = |n: usize, diffusive: bool| {
+        // The 1-D models: n bubbles of `cells` cells, two (FENE-P circles: three)
+        // log-stretches per mode and cell, the concentration with diffusion; the integrator
+        // keeps a few dense blocks of (unknowns × couplings) for the low-rank part of the
+        // Jacobian (ode::linalg).
+        let per_cell = |r: &crate::physics::constitutive::Rheology, circle: bool| {
+            let three = circle && matches!(r.model.effective(), crate::physics::constitutive::Model::FeneP { .. });
+            (if three { 3.0 } else { 2.0 }) * r.modes.len().max(1) as f64
+        };
+        let radial = |n: usize, diffusive: bool, per_cell: f64| {
             let (n, m) = (n as f64, numerics.cells as f64);
-            let unknowns = n * (2.0 * m + 1.0) + if diffusive { m + 1.0 } else { 0.0 };
+            let unknowns = n * (per_cell * m + 1.0) + if diffusive { m + 1.0 } else { 0.0 };
             let couplings = 2.0 * n + 1.0;
             SizeEstimate {
                 unknowns,
@@ -404,9 +409,13 @@ impl Case {
             }
         };
         match self {
-            Case::Spheres(c) => radial(c.volumes.len(), false),
-            Case::Circles(c) => radial(c.areas.len(), false),
-            Case::Shell(_) => radial(1, true),
+            Case::Spheres(c) => radial(c.volumes.len(), false, per_cell(&c.rheology, false)),
+            Case::Circles(c) => radial(c.areas.len(), false, per_cell(&c.rheology, true)),
+            Case::Shell(c) => radial(
+                1,
+                true,
+                per_cell(&c.rheology, c.dimension == crate::radial::Dimension::Circle),
+            ),
             Case::Hex(c) => {
                 let e = c.estimate();
                 SizeEstimate {

@@ -78,6 +78,7 @@ fn run(case: &Case, num: &Numerics) -> (Collect, RunOutcome) {
 
 fn spheres(fluid: Dimensionless, volumes: Vec<f64>, reservoir: f64) -> Case {
     Case::Spheres(SpheresCase {
+        rheology: Default::default(),
         fluid,
         volumes,
         reservoir,
@@ -187,6 +188,7 @@ pub fn newtonian_circles_closed_form() -> Check {
         ..Dimensionless::default()
     };
     let case = Case::Circles(CirclesCase {
+        rheology: Default::default(),
         fluid,
         areas: areas.clone(),
         fluid_areas: xs.clone(),
@@ -222,6 +224,7 @@ pub fn circles_split_by_area_self_similar() -> Check {
         let cell = HexCell::paper(config, 3.0);
         let areas = cell.bubble_areas().to_vec();
         let case = Case::Circles(CirclesCase {
+            rheology: Default::default(),
             fluid: Dimensionless::default(),
             areas: areas.clone(),
             fluid_areas: cell.partition_by_area().to_vec(),
@@ -259,6 +262,7 @@ pub fn early_growth_rates() -> Check {
         let (c, _) = run(&spheres(fluid, vec![1.0, 0.3], 10.0), &num);
         let (c2, _) = run(
             &Case::Circles(CirclesCase {
+                rheology: Default::default(),
                 fluid,
                 areas: vec![3.0],
                 fluid_areas: vec![5.0],
@@ -356,6 +360,7 @@ pub fn early_growth_acceleration() -> Check {
         -(w[0] * sigma0[0] * a0[0] + w[1] * sigma0[1] * a0[1]) / (w[0] * a0[0] + w[1] * a0[1] + fluid.phi * reservoir);
     let pg_dot = pi_dot / (1.0 - fluid.pa_over_pg0);
     let case = Case::Circles(CirclesCase {
+        rheology: Default::default(),
         fluid,
         areas: a0.to_vec(),
         fluid_areas: xs.to_vec(),
@@ -478,6 +483,7 @@ pub fn shell_gas_conservation_and_limit() -> Vec<Check> {
         };
         let x = 8.0;
         let case = Case::Shell(ShellCase {
+            rheology: Default::default(),
             fluid,
             dimension,
             radius: 1.0,

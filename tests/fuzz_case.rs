@@ -13,6 +13,8 @@ const SEEDS: &[&str] = &[
     "model = \"shell\"\n[fluid]\nN = 2\nbeta = 0.5\n[bubbles]\nradius = 1\nfluid_size = 10\n[numerics]\nt_end = 1\ncells = 16\n",
     "model = \"hex\"\n[fluid]\nDe = 9\nbeta = 0.5\nN = 10\n[bubbles]\nlattice = \"2L1S\"\n[numerics]\nh = 0.2\nt_end = 0.01\n",
     "model = \"spheres\"\n[physical]\nG = 1e5\ntau = 2\n[bubbles]\nvolumes = [1, 0.5]\nreservoir = 5\n[sweep]\n\"fluid.beta\" = [0.0, 0.5]\n",
+    "model = \"shell\"\n[fluid]\nN = 2\nmodel = \"fene_p\"\nL2 = 10\nmodes = [{ beta = 0.3, ratio = 1 }, { beta = 0.2, ratio = 0.1 }]\n[bubbles]\ngeometry = \"circle\"\nradius = 1\nfluid_size = 10\n[numerics]\nt_end = 1\ncells = 16\n",
+    "model = \"circles\"\n[fluid]\nDe = 9\nmodel = \"giesekus\"\nalpha = 0.3\nbeta = 0.5\n[bubbles]\nlattice = \"1L2S\"\nspacing = 3\n[numerics]\nt_end = 1\n",
 ];
 
 /// Replacement values a mutation may put in place of a number.

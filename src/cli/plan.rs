@@ -93,7 +93,8 @@ fn plan_sweep(args: &PlanArgs, command_line: &[String]) -> Result<ExitCode, Fail
     } else {
         WriteMode::Fresh
     };
-    let (s, _) = plan::write(&text, &out, mode, command_line, &batch).map_err(|e| match e {
+    let case_dir = crate::io::case::case_dir(&args.case);
+    let (s, _) = plan::write_at(&text, Some(&case_dir), &out, mode, command_line, &batch).map_err(|e| match e {
         PlanError::Case(c) => super::input_failure(&args.case.display().to_string(), &c),
         e => plan_failure(e),
     })?;

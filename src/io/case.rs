@@ -189,6 +189,21 @@ pub enum CaseError {
     /// [`parse_case`] was given a file with a `[sweep]` table.
     #[error("this case has a [sweep] table: read it with io::parse_input or io::sweep::parse_sweep")]
     HasSweep,
+    /// A spectrum file (`fluid.spectrum`, `physical.spectrum`) that cannot be used: the
+    /// key, the file as given and as found, the line (from 1) and what is wrong.
+    #[error("`{field}` = \"{given}\" (`{}`){}: {why}", path.display(), line.map(|l| format!(", line {l}")).unwrap_or_default())]
+    Spectrum {
+        /// Dotted name of the key.
+        field: String,
+        /// The path as written in the case.
+        given: String,
+        /// The path as resolved (against the case file's directory).
+        path: PathBuf,
+        /// The line of the file, when the error is on one.
+        line: Option<usize>,
+        /// What is wrong, and what is allowed.
+        why: String,
+    },
     /// Some members of a sweep are invalid.
     #[error("{}", members_message(*.total, .errors))]
     Members {
@@ -269,9 +284,23 @@ pub(crate) fn build_single(raw: RawCase) -> Result<CaseFile, CaseError> {
     Ok(case)
 }
 
-/// Read, parse and validate a case file without `[sweep]`.
+/// Read, parse and validate a case file without `[sweep]`; relative paths in it (a
+/// spectrum file) are the case file's directory's.
 pub fn load_case(path: impl AsRef<Path>) -> Result<CaseFile, CaseError> {
-    parse_case(&read_text(path.as_ref())?)
+    let path = path.as_ref();
+    let mut raw = parse_raw(&read_text(path)?)?;
+    if raw.sweep.is_some() {
+        return Err(CaseError::HasSweep);
+    }
+    raw.base_dir = Some(case_dir(path));
+    build_single(raw)
+}
+
+/// The directory of the case file `path` (absolute when it can be made so), against which
+/// the paths in it are resolved.
+pub fn case_dir(path: &Path) -> PathBuf {
+    let dir = path.parent().unwrap_or(Path::new(""));
+    std::path::absolute(dir).unwrap_or_else(|_| dir.to_path_buf())
 }
 
 /// Read a case file's text (UTF-8, or an error naming the offset of the first bad byte).
@@ -390,6 +419,15 @@ impl ModelKind {
             ModelKind::Hex => "hex",
         }
     }
+
+    /// True when this model runs the fluid `rheology`: the 1-D models run every
+    /// constitutive model and spectrum, `hex` the paper's fluid only.
+    fn accepts(self, rheology: &Rheology) -> bool {
+        match self {
+            ModelKind::Spheres | ModelKind::Circles | ModelKind::Shell => true,
+            ModelKind::Hex => rheology.is_paper_fluid(),
+        }
+    }
 }
 
 /// A foamgrowth case file: one run of one model, or with `[sweep]` many.
@@ -419,6 +457,11 @@ pub(crate) struct RawCase {
     pub(crate) sweep: Option<toml::Table>,
     /// What the plot of the run (or of the sweep) shows.
     pub(crate) plot: Option<PlotSpec>,
+    /// The directory against which relative paths in the case (`fluid.spectrum`) are
+    /// resolved: the case file's, or none (the working directory) for a case given as text.
+    #[serde(skip)]
+    #[schemars(skip)]
+    pub(crate) base_dir: Option<PathBuf>,
 }
 
 /// The dimensionless groups of Table 1.
@@ -446,9 +489,9 @@ struct RawFluid {
     pa_over_pg0: Option<Num>,
     /// Constitutive model of every polymer mode (docs/rheology.md): `oldroyd_b` (the
     /// paper's, default), `giesekus` (needs `alpha`), `ptt_linear`, `ptt_exponential` (need
-    /// `epsilon`), `fene_p`, `fene_cr` (need `L2`). The bubble models run the paper's fluid
-    /// only (one Oldroyd-B mode at the reference time); every fluid runs in
-    /// `foamgrowth rheometry`.
+    /// `epsilon`), `fene_p`, `fene_cr` (need `L2`). `spheres`, `circles` and `shell` run
+    /// every model and spectrum; `hex` runs the paper's fluid only (one Oldroyd-B mode at
+    /// the reference time); every fluid runs in `foamgrowth rheometry`.
     model: Option<ConstitutiveKind>,
     /// Giesekus mobility α: 0 ≤ α ≤ 1 (0 is Oldroyd-B). Only with `model = "giesekus"`.
     alpha: Option<Num>,
@@ -459,6 +502,11 @@ struct RawFluid {
     /// with `model = "fene_p"` or `"fene_cr"`.
     #[serde(rename = "L2")]
     l2: Option<Num>,
+    /// A file of relaxation modes, instead of `beta` and `modes`: CSV with the header line
+    /// `beta,ratio` and one mode per line (β_i, λ_i/τ, as in `modes`); empty lines and
+    /// lines starting with `#` are skipped. The path is relative to the directory of the
+    /// case file (to the working directory for a case given as text).
+    spectrum: Option<String>,
     /// Relaxation modes, instead of `beta`: `[{ beta = 0.3, ratio = 1 }, …]`, each with its
     /// fraction β_i = G_i λ_i/η₀ of the zero-shear viscosity (0 < β_i < 1, Σβ_i < 1, the
     /// rest is the solvent) and its relaxation time over the reference time τ of `De`
@@ -547,6 +595,11 @@ struct RawPhysical {
     /// `tau` it is the viscosity-weighted mean relaxation time Σ G_i τ_i² / Σ G_i τ_i
     /// (`foamgrowth check` prints it). `mu` stays the solvent viscosity.
     modes: Option<Vec<RawPhysicalMode>>,
+    /// A file of relaxation modes in SI units, instead of `G` and `modes`: CSV with the
+    /// header line `G,tau` and one mode per line (Pa, s); empty lines and lines starting
+    /// with `#` are skipped. The path is relative to the directory of the case file (to the
+    /// working directory for a case given as text).
+    spectrum: Option<String>,
 }
 
 /// How the fluid of a lattice is split between the bubbles.
@@ -1033,7 +1086,7 @@ pub(crate) fn build(raw: RawCase) -> Result<CaseFile, CaseError> {
     })?;
     let (groups, physical, fluid) = fluid_input(&raw)?;
     let rheology = fluid.rheology;
-    if !rheology.is_paper_fluid() {
+    if !model.accepts(&rheology) {
         let table = if raw.physical.is_some() { "physical" } else { "fluid" };
         let with_modes = raw.fluid.as_ref().is_some_and(|f| f.modes.is_some())
             || raw.physical.as_ref().is_some_and(|p| p.modes.is_some());
@@ -1045,7 +1098,7 @@ pub(crate) fn build(raw: RawCase) -> Result<CaseFile, CaseError> {
         return Err(CaseError::NotApplicable {
             field: format!("{table}.{key}"),
             why: format!(
-                "the {} model runs the paper's fluid only (one Oldroyd-B mode at the reference time, given by                  `beta` or `G`); this fluid ({}, {} mode(s)) runs in `foamgrowth rheometry` until the bubble                  models adopt the constitutive models (docs/rheology.md)",
+                "the {} model runs the paper's fluid only (one Oldroyd-B mode at the reference time, given by                  `beta` or `G`); this fluid ({}, {} mode(s)) runs in the 1-D models (spheres, circles, shell)                  and in `foamgrowth rheometry` (docs/rheology.md)",
                 model.name(),
                 rheology.model,
                 rheology.modes.len()
@@ -1063,6 +1116,13 @@ pub(crate) fn build(raw: RawCase) -> Result<CaseFile, CaseError> {
         ModelKind::Shell => (Case::Shell(shell(b, groups)?), None),
         ModelKind::Hex => (Case::Hex(hex(b, groups, raw.numerics.as_ref())?), None),
     };
+    let mut case = case;
+    match &mut case {
+        Case::Spheres(c) => c.rheology = rheology.clone(),
+        Case::Circles(c) => c.rheology = rheology.clone(),
+        Case::Shell(c) => c.rheology = rheology.clone(),
+        Case::Hex(_) => {}
+    }
     let default_numerics = RawNumerics::default();
     let raw_numerics = raw.numerics.as_ref().unwrap_or(&default_numerics);
     raw_numerics.check_keys(model)?;
@@ -1100,9 +1160,12 @@ pub fn parse_fluid(text: &str) -> Result<FluidInput, CaseError> {
     Ok(fluid_input(&raw)?.2)
 }
 
-/// [`parse_fluid`] of a file.
+/// [`parse_fluid`] of a file (a spectrum file relative to its directory).
 pub fn load_fluid(path: impl AsRef<Path>) -> Result<FluidInput, CaseError> {
-    parse_fluid(&read_text(path.as_ref())?)
+    let path = path.as_ref();
+    let mut raw = parse_raw(&read_text(path)?)?;
+    raw.base_dir = Some(case_dir(path));
+    Ok(fluid_input(&raw)?.2)
 }
 
 /// The fluid of a raw case: the groups the models see, the physical input, the rheology.
@@ -1114,7 +1177,7 @@ fn fluid_input(raw: &RawCase) -> Result<(Dimensionless, Option<PhysicalInput>, F
             why: "give the fluid either as dimensionless groups [fluid] or as physical parameters [physical]".into(),
         }),
         (Some(f), None) => {
-            let (g, rheology) = fluid_rheology(f)?;
+            let (g, rheology) = fluid_rheology(f, raw.base_dir.as_deref())?;
             Ok((
                 g,
                 None,
@@ -1125,7 +1188,7 @@ fn fluid_input(raw: &RawCase) -> Result<(Dimensionless, Option<PhysicalInput>, F
             ))
         }
         (None, Some(p)) => {
-            let (p, rheology) = physical_rheology(p)?;
+            let (p, rheology) = physical_rheology(p, raw.base_dir.as_deref())?;
             let g = p.to_dimensionless();
             g.validate("fluid").map_err(|mut e| {
                 e.field = format!("{} (converted from [physical])", e.field);
@@ -1220,30 +1283,183 @@ fn constitutive_model(
     Ok(model)
 }
 
+/// The modes of `modes` or of the spectrum file `spectrum` (not both), as pairs; `table`
+/// names the table, `header` the spectrum file's columns and `checks` their ranges.
+fn given_modes<M>(
+    table: &str,
+    modes: &Option<Vec<M>>,
+    spectrum: &Option<String>,
+    base: Option<&Path>,
+    pair: impl Fn(&M) -> (f64, f64),
+    header: [&str; 2],
+    checks: [(fn(f64) -> bool, &str); 2],
+) -> Result<Option<(Vec<(f64, f64)>, &'static str)>, CaseError> {
+    match (modes, spectrum) {
+        (Some(_), Some(_)) => Err(CaseError::Conflict {
+            first: format!("{table}.modes"),
+            second: format!("{table}.spectrum"),
+            why: "give the modes in the case or in a spectrum file, not both".into(),
+        }),
+        (Some(m), None) => Ok(Some((m.iter().map(pair).collect(), "modes"))),
+        (None, Some(file)) => Ok(Some((
+            read_spectrum(&format!("{table}.spectrum"), file, base, header, checks)?,
+            "spectrum",
+        ))),
+        (None, None) => Ok(None),
+    }
+}
+
+/// Largest number of modes of a spectrum file.
+pub const MAX_SPECTRUM_MODES: usize = 1000;
+
+/// The path of a file named in a case: `given` against `base` (the case file's directory)
+/// when relative and a base is known, else as given (the working directory's).
+pub(crate) fn resolve(given: &str, base: Option<&Path>) -> PathBuf {
+    let p = Path::new(given);
+    match base {
+        Some(b) if p.is_relative() => b.join(p),
+        _ => p.to_path_buf(),
+    }
+}
+
+/// Read the spectrum file `given` of the key `field`: the header line must be the two
+/// column names `header`, then one mode per line, two numbers, each within its `checks`
+/// range; `#` lines and empty lines are skipped. Errors name the key, the file, the line
+/// and the value.
+fn read_spectrum(
+    field: &str,
+    given: &str,
+    base: Option<&Path>,
+    header: [&str; 2],
+    checks: [(fn(f64) -> bool, &str); 2],
+) -> Result<Vec<(f64, f64)>, CaseError> {
+    let path = resolve(given, base);
+    let err = |line: Option<usize>, why: String| CaseError::Spectrum {
+        field: field.into(),
+        given: shorten(given, 200),
+        path: path.clone(),
+        line,
+        why,
+    };
+    let bytes = std::fs::read(&path).map_err(|e| err(None, format!("cannot be read: {e}")))?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        err(
+            None,
+            format!(
+                "is not UTF-8 text (first invalid byte at offset {})",
+                e.utf8_error().valid_up_to()
+            ),
+        )
+    })?;
+    let mut modes = vec![];
+    let mut seen_header = false;
+    let want = header.join(",");
+    for (n, line) in text.lines().enumerate() {
+        let line_no = Some(n + 1);
+        let t = line.trim();
+        if t.is_empty() || t.starts_with('#') {
+            continue;
+        }
+        let cells: Vec<&str> = t.split(',').map(str::trim).collect();
+        if !seen_header {
+            if cells != header {
+                return Err(err(
+                    line_no,
+                    format!(
+                        "the header line is \"{}\"; a spectrum file starts with the header line \"{want}\"",
+                        shorten(t, 80)
+                    ),
+                ));
+            }
+            seen_header = true;
+            continue;
+        }
+        if cells.len() != 2 {
+            return Err(err(
+                line_no,
+                format!(
+                    "\"{}\" has {} values; each line is one mode: {want}",
+                    shorten(t, 80),
+                    cells.len()
+                ),
+            ));
+        }
+        let mut pair = [0.0; 2];
+        for (k, cell) in cells.iter().enumerate() {
+            let (ok, allowed) = checks[k];
+            let v: f64 = cell.parse().map_err(|_| {
+                err(
+                    line_no,
+                    format!("{} = \"{}\" is not a number", header[k], shorten(cell, 40)),
+                )
+            })?;
+            if !ok(v) {
+                return Err(err(line_no, format!("{} = {v}: allowed is {allowed}", header[k])));
+            }
+            pair[k] = v;
+        }
+        if modes.len() == MAX_SPECTRUM_MODES {
+            return Err(err(line_no, format!("more than {MAX_SPECTRUM_MODES} modes")));
+        }
+        modes.push((pair[0], pair[1]));
+    }
+    if !seen_header {
+        return Err(err(
+            None,
+            format!("is empty; a spectrum file starts with the header line \"{want}\""),
+        ));
+    }
+    if modes.is_empty() {
+        return Err(err(None, "has a header but no mode".into()));
+    }
+    Ok(modes)
+}
+
 /// `[fluid]`: the groups (β from the modes when given) and the rheology.
-fn fluid_rheology(f: &RawFluid) -> Result<(Dimensionless, Rheology), CaseError> {
+fn fluid_rheology(f: &RawFluid, base: Option<&Path>) -> Result<(Dimensionless, Rheology), CaseError> {
     let model = constitutive_model("fluid", f.model, f.alpha, f.epsilon, f.l2)?;
     let mut g = fluid_groups(f);
-    let rheology = match &f.modes {
-        Some(modes) => {
+    let given = given_modes(
+        "fluid",
+        &f.modes,
+        &f.spectrum,
+        base,
+        |m: &RawMode| (m.beta.0, m.ratio.0),
+        ["beta", "ratio"],
+        [
+            (
+                |v| v > 0.0 && v < 1.0,
+                "0 < beta < 1 (the mode's fraction of the zero-shear viscosity)",
+            ),
+            (
+                |v| v > 0.0 && v.is_finite(),
+                "a finite number > 0 (the mode's relaxation time over the reference time)",
+            ),
+        ],
+    )?;
+    let rheology = match given {
+        Some((modes, key)) => {
             if f.beta.is_some() {
                 return Err(CaseError::Conflict {
                     first: "fluid.beta".into(),
-                    second: "fluid.modes".into(),
+                    second: format!("fluid.{key}"),
                     why: "with modes, beta is the sum of their beta; give one or the other".into(),
                 });
             }
             let r = Rheology {
                 model,
-                modes: modes
-                    .iter()
-                    .map(|m| Mode {
-                        beta: m.beta.0,
-                        ratio: m.ratio.0,
-                    })
-                    .collect(),
+                modes: modes.iter().map(|&(beta, ratio)| Mode { beta, ratio }).collect(),
             };
-            r.validate("fluid")?;
+            r.validate("fluid").map_err(|e| match (&f.spectrum, key) {
+                (Some(file), "spectrum") => CaseError::Spectrum {
+                    field: "fluid.spectrum".into(),
+                    given: shorten(file, 200),
+                    path: resolve(file, base),
+                    line: None,
+                    why: format!("its modes give `{}` = {}: {}", e.field, e.value, e.allowed),
+                },
+                _ => e.into(),
+            })?;
             g.beta = r.beta();
             r
         }
@@ -1258,23 +1474,32 @@ fn fluid_rheology(f: &RawFluid) -> Result<(Dimensionless, Rheology), CaseError> 
 
 /// `[physical]`: the parameters (with modes: `G` = Σ G_i τ_i/τ_ref and `tau` = τ_ref, so that
 /// η₀, β and De are those of the spectrum) and the dimensionless rheology.
-fn physical_rheology(raw: &RawPhysical) -> Result<(Physical, Rheology), CaseError> {
+fn physical_rheology(raw: &RawPhysical, base: Option<&Path>) -> Result<(Physical, Rheology), CaseError> {
     let model = constitutive_model("physical", raw.model, raw.alpha, raw.epsilon, raw.l2)?;
     let mut p = physical_params(raw);
     p.validate("physical")?;
-    let rheology = match &raw.modes {
-        Some(modes) => {
+    let given = given_modes(
+        "physical",
+        &raw.modes,
+        &raw.spectrum,
+        base,
+        |m: &RawPhysicalMode| (m.g.0, m.tau.0),
+        ["G", "tau"],
+        [
+            (|v| v > 0.0 && v.is_finite(), "a finite modulus > 0 (Pa)"),
+            (|v| v > 0.0 && v.is_finite(), "a finite relaxation time > 0 (s)"),
+        ],
+    )?;
+    let rheology = match given {
+        Some((modes, key)) => {
             if raw.g.is_some() {
                 return Err(CaseError::Conflict {
                     first: "physical.G".into(),
-                    second: "physical.modes".into(),
+                    second: format!("physical.{key}"),
                     why: "with modes, the moduli are theirs; give one or the other".into(),
                 });
             }
-            let spectrum = PhysicalSpectrum {
-                modes: modes.iter().map(|m| (m.g.0, m.tau.0)).collect(),
-                mu: p.mu,
-            };
+            let spectrum = PhysicalSpectrum { modes, mu: p.mu };
             spectrum.validate("physical")?;
             if raw.tau.is_none()
                 && let Some(t) = spectrum.reference_time()
@@ -1399,6 +1624,7 @@ fn spheres(b: &RawBubbles, fluid: Dimensionless) -> Result<SpheresCase, CaseErro
         .map(|x| positive("bubbles.elastic_extent", x.0))
         .transpose()?;
     Ok(SpheresCase {
+        rheology: Default::default(),
         fluid,
         volumes,
         reservoir,
@@ -1442,6 +1668,7 @@ fn circles(b: &RawBubbles, fluid: Dimensionless) -> Result<(CirclesCase, Option<
             Partition::Circumference => cell.partition_by_circumference(),
         };
         let case = CirclesCase {
+            rheology: Default::default(),
             fluid,
             areas: cell.bubble_areas().to_vec(),
             fluid_areas: fluid_areas.to_vec(),
@@ -1478,6 +1705,7 @@ fn circles(b: &RawBubbles, fluid: Dimensionless) -> Result<(CirclesCase, Option<
     };
     Ok((
         CirclesCase {
+            rheology: Default::default(),
             fluid,
             areas,
             fluid_areas,
@@ -1509,6 +1737,7 @@ fn shell(b: &RawBubbles, fluid: Dimensionless) -> Result<ShellCase, CaseError> {
     })?;
     let fluid_size = positive("bubbles.fluid_size", fluid_size.0)?;
     Ok(ShellCase {
+        rheology: Default::default(),
         fluid,
         dimension: b.geometry.unwrap_or(Dimension::Sphere),
         radius,

@@ -47,9 +47,16 @@ pub enum Input {
     Sweep(Box<Sweep>),
 }
 
-/// Parse and validate a case file, with or without `[sweep]` (every member is validated).
+/// Parse and validate a case file, with or without `[sweep]` (every member is validated);
+/// relative paths in it (a spectrum file) are the working directory's.
 pub fn parse_input(text: &str) -> Result<Input, CaseError> {
-    let raw = case::parse_raw(text)?;
+    parse_input_at(text, None)
+}
+
+/// [`parse_input`] with relative paths resolved against `base` (the case file's directory).
+pub fn parse_input_at(text: &str, base: Option<&Path>) -> Result<Input, CaseError> {
+    let mut raw = case::parse_raw(text)?;
+    raw.base_dir = base.map(Path::to_path_buf);
     if raw.sweep.is_some() {
         Ok(Input::Sweep(Box::new(sweep::expand(text, raw)?)))
     } else {
@@ -57,7 +64,9 @@ pub fn parse_input(text: &str) -> Result<Input, CaseError> {
     }
 }
 
-/// Read, parse and validate a case file, with or without `[sweep]`.
+/// Read, parse and validate a case file, with or without `[sweep]`; relative paths in it
+/// are the case file's directory's.
 pub fn load_input(path: impl AsRef<Path>) -> Result<Input, CaseError> {
-    parse_input(&case::read_text(path.as_ref())?)
+    let path = path.as_ref();
+    parse_input_at(&case::read_text(path)?, Some(&case::case_dir(path)))
 }

@@ -64,6 +64,11 @@ pub struct Manifest {
     pub sweep_file: String,
     /// SHA-256 of the sweep file.
     pub sweep_sha256: String,
+    /// The directory of the case file that was planned (absolute), against which the
+    /// sweep file's relative paths (a spectrum file) are resolved; none for a case given
+    /// as text (the working directory).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub case_dir: Option<PathBuf>,
     /// The members, in index order.
     pub members: Vec<PlannedMember>,
 }
@@ -183,7 +188,15 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> PlanError + '_ {
 /// The case file of `member` of the sweep written as `text`: [`sweep::member_table`],
 /// without the `[plot]` keys that only a sweep has (`x` other than `t`, `series`).
 pub fn member_case_text(text: &str, member: &Member) -> Result<String, CaseError> {
+    member_case_text_at(text, member, None)
+}
+
+/// [`member_case_text`] of a sweep whose case file is in `case_dir`: its relative file
+/// paths (a spectrum file) are written resolved, so the member's `case.toml`, in its own
+/// directory, names the same files.
+pub fn member_case_text_at(text: &str, member: &Member, case_dir: Option<&Path>) -> Result<String, CaseError> {
     let mut table = sweep::member_table(text, &member.info.params)?;
+    sweep::resolve_paths(&mut table, case_dir);
     if let Some(toml::Value::Table(plot)) = table.get_mut("plot") {
         if plot.get("x").and_then(toml::Value::as_str).is_some_and(|x| x != "t") {
             plot.remove("x");
@@ -315,12 +328,25 @@ pub fn write(
     command_line: &[String],
     batch: &Batch,
 ) -> Result<(Sweep, Manifest), PlanError> {
-    let sweep = sweep::parse_sweep(text)?;
+    write_at(text, None, dir, mode, command_line, batch)
+}
+
+/// [`write()`] of the sweep of a case file in `case_dir` (its relative paths are that
+/// directory's; the manifest records it for the jobs).
+pub fn write_at(
+    text: &str,
+    case_dir: Option<&Path>,
+    dir: &Path,
+    mode: WriteMode,
+    command_line: &[String],
+    batch: &Batch,
+) -> Result<(Sweep, Manifest), PlanError> {
+    let sweep = sweep::parse_sweep_at(text, case_dir)?;
     let cases = sweep
         .members
         .iter()
         .map(|m| {
-            let t = member_case_text(text, m)?;
+            let t = member_case_text_at(text, m, case_dir)?;
             // The member file must read back as the member (the plan's promise).
             let back = case::parse_case(&t)?;
             if !same_input(&back, &m.case) {
@@ -370,6 +396,7 @@ pub fn write(
         title: sweep.title.clone(),
         sweep_file: SWEEP_FILE.into(),
         sweep_sha256: sha256_hex(text.as_bytes()),
+        case_dir: case_dir.map(Path::to_path_buf),
         members,
     };
     let plan_path = dir.join(PLAN_FILE);
@@ -427,7 +454,7 @@ impl Plan {
             ));
         }
         let text = String::from_utf8(bytes).map_err(|e| corrupt(&sweep_path, format!("is not UTF-8: {e}")))?;
-        let sweep = sweep::parse_sweep(&text)?;
+        let sweep = sweep::parse_sweep_at(&text, manifest.case_dir.as_deref())?;
         let plan = Plan {
             dir: dir.to_path_buf(),
             sweep,

@@ -148,7 +148,14 @@ pub fn dir_safe(label: &str) -> String {
 
 /// Parse a case file with `[sweep]` and validate every member.
 pub fn parse_sweep(text: &str) -> Result<Sweep, CaseError> {
-    let raw = case::parse_raw(text)?;
+    parse_sweep_at(text, None)
+}
+
+/// [`parse_sweep`] with relative paths (a spectrum file) resolved against `base`, the
+/// directory of the sweep's case file (`None`: the working directory).
+pub fn parse_sweep_at(text: &str, base: Option<&Path>) -> Result<Sweep, CaseError> {
+    let mut raw = case::parse_raw(text)?;
+    raw.base_dir = base.map(Path::to_path_buf);
     if raw.sweep.is_none() {
         return Err(CaseError::Missing {
             field: "sweep".into(),
@@ -554,7 +561,10 @@ pub(crate) fn expand(text: &str, raw: RawCase) -> Result<Sweep, CaseError> {
             .join("_");
         let parsed = match failed {
             Some(e) => Err(e),
-            None => case::raw_from_table(table).and_then(case::build),
+            None => case::raw_from_table(table).and_then(|mut member| {
+                member.base_dir = raw.base_dir.clone();
+                case::build(member)
+            }),
         };
         match parsed {
             Ok(case) => members.push(Member {
@@ -850,6 +860,18 @@ pub fn member_table(text: &str, params: &[(String, Value)]) -> Result<toml::Tabl
         set_path(&mut table, path, &segs, value.clone()).map_err(|why| sweep_err(path, why))?;
     }
     Ok(table)
+}
+
+/// Resolve the relative file paths of a case table (`fluid.spectrum`, `physical.spectrum`)
+/// against `base`, so that the table, written elsewhere, names the same files.
+pub fn resolve_paths(table: &mut toml::Table, base: Option<&Path>) {
+    for t in ["fluid", "physical"] {
+        if let Some(Value::Table(fluid)) = table.get_mut(t)
+            && let Some(Value::String(file)) = fluid.get_mut("spectrum")
+        {
+            *file = case::resolve(file, base).to_string_lossy().into_owned();
+        }
+    }
 }
 
 // ---------------------------------------------------------------------------

@@ -35,11 +35,11 @@
 pub mod update;
 
 use super::params::{ParamError, require};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::fmt;
 
 /// Which constitutive law every mode follows.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 #[serde(tag = "name", rename_all = "snake_case")]
 pub enum Model {
     /// Upper-convected Maxwell modes (with the solvent: Oldroyd-B), eq (13) of the paper.
@@ -206,6 +206,48 @@ impl Model {
         }
     }
 
+    /// The slopes `d/dT` of the coefficients of [`Model::relaxation`] at the trace `trace`
+    /// (0 for Oldroyd-B and Giesekus, whose coefficients are constants).
+    pub fn relaxation_slope(&self, trace: f64) -> Relaxation {
+        let scalar = |y: f64| Relaxation {
+            r_a: y,
+            r_i: y,
+            r_2: 0.0,
+        };
+        match *self {
+            Self::OldroydB | Self::Giesekus { .. } => scalar(0.0),
+            Self::PttLinear { epsilon } => scalar(epsilon),
+            Self::PttExponential { epsilon } => scalar(epsilon * (epsilon * (trace - 3.0)).exp()),
+            Self::FeneP { l2 } => Relaxation {
+                r_a: Self::spring_slope(l2, trace),
+                r_i: 0.0,
+                r_2: 0.0,
+            },
+            Self::FeneCr { l2 } => scalar(Self::spring_slope(l2, trace)),
+        }
+    }
+
+    /// `df/dT = f²/(L² − 3)` of the FENE spring factor [`Model::spring`] (0 for `L² = ∞`).
+    pub fn spring_slope(l2: f64, trace: f64) -> f64 {
+        if l2.is_infinite() {
+            return 0.0;
+        }
+        let f = Self::spring(l2, trace);
+        f * f / (l2 - 3.0)
+    }
+
+    /// The slopes `(dc_A/dT, dc_I/dT)` of [`Model::stress_coefficients`].
+    pub fn stress_slope(&self, trace: f64) -> (f64, f64) {
+        match *self {
+            Self::FeneP { l2 } => (Self::spring_slope(l2, trace), 0.0),
+            Self::FeneCr { l2 } => {
+                let f = Self::spring_slope(l2, trace);
+                (f, f)
+            }
+            _ => (0.0, 0.0),
+        }
+    }
+
     /// The rate `dA/dt = L A + A Lᵀ − R(A)/λ` of a full 3 × 3 tensor (`l[i][j] = ∂u_i/∂x_j`,
     /// `lambda` the mode's relaxation time): the reference form, used by tests and
     /// by explicit integrators.
@@ -239,10 +281,30 @@ impl Model {
             2.0 * l[k] * a[k] - (r.r_a * a[k] - r.r_i + r.r_2 * u * u) / lambda
         })
     }
+
+    /// The Jacobian `∂(da_k/dt)/∂a_m` of [`Model::principal_rate`], the three principal
+    /// values taken as independent (the trace couples them):
+    /// `2 l_k δ_km − (r_A δ_km + r_A′ a_k − r_I′ + 2 r_2 (a_k − 1) δ_km)/λ`, primes `d/dT`.
+    pub fn principal_rate_jacobian(&self, lambda: f64, a: &[f64; 3], l: &[f64; 3]) -> [[f64; 3]; 3] {
+        let trace = a[0] + a[1] + a[2];
+        let r = self.relaxation(trace);
+        let dr = self.relaxation_slope(trace);
+        std::array::from_fn(|k| {
+            std::array::from_fn(|m| {
+                let coupling = dr.r_a * a[k] - dr.r_i;
+                let own = if k == m {
+                    2.0 * l[k] * lambda - r.r_a - 2.0 * r.r_2 * (a[k] - 1.0)
+                } else {
+                    0.0
+                };
+                (own - coupling) / lambda
+            })
+        })
+    }
 }
 
 /// One relaxation mode, dimensionless.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Mode {
     /// Fraction of the zero-shear viscosity, `β_i = G_i λ_i/η₀`, > 0.
     pub beta: f64,
@@ -259,7 +321,7 @@ impl Mode {
 
 /// A polymer fluid: one constitutive model, its modes and (implicitly) a Newtonian
 /// solvent carrying the rest `1 − Σβ_i` of the zero-shear viscosity.
-#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 pub struct Rheology {
     /// The law of every mode.
     pub model: Model,

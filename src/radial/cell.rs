@@ -126,7 +126,9 @@ impl RadialCell {
     }
 
     /// Relative growth rate `ṡ/s` from the growth law, given P_g and the
-    /// stretch integral `I = ∫ (A_rr − A_θθ)/(x + s) dx`.
+    /// stretch integral `I = ∫ (A_rr − A_θθ)/(x + s) dx` of the paper's fluid (for any
+    /// other, the polymer's `σ_rr − σ_θθ` over β in place of `A_rr − A_θθ`: see
+    /// `radial::system`; β is then `Σβ_i` and the solvent `1 − Σβ_i`).
     pub fn relative_growth_rate(&self, s: f64, pg: f64, stretch_integral: f64, fluid: &Dimensionless) -> f64 {
         let d = self.dimension.d();
         let capillary = (d - 1.0) * fluid.inv_capillary() / self.dimension.radius(s);

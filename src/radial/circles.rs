@@ -15,6 +15,7 @@ use crate::physics::params::{ParamError, require};
 /// Validate a case.
 pub fn validate(c: &CirclesCase) -> Result<(), ParamError> {
     c.fluid.validate("fluid")?;
+    super::validate_polymer(&c.fluid, &c.rheology)?;
     let n = c.areas.len();
     if n == 0 {
         return Err(ParamError::new("bubbles.areas", "[]", "at least one bubble"));
@@ -89,7 +90,7 @@ pub fn run(c: &CirclesCase, numerics: &Numerics, observer: &mut dyn Observer) ->
         reservoir: reservoir(c),
     };
     integrate(
-        RadialSystem::new(c.fluid, cells, c.weights.clone(), supply),
+        RadialSystem::new(c.fluid, &c.rheology, cells, c.weights.clone(), supply),
         numerics,
         observer,
     )

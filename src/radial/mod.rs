@@ -17,6 +17,7 @@ pub mod spheres;
 pub(crate) mod system;
 
 pub use crate::model::{Case, ModelError};
+use crate::physics::constitutive::Rheology;
 use crate::physics::params::{Dimensionless, ParamError, require};
 use serde::{Deserialize, Serialize};
 
@@ -203,12 +204,33 @@ impl Numerics {
     }
 }
 
+/// Check the polymer of a 1-D case: the model, the modes, and that the modes carry the
+/// groups' β (`Σβ_i = fluid.beta`, as the case file makes them).
+pub fn validate_polymer(fluid: &Dimensionless, rheology: &Rheology) -> Result<(), ParamError> {
+    rheology.validate("fluid")?;
+    if !rheology.modes.is_empty() {
+        let total = rheology.beta();
+        require(
+            "fluid.modes",
+            total,
+            (total - fluid.beta).abs() <= 1e-12 * fluid.beta.max(1.0),
+            &format!("modes whose beta sum to fluid.beta = {}", fluid.beta),
+        )?;
+    }
+    Ok(())
+}
+
 /// `spheres`: N spherical bubbles, each in unbounded fluid for the momentum
 /// balance, sharing one gas reservoir of fluid volume (4π/3)X (eqs 26–35).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SpheresCase {
     /// Fluid groups (N is not used: diffusion is instantaneous).
     pub fluid: Dimensionless,
+    /// The polymer: constitutive model and modes (docs/rheology.md). Absent (and not
+    /// written to summaries) for the paper's fluid, one Oldroyd-B mode of `fluid.beta`
+    /// at the reference time.
+    #[serde(default, skip_serializing_if = "Rheology::is_paper_fluid")]
+    pub rheology: Rheology,
     /// Initial volumes `v_i = R_i³` (lengths in units of R0).
     pub volumes: Vec<f64>,
     /// Fluid volume of the gas reservoir, X (in units of (4π/3) R0³).
@@ -228,6 +250,11 @@ pub struct SpheresCase {
 pub struct CirclesCase {
     /// Fluid groups (N is not used).
     pub fluid: Dimensionless,
+    /// The polymer: constitutive model and modes (docs/rheology.md). Absent (and not
+    /// written to summaries) for the paper's fluid, one Oldroyd-B mode of `fluid.beta`
+    /// at the reference time.
+    #[serde(default, skip_serializing_if = "Rheology::is_paper_fluid")]
+    pub rheology: Rheology,
     /// Initial bubble areas `a_i = π R_i²`.
     pub areas: Vec<f64>,
     /// Fluid area of each bubble's annulus, X_i.
@@ -237,12 +264,17 @@ pub struct CirclesCase {
     pub weights: Vec<f64>,
 }
 
-/// `shell`: one bubble in a finite fluid shell with gas diffusion, Oldroyd-B
+/// `shell`: one bubble in a finite fluid shell with gas diffusion, polymer
 /// stress and surface tension (the cell model of refs \[5\], \[6\]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ShellCase {
     /// Fluid groups, with finite N.
     pub fluid: Dimensionless,
+    /// The polymer: constitutive model and modes (docs/rheology.md). Absent (and not
+    /// written to summaries) for the paper's fluid, one Oldroyd-B mode of `fluid.beta`
+    /// at the reference time.
+    #[serde(default, skip_serializing_if = "Rheology::is_paper_fluid")]
+    pub rheology: Rheology,
     /// Sphere or circle.
     pub dimension: Dimension,
     /// Initial bubble radius (units of R0).

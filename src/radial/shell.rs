@@ -1,5 +1,6 @@
 //! `shell`: the classical cell model (refs \[5\], \[6\]): one bubble, spherical or
-//! circular, in a finite shell of Oldroyd-B fluid, with the gas diffusing
+//! circular, in a finite shell of polymer fluid (Oldroyd-B, or any fluid of
+//! docs/rheology.md), with the gas diffusing
 //! through the shell (eq 14 with finite N). Henry's law (17) holds at the
 //! bubble surface, no gas crosses the outer radius, and the bubble's gas obeys
 //! eq (15). The momentum balance is that of `spheres`/`circles` with a finite
@@ -15,6 +16,7 @@ use crate::physics::params::{ParamError, require};
 /// Validate a case.
 pub fn validate(c: &ShellCase) -> Result<(), ParamError> {
     c.fluid.validate("fluid")?;
+    super::validate_polymer(&c.fluid, &c.rheology)?;
     require(
         "fluid.N",
         c.fluid.n,
@@ -45,7 +47,7 @@ pub(crate) fn system(c: &ShellCase, numerics: &Numerics) -> RadialSystem {
         fluid: Some(c.fluid_size),
         grid: LagrangianGrid::new(numerics.cells, s0 * numerics.cluster, c.fluid_size, false),
     };
-    RadialSystem::new(c.fluid, vec![cell], vec![1.0], GasSupply::Diffusive)
+    RadialSystem::new(c.fluid, &c.rheology, vec![cell], vec![1.0], GasSupply::Diffusive)
 }
 
 /// Run a case.

@@ -1,6 +1,6 @@
 //! `spheres`: N spherical bubbles that interact only through competition for
 //! gas (paper §4). Each grows against unbounded Oldroyd-B fluid, eq (33), with
-//! the stretch of eqs (34)–(35); diffusion is instantaneous, so one gas
+//! the stretch of eqs (34)–(35) (or any fluid of docs/rheology.md); diffusion is instantaneous, so one gas
 //! pressure holds for all, fixed by the gas balance (26) over a fluid reservoir
 //! of volume (4π/3)X. With finite Γ a bubble may shrink away (Ostwald
 //! ripening): it is then removed and its gas stays in the system.
@@ -16,6 +16,7 @@ use crate::physics::params::{ParamError, require};
 /// Validate a case.
 pub fn validate(c: &SpheresCase) -> Result<(), ParamError> {
     c.fluid.validate("fluid")?;
+    super::validate_polymer(&c.fluid, &c.rheology)?;
     if c.volumes.is_empty() {
         return Err(ParamError::new("bubbles.volumes", "[]", "at least one bubble"));
     }
@@ -81,6 +82,7 @@ pub(crate) fn system(c: &SpheresCase, numerics: &Numerics) -> RadialSystem {
         .collect();
     RadialSystem::new(
         c.fluid,
+        &c.rheology,
         cells,
         vec![1.0; c.volumes.len()],
         GasSupply::Instant {

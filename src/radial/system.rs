@@ -3,7 +3,7 @@
 //! Unknowns, in this order (so that `∂φ/∂y|_g` is tridiagonal):
 //!
 //! ```text
-//! y = [ ln s_1 … ln s_n | (ln A_rr, ln A_θθ) at each cell, bubble by bubble | m, c_0 … c_{M−1} ]
+//! y = [ ln s_1 … ln s_n | the stretches at each cell, bubble by bubble | m, c_0 … c_{M−1} ]
 //! ```
 //!
 //! the last block only with gas diffusion (`shell`): `m = π(P_g) s` is the gas
@@ -17,14 +17,38 @@
 //! at the bubble face and no flux at the outer face, and `dm/dt = −J_½`; the
 //! total `m + Σ c_j Δx_j` is then a linear invariant of the semi-discrete
 //! system, which the Rosenbrock integrator keeps to round-off.
+//!
+//! **The polymer** ([`crate::physics::constitutive`], docs/rheology.md): each of the
+//! fluid's modes carries, at each cell, the logarithms of the principal values of its
+//! conformation tensor, `(ln A_rr, ln A_θθ)` — the axes are fixed by the symmetry. The third
+//! principal value is `A_φφ = A_θθ` for spheres; for circles it is `A_zz` (`L_zz = 0`), which
+//! stays exactly 1 for every model whose relaxation of a component is proportional to
+//! `A_zz − 1` (all but FENE-P), and is a third unknown `ln A_zz` for FENE-P. With
+//! `P_k = Model::principal_rate` the unknowns obey `d ln A_k/dt = P_k(A, L)/A_k` (the
+//! upper-convected derivative is the time derivative at fixed x, eq 35); for Oldroyd-B
+//! this is `2L_k − (1 − 1/A_k)/λ_i`, evaluated as
+//! `oldroyd_b::principal_log_rate(ln A_k, λ_i L_k)/λ_i` (for one mode at λ = 1 the very
+//! expression of the paper's model, bit for bit). A mode's components are neighbours
+//! (`rr, θθ[, zz]`), so the trace coupling `rr ↔ θθ` and `θθ ↔ zz` lies in the
+//! tridiagonal band and its Jacobian is exact; the `rr ↔ zz` entries of FENE-P circles
+//! (both values near or below 1, while `A_θθ`, which they do couple to exactly, is the
+//! stretched one) lie outside the band and are left out of the iteration matrix: the
+//! integrator is a W-method (its order does not rest on an exact Jacobian).
+//!
+//! The growth law of [`RadialCell`] sees the polymer through `β I` with
+//! `I = Σ_i (g_i/β) ∫ c_A(trA_i) (A_rr,i − A_θθ,i)/(x + s) dx`, `g_i = β_i/λ_i` the mode's
+//! modulus: `σ_rr − σ_θθ` of the polymer (the isotropic `c_I` part cancels). For the
+//! paper's fluid `g/β = 1`, `c_A = 1`.
 
 use super::cell::RadialCell;
 use super::{ModelError, Numerics};
 use crate::model::{InvariantReport, ModelEvent, Observer, Profile, RunOutcome, RunStatus};
 use crate::ode::{Integrator, Options, StructuredSystem, Tridiagonal};
+use crate::physics::constitutive::{Mode, Model, Rheology};
 use crate::physics::gas::GasLaw;
 use crate::physics::oldroyd_b::{principal_log_rate, principal_log_rate_derivative};
 use crate::physics::params::Dimensionless;
+use crate::radial::Dimension;
 
 /// Where the bubbles get their gas.
 #[derive(Debug, Clone, PartialEq)]
@@ -34,6 +58,162 @@ pub(crate) enum GasSupply {
     Instant { total: f64, reservoir: f64 },
     /// Diffusion through the single bubble's shell with diffusivity N.
     Diffusive,
+}
+
+/// Where the third principal value of a mode's conformation tensor comes from.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Third {
+    /// Spheres: `A_φφ = A_θθ`.
+    Tangential,
+    /// Circles, every model but FENE-P: `A_zz = 1` exactly.
+    Unit,
+    /// Circles with FENE-P: `ln A_zz` is an unknown.
+    Stored,
+}
+
+/// The polymer as the 1-D models integrate it.
+#[derive(Debug, Clone)]
+struct Polymer {
+    /// The law of every mode ([`Model::effective`]: exact limits run Oldroyd-B).
+    model: Model,
+    /// The modes (the paper's fluid: one mode of β at λ = 1, also for β = 0).
+    modes: Vec<Mode>,
+    /// `g_i/β` of each mode: its weight in the stress integral (0 for β = 0).
+    weights: Vec<f64>,
+    /// Unknowns per mode and cell: 2, or 3 with a stored `A_zz`.
+    comps: usize,
+    third: Third,
+}
+
+impl Polymer {
+    fn new(fluid: &Dimensionless, rheology: &Rheology, dimension: Dimension) -> Self {
+        let paper = rheology.is_paper_fluid() || rheology.modes.is_empty();
+        let (model, modes) = if paper {
+            (
+                Model::OldroydB,
+                vec![Mode {
+                    beta: fluid.beta,
+                    ratio: 1.0,
+                }],
+            )
+        } else {
+            (rheology.model.effective(), rheology.modes.clone())
+        };
+        let weights = modes
+            .iter()
+            .map(|m| {
+                if fluid.beta > 0.0 {
+                    m.modulus() / fluid.beta
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let third = match (dimension, model) {
+            (Dimension::Sphere, _) => Third::Tangential,
+            (Dimension::Circle, Model::FeneP { .. }) => Third::Stored,
+            (Dimension::Circle, _) => Third::Unit,
+        };
+        let comps = if third == Third::Stored { 3 } else { 2 };
+        Self {
+            model,
+            modes,
+            weights,
+            comps,
+            third,
+        }
+    }
+
+    /// Unknowns per cell.
+    fn per_cell(&self) -> usize {
+        self.comps * self.modes.len()
+    }
+
+    /// The three principal values of the mode whose `ln A_rr` is `y[0]`.
+    fn principal(&self, y: &[f64]) -> [f64; 3] {
+        let (rr, tt) = (y[0].exp(), y[1].exp());
+        let third = match self.third {
+            Third::Tangential => tt,
+            Third::Unit => 1.0,
+            Third::Stored => y[2].exp(),
+        };
+        [rr, tt, third]
+    }
+
+    /// The principal stretch rates, the third from the in-plane two.
+    fn rates(&self, l_rr: f64, l_tt: f64) -> [f64; 3] {
+        [l_rr, l_tt, if self.third == Third::Tangential { l_tt } else { 0.0 }]
+    }
+
+    /// `d ln A_k/dt` of mode `mode` (unknowns `y[..comps]`) under stretch rates `(l_rr, l_tt)`.
+    fn log_rates(&self, mode: &Mode, y: &[f64], l_rr: f64, l_tt: f64, out: &mut [f64]) {
+        let r = mode.ratio;
+        if self.model == Model::OldroydB {
+            out[0] = principal_log_rate(y[0], l_rr * r) / r;
+            out[1] = principal_log_rate(y[1], l_tt * r) / r;
+        } else {
+            let a = self.principal(y);
+            let p = self.model.principal_rate(r, &a, &self.rates(l_rr, l_tt));
+            for c in 0..self.comps {
+                out[c] = p[c] / a[c];
+            }
+        }
+    }
+
+    /// The exact block `∂(d ln A_c/dt)/∂ ln A_m` of mode `mode`, `block[c][m]` for
+    /// `c, m < comps` (with `A_φφ = A_θθ` for spheres).
+    fn log_jacobian(&self, mode: &Mode, y: &[f64], l_rr: f64, l_tt: f64) -> [[f64; 3]; 3] {
+        let r = mode.ratio;
+        let mut block = [[0.0; 3]; 3];
+        if self.model == Model::OldroydB {
+            block[0][0] = principal_log_rate_derivative(y[0]) / r;
+            block[1][1] = principal_log_rate_derivative(y[1]) / r;
+            return block;
+        }
+        let a = self.principal(y);
+        let l = self.rates(l_rr, l_tt);
+        let p = self.model.principal_rate(r, &a, &l);
+        let jac = self.model.principal_rate_jacobian(r, &a, &l);
+        for (c, row) in block.iter_mut().enumerate().take(self.comps) {
+            for (m, v) in row.iter_mut().enumerate().take(self.comps) {
+                let mut dp = jac[c][m] * a[m];
+                if m == 1 && self.third == Third::Tangential {
+                    dp += jac[c][2] * a[2];
+                }
+                *v = dp / a[c] - if c == m { p[c] / a[c] } else { 0.0 };
+            }
+        }
+        block
+    }
+
+    /// `c_A (A_rr − A_θθ)` of the mode whose `ln A_rr` is `y[0]`: its stress difference
+    /// over its modulus.
+    fn stress_difference(&self, y: &[f64]) -> f64 {
+        if self.model == Model::OldroydB {
+            return y[0].exp() - y[1].exp();
+        }
+        let a = self.principal(y);
+        let (c_a, _) = self.model.stress_coefficients(a[0] + a[1] + a[2]);
+        c_a * (a[0] - a[1])
+    }
+
+    /// `∂/∂ ln A_m` of [`Polymer::stress_difference`], `m < comps`.
+    fn stress_difference_gradient(&self, y: &[f64]) -> [f64; 3] {
+        if self.model == Model::OldroydB {
+            return [y[0].exp(), -y[1].exp(), 0.0];
+        }
+        let a = self.principal(y);
+        let trace = a[0] + a[1] + a[2];
+        let (c_a, _) = self.model.stress_coefficients(trace);
+        let (dc_a, _) = self.model.stress_slope(trace);
+        let diff = dc_a * (a[0] - a[1]);
+        let tangential = if self.third == Third::Tangential { 2.0 } else { 1.0 };
+        [
+            c_a * a[0] + diff * a[0],
+            -c_a * a[1] + diff * tangential * a[1],
+            if self.comps == 3 { diff * a[2] } else { 0.0 },
+        ]
+    }
 }
 
 /// A bubble whose size falls below this fraction of its initial size has dissolved.
@@ -50,13 +230,27 @@ pub(crate) struct RadialSystem {
     pub alive: Vec<bool>,
     pub supply: GasSupply,
     m: usize,
+    polymer: Polymer,
 }
 
 impl RadialSystem {
-    pub fn new(fluid: Dimensionless, cells: Vec<RadialCell>, weights: Vec<f64>, supply: GasSupply) -> Self {
+    /// The system of `cells` in the fluid of groups `fluid` and polymer `rheology` (a paper
+    /// fluid, or no modes, is one Oldroyd-B mode of `fluid.beta` at λ = 1).
+    pub fn new(
+        fluid: Dimensionless,
+        rheology: &Rheology,
+        cells: Vec<RadialCell>,
+        weights: Vec<f64>,
+        supply: GasSupply,
+    ) -> Self {
         let m = cells[0].grid.len();
-        assert!(cells.iter().all(|c| c.grid.len() == m));
+        assert!(
+            cells
+                .iter()
+                .all(|c| c.grid.len() == m && c.dimension == cells[0].dimension)
+        );
         let alive = vec![true; cells.len()];
+        let polymer = Polymer::new(&fluid, rheology, cells[0].dimension);
         Self {
             fluid,
             gas: GasLaw::new(fluid.pa_over_pg0, fluid.phi),
@@ -65,6 +259,7 @@ impl RadialSystem {
             alive,
             supply,
             m,
+            polymer,
         }
     }
 
@@ -72,14 +267,15 @@ impl RadialSystem {
         self.cells.len()
     }
 
-    /// Index of `ln A_rr` of cell j of bubble k (`ln A_θθ` follows).
+    /// Index of `ln A_rr` of the first mode at cell j of bubble k (`ln A_θθ` follows, then
+    /// `ln A_zz` when stored; mode q starts `q · comps` further).
     fn stretch_index(&self, k: usize, j: usize) -> usize {
-        self.bubbles() + 2 * (k * self.m + j)
+        self.bubbles() + self.polymer.per_cell() * (k * self.m + j)
     }
 
     /// Index of the bubble gas content m (diffusive supply only).
     fn gas_index(&self) -> usize {
-        self.bubbles() * (1 + 2 * self.m)
+        self.bubbles() * (1 + self.polymer.per_cell() * self.m)
     }
 
     /// The initial state: A = I, P_g = 1, c = Φ.
@@ -113,8 +309,8 @@ impl RadialSystem {
         }
     }
 
-    /// `∫ (A_rr − A_θθ)/(x + s) dx` for bubble k, calling `each(j, w_j)` with
-    /// the quadrature weights.
+    /// `Σ_i (g_i/β) ∫ c_A (A_rr − A_θθ)/(x + s) dx` for bubble k (the paper's fluid:
+    /// `∫ (A_rr − A_θθ)/(x + s) dx`), calling `each(j, w_j)` with the quadrature weights.
     fn stretch_integral(&self, y: &[f64], k: usize, s: f64, mut each: impl FnMut(usize, f64)) -> f64 {
         let grid = &self.cells[k].grid;
         let mut lo = s.ln();
@@ -128,7 +324,12 @@ impl RadialSystem {
                 w += (grid.centres[j] + s) / (grid.faces[j + 1] + s);
             }
             let i = self.stretch_index(k, j);
-            total += w * (y[i].exp() - y[i + 1].exp());
+            let p = &self.polymer;
+            let mut difference = 0.0;
+            for (q, weight) in p.weights.iter().enumerate() {
+                difference += weight * p.stress_difference(&y[i + q * p.comps..]);
+            }
+            total += w * difference;
             each(j, w);
         }
         total
@@ -153,7 +354,7 @@ impl RadialSystem {
 
     /// Smallest eigenvalue of A over every cell (A is diagonal in these flows).
     pub fn min_eigenvalue(&self, y: &[f64]) -> f64 {
-        let a = &y[self.bubbles()..self.bubbles() * (1 + 2 * self.m)];
+        let a = &y[self.bubbles()..self.gas_index()];
         a.iter().fold(f64::INFINITY, |m, v| m.min(*v)).exp()
     }
 
@@ -218,6 +419,7 @@ impl StructuredSystem for RadialSystem {
             let (s, sigma) = (g[k], g[n + k]);
             dy[k] = sigma;
             let cell = &self.cells[k];
+            let p = &self.polymer;
             for (j, &x) in cell.grid.centres.iter().enumerate() {
                 let i = self.stretch_index(k, j);
                 let (l_rr, l_tt) = if self.alive[k] {
@@ -225,8 +427,10 @@ impl StructuredSystem for RadialSystem {
                 } else {
                     (0.0, 0.0)
                 };
-                dy[i] = principal_log_rate(y[i], l_rr);
-                dy[i + 1] = principal_log_rate(y[i + 1], l_tt);
+                for (q, mode) in p.modes.iter().enumerate() {
+                    let iq = i + q * p.comps;
+                    p.log_rates(mode, &y[iq..], l_rr, l_tt, &mut dy[iq..iq + p.comps]);
+                }
             }
         }
         if self.supply == GasSupply::Diffusive {
@@ -253,7 +457,9 @@ impl StructuredSystem for RadialSystem {
         }
     }
 
-    /// Exact: the stretch rows are diagonal, the concentrations tridiagonal.
+    /// Exact but for the `rr ↔ zz` entries of FENE-P circles (module doc): the stretch
+    /// rows are a 2 × 2 (or banded 3 × 3) block per mode and cell, the concentrations
+    /// tridiagonal.
     fn local_jacobian(&self, y: &[f64], g: &[f64], _f: &[f64], t: &mut Tridiagonal, u: &mut [f64]) -> usize {
         let n = self.bubbles();
         let len = self.len();
@@ -263,19 +469,33 @@ impl StructuredSystem for RadialSystem {
             let (s, sigma) = (g[k], g[n + k]);
             let cell = &self.cells[k];
             let d = cell.dimension.d();
+            let p = &self.polymer;
             for (j, &x) in cell.grid.centres.iter().enumerate() {
-                let i = self.stretch_index(k, j);
-                t.diag[i] = principal_log_rate_derivative(y[i]);
-                t.diag[i + 1] = principal_log_rate_derivative(y[i + 1]);
-                if self.alive[k] {
-                    // 2 L = 2 c σ s/(x + s): c = −(d−1)/d for rr, 1/d for θθ.
-                    let ds = 2.0 * sigma * x / ((x + s) * (x + s));
-                    let dsigma = 2.0 * s / (x + s);
-                    let (c_rr, c_tt) = (-(d - 1.0) / d, 1.0 / d);
-                    u[k * len + i] = c_rr * ds;
-                    u[k * len + i + 1] = c_tt * ds;
-                    u[(n + k) * len + i] = c_rr * dsigma;
-                    u[(n + k) * len + i + 1] = c_tt * dsigma;
+                let i0 = self.stretch_index(k, j);
+                let (l_rr, l_tt) = if self.alive[k] {
+                    cell.stretch_rates(s, sigma * s, x)
+                } else {
+                    (0.0, 0.0)
+                };
+                for (q, mode) in p.modes.iter().enumerate() {
+                    let i = i0 + q * p.comps;
+                    let block = p.log_jacobian(mode, &y[i..], l_rr, l_tt);
+                    for c in 0..p.comps {
+                        t.diag[i + c] = block[c][c];
+                        t.lower[i + c] = if c > 0 { block[c][c - 1] } else { 0.0 };
+                        t.upper[i + c] = if c + 1 < p.comps { block[c][c + 1] } else { 0.0 };
+                    }
+                    if self.alive[k] {
+                        // 2 L = 2 c σ s/(x + s): c = −(d−1)/d for rr, 1/d for θθ; every
+                        // model's log rate is 2 L_k plus a function of A.
+                        let ds = 2.0 * sigma * x / ((x + s) * (x + s));
+                        let dsigma = 2.0 * s / (x + s);
+                        let (c_rr, c_tt) = (-(d - 1.0) / d, 1.0 / d);
+                        u[k * len + i] = c_rr * ds;
+                        u[k * len + i + 1] = c_tt * ds;
+                        u[(n + k) * len + i] = c_rr * dsigma;
+                        u[(n + k) * len + i + 1] = c_tt * dsigma;
+                    }
                 }
             }
         }
@@ -354,10 +574,17 @@ impl StructuredSystem for RadialSystem {
                 let d = cell.dimension.d();
                 let coef = (d - 1.0) / d * self.fluid.beta / cell.resistance(s, self.fluid.beta);
                 let row = (n + k) * len;
+                let p = &self.polymer;
                 self.stretch_integral(y, k, s, |j, w| {
-                    let i = self.stretch_index(k, j);
-                    grad[row + i] = coef * w * y[i].exp();
-                    grad[row + i + 1] = -coef * w * y[i + 1].exp();
+                    let i0 = self.stretch_index(k, j);
+                    for (q, weight) in p.weights.iter().enumerate() {
+                        let i = i0 + q * p.comps;
+                        let cw = coef * w * weight;
+                        let dd = p.stress_difference_gradient(&y[i..]);
+                        for c in 0..p.comps {
+                            grad[row + i + c] = cw * dd[c];
+                        }
+                    }
                 });
             }
         }
@@ -401,8 +628,9 @@ pub(crate) fn columns(n: usize, diffusive: bool) -> Vec<String> {
 }
 
 impl RadialSystem {
-    /// The radial fields of every bubble for state `y`: `A_rr`, `A_tt`, their
-    /// difference `N1 = A_rr − A_tt` (the first normal stretch difference of eq 35), and `c` with diffusion.
+    /// The radial fields of every bubble for state `y`: `A_rr`, `A_tt` of the first mode, their
+    /// difference `N1 = A_rr − A_tt` (the first normal stretch difference of eq 35),
+    /// `A_rr_q`, `A_tt_q` of mode q ≥ 2, `A_zz` (FENE-P circles), and `c` with diffusion.
     pub fn profiles(&self, y: &[f64]) -> Vec<Profile> {
         (0..self.bubbles())
             .map(|k| {
@@ -410,18 +638,30 @@ impl RadialSystem {
                 let s = self.size(y, k);
                 let x = cell.grid.centres.clone();
                 let r = x.iter().map(|&x| cell.dimension.radius_of_point(s, x)).collect();
-                let (a_rr, a_tt): (Vec<f64>, Vec<f64>) = (0..self.m)
-                    .map(|j| {
-                        let i = self.stretch_index(k, j);
-                        (y[i].exp(), y[i + 1].exp())
-                    })
-                    .unzip();
+                let p = &self.polymer;
+                let component = |q: usize, c: usize| -> Vec<f64> {
+                    (0..self.m)
+                        .map(|j| y[self.stretch_index(k, j) + q * p.comps + c].exp())
+                        .collect()
+                };
+                let (a_rr, a_tt) = (component(0, 0), component(0, 1));
                 let n1 = a_rr.iter().zip(&a_tt).map(|(a, b)| a - b).collect();
                 let mut fields = vec![
                     ("A_rr".to_string(), a_rr),
                     ("A_tt".to_string(), a_tt),
                     ("N1".to_string(), n1),
                 ];
+                // Further modes, and A_zz where it is an unknown: suffixed by the mode's number.
+                for q in 0..p.modes.len() {
+                    let tag = if q == 0 { String::new() } else { format!("_{}", q + 1) };
+                    if q > 0 {
+                        fields.push((format!("A_rr{tag}"), component(q, 0)));
+                        fields.push((format!("A_tt{tag}"), component(q, 1)));
+                    }
+                    if p.comps == 3 {
+                        fields.push((format!("A_zz{tag}"), component(q, 2)));
+                    }
+                }
                 if self.supply == GasSupply::Diffusive {
                     fields.push(("c".to_string(), y[self.gas_index() + 1..].to_vec()));
                 }
@@ -648,7 +888,6 @@ pub(crate) fn integrate(
 mod tests {
     use super::*;
     use crate::ode::finite_difference_gradient;
-    use crate::radial::Dimension;
     use crate::radial::grid::LagrangianGrid;
 
     fn cell(dim: Dimension, s0: f64, fluid: Option<f64>, m: usize) -> RadialCell {
@@ -661,6 +900,26 @@ mod tests {
         }
     }
 
+    /// The paper's fluid and two modes (β 0.5 at λ 1, 0.2 at λ 0.3) of every other model.
+    fn rheologies() -> Vec<Rheology> {
+        let modes = vec![Mode { beta: 0.5, ratio: 1.0 }, Mode { beta: 0.2, ratio: 0.3 }];
+        let mut out = vec![Rheology::default()];
+        for model in [
+            Model::OldroydB,
+            Model::Giesekus { alpha: 0.3 },
+            Model::PttLinear { epsilon: 0.2 },
+            Model::PttExponential { epsilon: 0.2 },
+            Model::FeneP { l2: 30.0 },
+            Model::FeneCr { l2: 30.0 },
+        ] {
+            out.push(Rheology {
+                model,
+                modes: modes.clone(),
+            });
+        }
+        out
+    }
+
     #[test]
     fn analytic_local_jacobian_matches_differences() {
         let fluid = Dimensionless {
@@ -670,56 +929,80 @@ mod tests {
             n: 0.5,
             ..Dimensionless::default()
         };
-        for dim in [Dimension::Sphere, Dimension::Circle] {
-            for diffusive in [false, true] {
-                let (cells, supply) = if diffusive {
-                    (vec![cell(dim, 1.0, Some(20.0), 7)], GasSupply::Diffusive)
-                } else {
-                    (
-                        vec![cell(dim, 1.0, None, 7), cell(dim, 0.3, None, 7)],
-                        GasSupply::Instant {
-                            total: 4.5,
-                            reservoir: 10.0,
-                        },
-                    )
-                };
-                let nb = cells.len();
-                let sys = RadialSystem::new(fluid, cells, vec![1.0; nb], supply);
-                let mut y = sys.initial_state();
-                for (i, v) in y.iter_mut().enumerate() {
-                    *v += 0.2 * ((i as f64) * 1.3).sin();
-                }
-                let (n, r) = (sys.len(), sys.couplings_len());
-                let mut g = vec![0.0; r];
-                let mut f = vec![0.0; n];
-                sys.rhs(&y, &mut g, &mut f);
-                let (mut t1, mut t2) = (Tridiagonal::zeros(n), Tridiagonal::zeros(n));
-                let (mut u1, mut u2) = (vec![0.0; n * r], vec![0.0; n * r]);
-                sys.local_jacobian(&y, &g, &f, &mut t1, &mut u1);
-                crate::ode::finite_difference_local_jacobian(&sys, &y, &g, &f, &mut t2, &mut u2);
-                let close = |a: f64, b: f64| (a - b).abs() < 1e-5 * (1.0 + b.abs());
-                for i in 0..n {
-                    assert!(
-                        close(t1.diag[i], t2.diag[i]),
-                        "{dim:?} {diffusive} diag {i}: {} vs {}",
-                        t1.diag[i],
-                        t2.diag[i]
-                    );
-                    assert!(
-                        i == 0 || close(t1.lower[i], t2.lower[i]),
-                        "lower {i}: {} vs {}",
-                        t1.lower[i],
-                        t2.lower[i]
-                    );
-                    assert!(
-                        i + 1 == n || close(t1.upper[i], t2.upper[i]),
-                        "upper {i}: {} vs {}",
-                        t1.upper[i],
-                        t2.upper[i]
-                    );
-                }
-                for (q, (a, b)) in u1.iter().zip(&u2).enumerate() {
-                    assert!(close(*a, *b), "{dim:?} {diffusive} U[{}][{}]: {a} vs {b}", q / n, q % n);
+        for rheology in rheologies() {
+            for dim in [Dimension::Sphere, Dimension::Circle] {
+                for diffusive in [false, true] {
+                    let (cells, supply) = if diffusive {
+                        (vec![cell(dim, 1.0, Some(20.0), 7)], GasSupply::Diffusive)
+                    } else {
+                        (
+                            vec![cell(dim, 1.0, None, 7), cell(dim, 0.3, None, 7)],
+                            GasSupply::Instant {
+                                total: 4.5,
+                                reservoir: 10.0,
+                            },
+                        )
+                    };
+                    let nb = cells.len();
+                    let sys = RadialSystem::new(fluid, &rheology, cells, vec![1.0; nb], supply);
+                    let mut y = sys.initial_state();
+                    for (i, v) in y.iter_mut().enumerate() {
+                        *v += 0.2 * ((i as f64) * 1.3).sin();
+                    }
+                    let (n, r) = (sys.len(), sys.couplings_len());
+                    let mut g = vec![0.0; r];
+                    let mut f = vec![0.0; n];
+                    sys.rhs(&y, &mut g, &mut f);
+                    let (mut t1, mut t2) = (Tridiagonal::zeros(n), Tridiagonal::zeros(n));
+                    let (mut u1, mut u2) = (vec![0.0; n * r], vec![0.0; n * r]);
+                    sys.local_jacobian(&y, &g, &f, &mut t1, &mut u1);
+                    crate::ode::finite_difference_local_jacobian(&sys, &y, &g, &f, &mut t2, &mut u2);
+                    // The colored differences assume a band of width one; FENE-P circles
+                    // reach two further (rr ↔ zz, left out by design): difference column by
+                    // column there.
+                    if sys.polymer.comps == 3 {
+                        let mut yp = y.clone();
+                        let mut fp = vec![0.0; n];
+                        for col in 0..n {
+                            let h = f64::EPSILON.sqrt() * y[col].abs().max(1.0);
+                            yp[col] = y[col] + h;
+                            sys.local_rhs(&yp, &g, &mut fp);
+                            yp[col] = y[col];
+                            let d = |row: usize| (fp[row] - f[row]) / h;
+                            t2.diag[col] = d(col);
+                            if col > 0 {
+                                t2.upper[col - 1] = d(col - 1);
+                            }
+                            if col + 1 < n {
+                                t2.lower[col + 1] = d(col + 1);
+                            }
+                        }
+                    }
+                    let close = |a: f64, b: f64| (a - b).abs() < 1e-5 * (1.0 + b.abs());
+                    let what = format!("{} {dim:?} {diffusive}", rheology.model);
+                    for i in 0..n {
+                        assert!(
+                            close(t1.diag[i], t2.diag[i]),
+                            "{what} diag {i}: {} vs {}",
+                            t1.diag[i],
+                            t2.diag[i]
+                        );
+                        assert!(
+                            i == 0 || close(t1.lower[i], t2.lower[i]),
+                            "{what} lower {i}: {} vs {}",
+                            t1.lower[i],
+                            t2.lower[i]
+                        );
+                        assert!(
+                            i + 1 == n || close(t1.upper[i], t2.upper[i]),
+                            "{what} upper {i}: {} vs {}",
+                            t1.upper[i],
+                            t2.upper[i]
+                        );
+                    }
+                    for (q, (a, b)) in u1.iter().zip(&u2).enumerate() {
+                        assert!(close(*a, *b), "{what} U[{}][{}]: {a} vs {b}", q / n, q % n);
+                    }
                 }
             }
         }
@@ -733,15 +1016,16 @@ mod tests {
             gamma: 5.0,
             ..Dimensionless::default()
         };
-        for diffusive in [false, true] {
+        for (rheology, dim, diffusive) in rheologies().into_iter().flat_map(|r| {
+            [Dimension::Sphere, Dimension::Circle]
+                .into_iter()
+                .flat_map(move |d| [(r.clone(), d, false), (r.clone(), d, true)])
+        }) {
             let (cells, supply) = if diffusive {
-                (vec![cell(Dimension::Sphere, 1.0, Some(20.0), 8)], GasSupply::Diffusive)
+                (vec![cell(dim, 1.0, Some(20.0), 8)], GasSupply::Diffusive)
             } else {
                 (
-                    vec![
-                        cell(Dimension::Sphere, 1.0, None, 8),
-                        cell(Dimension::Sphere, 0.3, None, 8),
-                    ],
+                    vec![cell(dim, 1.0, None, 8), cell(dim, 0.3, None, 8)],
                     GasSupply::Instant {
                         total: 1.3 + 0.32 * 10.0,
                         reservoir: 10.0,
@@ -749,7 +1033,13 @@ mod tests {
                 )
             };
             let nb = cells.len();
-            let sys = RadialSystem::new(Dimensionless { n: 0.5, ..fluid }, cells, vec![1.0; nb], supply);
+            let sys = RadialSystem::new(
+                Dimensionless { n: 0.5, ..fluid },
+                &rheology,
+                cells,
+                vec![1.0; nb],
+                supply,
+            );
             let mut y = sys.initial_state();
             for (i, v) in y.iter_mut().enumerate().skip(nb) {
                 *v += 0.3 * ((i as f64) * 0.7).sin();
@@ -762,7 +1052,11 @@ mod tests {
             sys.coupling_gradient(&y, &g, &mut exact);
             finite_difference_gradient(&sys, &y, &g, &mut fd);
             for (a, b) in exact.iter().zip(&fd) {
-                assert!((a - b).abs() < 1e-5 * (1.0 + b.abs()), "{a} vs {b}");
+                assert!(
+                    (a - b).abs() < 1e-5 * (1.0 + b.abs()),
+                    "{} {dim:?} {diffusive}: {a} vs {b}",
+                    rheology.model
+                );
             }
         }
     }
