@@ -1283,6 +1283,12 @@ fn constitutive_model(
     Ok(model)
 }
 
+/// A column's range check and its description, for the errors.
+type RangeCheck = (fn(f64) -> bool, &'static str);
+
+/// The modes as pairs and the key that gave them (`modes` or `spectrum`).
+type GivenModes = Option<(Vec<(f64, f64)>, &'static str)>;
+
 /// The modes of `modes` or of the spectrum file `spectrum` (not both), as pairs; `table`
 /// names the table, `header` the spectrum file's columns and `checks` their ranges.
 fn given_modes<M>(
@@ -1292,8 +1298,8 @@ fn given_modes<M>(
     base: Option<&Path>,
     pair: impl Fn(&M) -> (f64, f64),
     header: [&str; 2],
-    checks: [(fn(f64) -> bool, &str); 2],
-) -> Result<Option<(Vec<(f64, f64)>, &'static str)>, CaseError> {
+    checks: [RangeCheck; 2],
+) -> Result<GivenModes, CaseError> {
     match (modes, spectrum) {
         (Some(_), Some(_)) => Err(CaseError::Conflict {
             first: format!("{table}.modes"),
@@ -1331,7 +1337,7 @@ fn read_spectrum(
     given: &str,
     base: Option<&Path>,
     header: [&str; 2],
-    checks: [(fn(f64) -> bool, &str); 2],
+    checks: [RangeCheck; 2],
 ) -> Result<Vec<(f64, f64)>, CaseError> {
     let path = resolve(given, base);
     let err = |line: Option<usize>, why: String| CaseError::Spectrum {
