@@ -25,6 +25,7 @@ fn case(cell: CellChoice, fluid: Dimensionless, h: f64) -> HexCase {
             h,
             ..HexMesh::default()
         },
+        rheology: None,
     }
 }
 

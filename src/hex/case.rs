@@ -10,6 +10,7 @@
 //! with `h = 1e-6` is refused in microseconds instead of meshing for hours.
 
 use crate::fem::domain::Domain;
+use crate::physics::constitutive::Rheology;
 use crate::physics::geometry::{Configuration, HexCell};
 use crate::physics::params::{Dimensionless, ParamError, require};
 use serde::{Deserialize, Serialize};
@@ -84,6 +85,11 @@ pub struct HexCase {
     pub cell: CellChoice,
     /// Mesh and time-step settings.
     pub mesh: HexMesh,
+    /// The polymer, when it is not the paper's fluid (one Oldroyd-B mode of fraction
+    /// `fluid.beta` at the reference time, `None`): any model of
+    /// [`crate::physics::constitutive`] with any modes, whose fractions sum to `fluid.beta`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rheology: Option<Rheology>,
 }
 
 /// Mesh and time-step settings of the hex model.
@@ -132,6 +138,16 @@ impl HexCase {
     /// checked separately, against `numerics.memory_limit_mb` ([`HexCase::estimate`]).
     pub fn validate(&self) -> Result<(), ParamError> {
         self.fluid.validate("fluid")?;
+        if let Some(r) = &self.rheology {
+            r.validate("fluid")?;
+            let total = r.beta();
+            require(
+                "fluid.modes",
+                total,
+                (total - self.fluid.beta).abs() <= 1e-12 * self.fluid.beta.max(1.0),
+                &format!("modes whose beta sum to fluid.beta = {}", self.fluid.beta),
+            )?;
+        }
         self.cell.validate("bubbles")?;
         let m = &self.mesh;
         let pos = |n: &str, v: f64| {

@@ -14,7 +14,13 @@
 //! * **invariants** — the total gas equals the initial total to 1e-8 (a scaled
 //!   concentration fails this), the fluid area is the one the last row recorded (to
 //!   round-off) and within 1e-3 of the initial one, A is positive definite at every
-//!   material point, and every triangle has positive area.
+//!   material point (every mode; with A_zz > 0 and trA < L² where the model requires
+//!   it), and every triangle has positive area.
+//!
+//! The layout of the state is that of format 4 for the paper's fluid (one A per material
+//! point, no A_zz); another fluid stores one A per point and mode and, for FENE-P, A_zz
+//! (an optional field): a format-4 file of a paper run reads unchanged, and a checkpoint
+//! belongs to its case's fluid through the input it records.
 
 // The checks are written `!(x <= limit)` on purpose: they are true for NaN, so a
 // number that is not a number never passes.
@@ -198,7 +204,10 @@ fn verify(case: &HexCase, numerics: &Numerics, cp: &Checkpoint) -> Result<(), St
             Err(format!("{what} has {got} entries, the mesh implies {want}"))
         }
     };
-    expect("A", s.a.len(), cp.mesh.triangles.len() * nq)?;
+    let polymer = super::polymer::Polymer::new(case.rheology.as_ref(), case.fluid.beta);
+    let entries = cp.mesh.triangles.len() * nq * polymer.n_modes();
+    expect("A", s.a.len(), entries)?;
+    expect("A_zz", s.zz.len(), if polymer.carries_zz() { entries } else { 0 })?;
     expect("π", s.pi.len(), nb)?;
     expect("the bubble centres", s.centres.len(), nb)?;
     expect("the side offsets", s.offsets.len(), template.sides.len())?;
@@ -209,6 +218,7 @@ fn verify(case: &HexCase, numerics: &Numerics, cp: &Checkpoint) -> Result<(), St
     }
     let numbers = all_finite(s.nodes.iter().flatten())
         && all_finite(s.a.iter().flatten())
+        && all_finite(s.zz.iter())
         && all_finite(s.c.iter())
         && all_finite(s.pi.iter())
         && all_finite(s.offsets.iter())
@@ -306,6 +316,12 @@ fn verify(case: &HexCase, numerics: &Numerics, cp: &Checkpoint) -> Result<(), St
         return Err(format!(
             "A is not positive definite (smallest eigenvalue {:e})",
             d.min_eig_a
+        ));
+    }
+    if let Some(k) = (0..s.a.len()).find(|&k| !polymer.admissible(&s.a[k], super::polymer::Polymer::zz(&s.zz, k))) {
+        return Err(format!(
+            "A at entry {k} is not a state of the {} model (A_zz ≤ 0 or trA ≥ L²)",
+            polymer.model.name()
         ));
     }
     Ok(())

@@ -15,7 +15,8 @@
 
 pub use super::case::{CellChoice, HexCase, HexMesh};
 use super::checkpoint::{Checkpoint, MeshRecord, Progress, input_json};
-use super::state::{Diagnostics, HexState, diagnostics, eigenvalues};
+use super::polymer::Polymer;
+use super::state::{Diagnostics, HexState, Sym2, diagnostics, eigenvalues};
 use super::step::{StepReport, Stepper};
 use super::transfer::nodal_peak;
 use crate::fem::mesh::Mesh;
@@ -181,17 +182,24 @@ fn remesh_state(
         ..RemeshOptions::with_h(case.mesh.h)
     };
     let new_mesh = remesh(mesh, &opts).map_err(|e| e.to_string())?;
+    use super::transfer::{Locator, QuadratureCloud, TensorScheme, transfer_tensor_with};
     let mut next = state.clone();
     next.nodes.clone_from(&new_mesh.nodes);
     let old_len = mesh.triangles.len();
-    let fallbacks = if state.c.is_empty() {
+    // One mode's entries on the old mesh; the first mode travels with the other fields
+    // (the paper's fluid has only it), the others and A_zz below.
+    let per_mode = old_len * crate::fem::stokes::StokesSystem::stress_rule().len();
+    let polymer = Polymer::new(case.rheology.as_ref(), case.fluid.beta);
+    let scheme = TensorScheme::default();
+    let first = &state.a[..per_mode];
+    let mut fallbacks = if state.c.is_empty() {
         // N = ∞: A moves; π follows from the total gas on the new geometry.
-        let tensor = super::transfer::transfer_tensor_with(
-            &super::transfer::Locator::new(mesh),
-            &super::transfer::QuadratureCloud::new(mesh),
-            &state.a,
+        let tensor = transfer_tensor_with(
+            &Locator::new(mesh),
+            &QuadratureCloud::new(mesh),
+            first,
             &new_mesh,
-            super::transfer::TensorScheme::default(),
+            scheme,
         );
         next.a = tensor.values;
         let nb = new_mesh.bubbles.len();
@@ -206,7 +214,7 @@ fn remesh_state(
             mesh,
             &super::transfer::Fields {
                 c: state.c.clone(),
-                a: state.a.clone(),
+                a: first.to_vec(),
                 pi: state.pi.clone(),
             },
             &new_mesh,
@@ -217,8 +225,48 @@ fn remesh_state(
         next.pi = fields.pi;
         report.tensor_convex_fallbacks
     };
+    let mut how = "the P2 logarithmic transfer";
+    if polymer.n_modes() > 1 || !state.zz.is_empty() {
+        // Every further mode by the same scheme (SPD per mode), and A_zz as the diagonal
+        // tensor diag(A_zz, 1) (positive: its transfer keeps it diagonal and SPD).
+        let (locator, cloud) = (Locator::new(mesh), QuadratureCloud::new(mesh));
+        let modes = |scheme: TensorScheme, from: usize, a: &mut Vec<Sym2>, zz: &mut Vec<f64>| {
+            let mut fallbacks = 0;
+            for m in from..polymer.n_modes() {
+                let t = transfer_tensor_with(
+                    &locator,
+                    &cloud,
+                    &state.a[m * per_mode..(m + 1) * per_mode],
+                    &new_mesh,
+                    scheme,
+                );
+                a.extend_from_slice(&t.values);
+                fallbacks += t.convex_fallbacks;
+            }
+            zz.clear();
+            for m in (0..polymer.n_modes()).filter(|_| !state.zz.is_empty()) {
+                let diag: Vec<Sym2> = state.zz[m * per_mode..(m + 1) * per_mode]
+                    .iter()
+                    .map(|&z| [z, 0.0, 1.0])
+                    .collect();
+                let t = transfer_tensor_with(&locator, &cloud, &diag, &new_mesh, scheme);
+                zz.extend(t.values.iter().map(|v| v[0]));
+            }
+            fallbacks
+        };
+        fallbacks += modes(scheme, 1, &mut next.a, &mut next.zz);
+        // A FENE model's bound trA < L² is not kept by the logarithmic transfer where a film
+        // is stretched to near it; a convex combination of admissible states is admissible
+        // (the convex weights are those of the in-plane tensor and of A_zz alike), so then
+        // every mode moves by the convex transfer.
+        if (0..next.a.len()).any(|k| !polymer.admissible(&next.a[k], Polymer::zz(&next.zz, k))) {
+            next.a.clear();
+            fallbacks = modes(TensorScheme::Convex, 0, &mut next.a, &mut next.zz);
+            how = "the convex transfer (a logarithmic value beyond the FENE bound)";
+        }
+    }
     let note = format!(
-        "{old_len} → {} triangles, A by the P2 logarithmic transfer ({fallbacks} convex fallbacks)",
+        "{old_len} → {} triangles, A by {how} ({fallbacks} convex fallbacks)",
         new_mesh.triangles.len()
     );
     Ok((new_mesh, next, note))
@@ -348,10 +396,11 @@ impl<'a> Run<'a> {
     ) -> Result<Self, ModelError> {
         let gas = GasLaw::new(case.fluid.pa_over_pg0, case.fluid.phi);
         let template = initial_mesh(case)?;
-        let initial = HexState::initial(&template, &gas, case.fluid.n.is_infinite());
+        let polymer = Polymer::new(case.rheology.as_ref(), case.fluid.beta);
+        let initial = HexState::initial_for(&template, &gas, case.fluid.n.is_infinite(), &polymer);
         let d0 = diagnostics(&template, &initial, &gas);
         let reference = {
-            let mut s = Stepper::new(template.clone(), case.fluid, &initial);
+            let mut s = Stepper::new(template.clone(), case.fluid, polymer.clone(), &initial);
             let scales = s
                 .identity_scales(&initial)
                 .map_err(|e| ModelError::Mesh(format!("the flow at t = 0 cannot be solved: {e}")))?;
@@ -363,7 +412,7 @@ impl<'a> Run<'a> {
         let (state, stepper, progress) = match resume {
             Some(cp) => {
                 let mesh = cp.mesh.mesh(&template, &cp.state);
-                let mut stepper = Stepper::new(mesh, case.fluid, &cp.state);
+                let mut stepper = Stepper::new(mesh, case.fluid, polymer.clone(), &cp.state);
                 stepper.set_reference(reference.0, reference.1, reference.2);
                 stepper.set_history(cp.history);
                 stepper.set_gas_rates(cp.gas_rates);
@@ -373,7 +422,7 @@ impl<'a> Run<'a> {
                 (cp.state, stepper, cp.progress)
             }
             None => {
-                let mut stepper = Stepper::new(template.clone(), case.fluid, &initial);
+                let mut stepper = Stepper::new(template.clone(), case.fluid, polymer.clone(), &initial);
                 stepper.set_reference(reference.0, reference.1, reference.2);
                 let eps0 = stepper
                     .flow(&initial)
@@ -645,7 +694,12 @@ impl<'a> Run<'a> {
         self.factors = (self.factors.0 + f, self.factors.1 + r);
         self.fallbacks += self.stepper.spd_fallbacks();
         let rates = self.stepper.gas_rates().clone();
-        self.stepper = Stepper::new(mesh, self.case.fluid, &self.state);
+        self.stepper = Stepper::new(
+            mesh,
+            self.case.fluid,
+            Polymer::new(self.case.rheology.as_ref(), self.case.fluid.beta),
+            &self.state,
+        );
         self.stepper
             .set_reference(self.reference.0, self.reference.1, self.reference.2);
         self.stepper.set_gas_rates(rates);

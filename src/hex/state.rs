@@ -28,8 +28,12 @@ pub struct HexState {
     pub offsets: Vec<f64>,
     /// Bubble centres.
     pub centres: Vec<Point>,
-    /// A at each quadrature point of each element (element-major).
+    /// A at each quadrature point of each element (element-major), mode after mode
+    /// ([`super::polymer`]): one mode is `elements × points` entries.
     pub a: Vec<Sym2>,
+    /// `A_zz` beside `a`, when the model moves it (FENE-P); empty otherwise (A_zz = 1).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub zz: Vec<f64>,
     /// Concentration at the nodes (empty when N = ∞).
     pub c: Vec<f64>,
     /// π_i of each bubble.
@@ -55,6 +59,7 @@ impl HexState {
                 .collect(),
             centres: mesh.bubbles.iter().map(|b| b.centre).collect(),
             a: vec![IDENTITY; mesh.triangles.len() * nq],
+            zz: Vec::new(),
             c: if instantaneous {
                 Vec::new()
             } else {
@@ -63,6 +68,18 @@ impl HexState {
             pi: vec![1.0; mesh.bubbles.len()],
             scale: 1.0,
         }
+    }
+
+    /// The initial state of a run of `polymer`: every mode at rest (and `A_zz = 1` where
+    /// it is stored).
+    pub fn initial_for(mesh: &Mesh, gas: &GasLaw, instantaneous: bool, polymer: &super::polymer::Polymer) -> Self {
+        let mut s = Self::initial(mesh, gas, instantaneous);
+        let n = s.a.len() * polymer.n_modes();
+        s.a = vec![IDENTITY; n];
+        if polymer.carries_zz() {
+            s.zz = vec![1.0; n];
+        }
+        s
     }
 
     /// Scale the geometry (nodes, mirror offsets, bubble centres, lattice scale) by

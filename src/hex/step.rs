@@ -1,5 +1,6 @@
-//! One time step of the hex problem: Stokes, mesh motion, the Oldroyd-B update on
-//! material points, and conservative gas diffusion, as a linearly implicit Rosenbrock-type
+//! One time step of the hex problem: Stokes, mesh motion, the polymer update on
+//! material points (any model and spectrum of [`crate::physics::constitutive`], through
+//! [`super::polymer`]; the paper's Oldroyd-B fluid below), and conservative gas diffusion, as a linearly implicit Rosenbrock-type
 //! (W-) method of order 3 with an embedded order-2 solution whose difference is the error
 //! estimate.
 //!
@@ -52,10 +53,14 @@
 //!
 //! **A.** The relaxation `−(A − I)` is the A rows' part of J (`−I`), so the stage rates
 //! are `Kᴬᵢ = (f_A(Yᵢ) − h Σ γᵢⱼ Kᴬⱼ)/(1 + γh)` with `f_A = L A + A Lᵀ − (A − I)` at the
-//! stage's own flow; stage values of A only feed the stage Stokes solves. The propagated A
+//! stage's own flow; stage values of A only feed the stage Stokes solves. (Another fluid:
+//! one A per mode, `f_A = L A + A Lᵀ − R(A)/λ_i`, A_zz for FENE-P, and the A rows'
+//! Jacobian the approximation `−(s_i/λ_i) I` of [`super::polymer`], so the division is by
+//! `1 + γh s_i/λ_i`; the SPD safeguard is the model's own update from the deformation,
+//! [`Polymer::fallback`], and a stage beyond a FENE bound refuses the step.) The propagated A
 //! is the method's combination `Aⁿ + h Σ bᵢ Kᴬᵢ` at every material point where that is SPD;
 //! where it is not (a step too long for a polynomial to follow an exponential stretch) the
-//! point takes [`advance_deformed`], the exact solution in the frame of the step's start
+//! point takes [`advance_deformed`](crate::physics::oldroyd_b::advance_deformed), the exact solution in the frame of the step's start
 //! with the deformation gradient `F = ∂xⁿ⁺¹/∂xⁿ` of the mesh's motion and the start
 //! gradient: third order and SPD for any h, so Aⁿ⁺¹ is SPD for any h (an inverted element
 //! stops the step). The embedded A is the `b̂` combination.
@@ -80,6 +85,7 @@
 //! node positions (relative to the cell size), A (relative to 1 + |A|), and π. It is
 //! O(h³), so the run loop scales the step by (tol/err)^{1/3} ([`StepReport::order`]).
 
+use super::polymer::Polymer;
 use super::state::{HexState, Sym2};
 use crate::fem::basis::ElementValues;
 use crate::fem::diffusion::{
@@ -94,7 +100,6 @@ use crate::fem::stokes::{
 use crate::ode::linalg::DenseLu;
 use crate::ode::rosenbrock as ros;
 use crate::physics::gas::GasLaw;
-use crate::physics::oldroyd_b::{advance_deformed, rate_sym2};
 use crate::physics::params::Dimensionless;
 
 /// A velocity gradient `L[i][j] = ∂u_i/∂x_j`.
@@ -148,6 +153,13 @@ pub enum StepError {
     FluidArea {
         /// The dilation that would restore the fluid area.
         dilation: f64,
+    },
+    /// A state of A the model cannot hold (`trA ≥ L²` for the FENE models, or A_zz ≤ 0)
+    /// at a stage or after the step: the run loop retries a shorter step.
+    #[error("A leaves the states the model can hold at entry {point} (point and mode)")]
+    Inadmissible {
+        /// Index of the entry (mode × points + point).
+        point: usize,
     },
     /// A non-finite value appeared.
     #[error("non-finite {0} after the step")]
@@ -252,8 +264,11 @@ pub struct Stepper {
     mesh_size: f64,
     /// Stokes solves since the last [`Stepper::take_solves`].
     solves: usize,
-    /// Material points whose A came from [`advance_deformed`] (module docs), so far.
+    /// Material points (and modes) whose A came from the SPD update of the deformation
+    /// ([`Polymer::fallback`], module docs), so far.
     spd_fallbacks: usize,
+    /// The polymer: model and modes.
+    polymer: Polymer,
 }
 
 /// One stage of the W-method: the Stokes solution at the stage, `f(Yᵢ)`, and the stage
@@ -263,8 +278,11 @@ struct Stage {
     solution: StokesSolution,
     /// Velocity gradients of that flow at the material points.
     grads: Vec<Grad>,
-    /// `L A + A Lᵀ − (A − I)` at the stage's A and those gradients.
+    /// `L A + A Lᵀ − R(A)/λ` at the stage's A and those gradients, per mode and point
+    /// (for the paper's fluid `L A + A Lᵀ − (A − I)`).
     a_rates: Vec<Sym2>,
+    /// `−R_zz/λ` of each entry, when A_zz is stored (FENE-P).
+    zz_rates: Vec<f64>,
     /// The slope `Kᵢ` of the nodes: the flow plus the pressure responses `Σ cₖ Rₖ`.
     velocity: Vec<[f64; 2]>,
     /// The offsets' rates `ε·offset` of the slope.
@@ -283,6 +301,9 @@ struct Coupling {
     lambda: Vec<f64>,
     /// `I − γhΛ`, factorised once: the same stage matrix for every stage of the step.
     stage_matrix: DenseLu,
+    /// The A rows' Jacobian `−s/λ` of each entry (point and mode) at the start of the
+    /// step, as `s/λ` ([`Polymer::stiffness`]).
+    stiffness: Vec<f64>,
     /// The start geometry, on which `B` (the area rates) is evaluated, and its mirror
     /// offsets.
     mesh: Mesh,
@@ -338,7 +359,7 @@ impl Stepper {
     /// Operators for `mesh`, fluid `fluid`, at `state`. The total gas to conserve and the
     /// length scale of the error estimate are taken from `state` (call
     /// [`Stepper::set_reference`] to carry a run's values across a remesh or a resume).
-    pub fn new(mesh: Mesh, fluid: Dimensionless, state: &HexState) -> Self {
+    pub fn new(mesh: Mesh, fluid: Dimensionless, polymer: Polymer, state: &HexState) -> Self {
         let gas = GasLaw::new(fluid.pa_over_pg0, fluid.phi);
         let diffusion = (!state.c.is_empty()).then(|| DiffusionSystem::new(&mesh));
         let mut s = Self {
@@ -359,6 +380,7 @@ impl Stepper {
             mesh_size: 1.0,
             solves: 0,
             spd_fallbacks: 0,
+            polymer,
             mesh,
         };
         state.apply_geometry(&mut s.mesh);
@@ -415,12 +437,7 @@ impl Stepper {
             return Err(StepError::Inverted { element, det });
         }
         let pg: Vec<f64> = state.pi.iter().map(|&p| self.gas.excess(p)).collect();
-        let beta = self.fluid.beta;
-        let tau: Vec<Sym2> = state
-            .a
-            .iter()
-            .map(|a| [beta * (a[0] - 1.0), beta * a[1], beta * (a[2] - 1.0)])
-            .collect();
+        let tau = self.polymer.stress(&state.a, &state.zz);
         let input = StokesInput {
             gas_pressure: &pg,
             polymer_stress: Some(&tau),
@@ -438,7 +455,9 @@ impl Stepper {
     fn solve_stage(&mut self, state: &HexState, factor: Factor) -> Result<(Stage, f64), StepError> {
         let (solution, defect, _) = self.stokes(state, factor)?;
         let grads = velocity_gradients(&self.mesh, &solution.velocity);
-        let a_rates = state.a.iter().zip(&grads).map(|(a, l)| rate_sym2(a, l)).collect();
+        let n = grads.len();
+        let (a_rates, zz_rates) = self.rates(state, &grads);
+        debug_assert_eq!(state.a.len(), n * self.polymer.n_modes());
         let velocity = solution.velocity.clone();
         let offset_rates = state.offsets.iter().map(|o| solution.expansion_rate * o).collect();
         Ok((
@@ -446,6 +465,7 @@ impl Stepper {
                 solution,
                 grads,
                 a_rates,
+                zz_rates,
                 velocity,
                 offset_rates,
                 area_rates: Vec::new(),
@@ -458,6 +478,7 @@ impl Stepper {
     /// stage equation `(I − γhΛ) ζᵢ = B f(Yᵢ) + hΛ Σⱼ γᵢⱼ ζⱼ` and add the pressure responses
     /// `Σₖ cₖ Rₖ`, `c = h Q (γ ζᵢ + Σⱼ γᵢⱼ ζⱼ)`, to the slope (module docs).
     fn couple(stage: &mut Stage, stages: &[Stage], coupling: &Coupling, h: f64) {
+        let stiffness = &coupling.stiffness;
         let i = stages.len();
         let nb = coupling.responses.len();
         let gamma = ros::GAMMA;
@@ -494,19 +515,49 @@ impl Stepper {
             *rate += eps * d;
         }
         stage.area_rates = zeta;
-        // The relaxation of A, −(A − I), is the A rows' part of J (−I): linearly implicit,
-        // so the step is not limited by it near rest. `Kᴬᵢ = (f_A(Yᵢ) − h Σⱼ γᵢⱼ Kᴬⱼ)/(1 + γh)`.
-        let scale = 1.0 / (1.0 + gamma * h);
+        // The relaxation of A is the A rows' part of J, `−(s/λ) I` per point and mode
+        // (exactly −I for the paper's fluid, approximately otherwise: [`Polymer`]): linearly
+        // implicit, so the step is not limited by it near rest.
+        // `Kᴬᵢ = (f_A(Yᵢ) − h (s/λ) Σⱼ γᵢⱼ Kᴬⱼ)/(1 + γh s/λ)`.
         for (q, r) in stage.a_rates.iter_mut().enumerate() {
+            let scale = 1.0 / (1.0 + gamma * h * stiffness[q]);
             for k in 0..3 {
                 let past: f64 = stages
                     .iter()
                     .enumerate()
                     .map(|(j, s)| ros::G[i][j] * s.a_rates[q][k])
                     .sum();
-                r[k] = scale * (r[k] - h * past);
+                r[k] = scale * (r[k] - h * stiffness[q] * past);
             }
         }
+        for (q, r) in stage.zz_rates.iter_mut().enumerate() {
+            let scale = 1.0 / (1.0 + gamma * h * stiffness[q]);
+            let past: f64 = stages
+                .iter()
+                .enumerate()
+                .map(|(j, s)| ros::G[i][j] * s.zz_rates[q])
+                .sum();
+            *r = scale * (*r - h * stiffness[q] * past);
+        }
+    }
+
+    /// The rates of every mode at every material point of `state` in the gradients `grads`
+    /// (one per point): `(A rates, A_zz rates)`, the second empty unless A_zz is stored.
+    fn rates(&self, state: &HexState, grads: &[Grad]) -> (Vec<Sym2>, Vec<f64>) {
+        let n = grads.len();
+        let p = &self.polymer;
+        let mut a_rates = Vec::with_capacity(state.a.len());
+        let mut zz_rates = Vec::with_capacity(state.zz.len());
+        for (k, a) in state.a.iter().enumerate() {
+            let (r, rz) = p
+                .model
+                .rate_planar(p.lambda(k, n), a, Polymer::zz(&state.zz, k), &grads[k % n]);
+            a_rates.push(r);
+            if !state.zz.is_empty() {
+                zz_rates.push(rz);
+            }
+        }
+        (a_rates, zz_rates)
     }
 
     /// The frozen Jacobian of the pressure–volume coupling at `state` (whose flow was just
@@ -536,10 +587,18 @@ impl Stepper {
                 q[b * nb + b] = -slope * state.pi[b] / areas[b];
             }
         }
+        let n = state.a.len() / self.polymer.n_modes();
+        let stiffness = state
+            .a
+            .iter()
+            .enumerate()
+            .map(|(k, a)| self.polymer.stiffness(k, n, a, Polymer::zz(&state.zz, k)))
+            .collect();
         let coupling = Coupling {
             q,
             lambda: Vec::new(),
             stage_matrix: DenseLu::default(),
+            stiffness,
             mesh: self.mesh.clone(),
             mesh_offsets: state.offsets.clone(),
             responses,
@@ -621,15 +680,33 @@ impl Stepper {
         a
     }
 
+    /// The same combination of A_zz (empty when it is not stored).
+    fn combined_zz(start: &HexState, stages: &[Stage], w: &[f64], h: f64) -> Vec<f64> {
+        let mut zz = start.zz.clone();
+        for (q, z) in zz.iter_mut().enumerate() {
+            for (sl, wk) in stages.iter().zip(w) {
+                *z += h * wk * sl.zz_rates[q];
+            }
+        }
+        zz
+    }
+
     /// Stage state `Yᵢ = yⁿ + h Σ aᵢⱼ Kⱼ` in the geometry and in A, with the gas pressures
     /// the stage's Stokes solve needs (module docs).
-    fn stage(&mut self, start: &HexState, gas0: &[f64], stages: &[Stage], h: f64) -> HexState {
+    fn stage(&mut self, start: &HexState, gas0: &[f64], stages: &[Stage], h: f64) -> Result<HexState, StepError> {
         let i = stages.len();
         let c = stage_time(i);
         let w = &ros::A[i][..i];
         let mut s = self.moved(start, stages, w, h);
         s.t = start.t + c * h;
         s.a = Self::combined_a(start, stages, w, h);
+        s.zz = Self::combined_zz(start, stages, w, h);
+        if self.polymer.bounded()
+            && let Some(point) = (0..s.a.len()).find(|&k| !self.polymer.admissible(&s.a[k], Polymer::zz(&s.zz, k)))
+        {
+            // A stage beyond the FENE bound has no finite stress: a shorter step.
+            return Err(StepError::Inadmissible { point });
+        }
         s.apply_geometry(&mut self.mesh);
         let nb = s.pi.len();
         let areas: Vec<f64> = (0..nb).map(|b| measures::bubble_area(&self.mesh, b)).collect();
@@ -642,7 +719,7 @@ impl Stepper {
                 .map(|b| self.rates.extrapolate(b, gas0[b], start.t, c * h) / (self.mesh.bubbles[b].weight * areas[b]))
                 .collect();
         }
-        s
+        Ok(s)
     }
 
     /// What the gas step needs from the start of the step, on its mesh: `M c` and the
@@ -757,7 +834,7 @@ impl Stepper {
         Self::couple(&mut first, &stages, &coupling, h);
         stages.push(first);
         for _ in 1..STAGES {
-            let y = self.stage(state, &start.1, &stages, h);
+            let y = self.stage(state, &start.1, &stages, h)?;
             let (mut k, d) = self.solve_stage(&y, Factor::Reuse)?;
             defect = defect.max(d);
             Self::couple(&mut k, &stages, &coupling, h);
@@ -785,12 +862,29 @@ impl Stepper {
         // too long for a polynomial to follow an exponential stretch), the update from
         // the deformation of the mesh, SPD for any step.
         next.a = Self::combined_a(state, &stages, &ros::B, h);
+        next.zz = Self::combined_zz(state, &stages, &ros::B, h);
         let mut deformation: Option<Vec<Grad>> = None;
-        for (point, a) in next.a.iter_mut().enumerate() {
-            if !(a[0] > 0.0 && crate::geom::sym2::min_eigenvalue(a) > 0.0) {
+        let n = stages[0].grads.len();
+        for (k, a) in next.a.iter_mut().enumerate() {
+            let zz = Polymer::zz(&next.zz, k);
+            if !self.polymer.admissible(a, zz) {
+                let point = k % n;
                 let f = deformation.get_or_insert_with(|| velocity_gradients(&coupling.mesh, &next.nodes));
-                *a = advance_deformed(&state.a[point], &f[point], &stages[0].grads[point], h)
+                let (v, vz) = self
+                    .polymer
+                    .fallback(
+                        self.polymer.lambda(k, n),
+                        &state.a[k],
+                        Polymer::zz(&state.zz, k),
+                        &f[point],
+                        &stages[0].grads[point],
+                        h,
+                    )
                     .ok_or(StepError::NotPositiveDefinite { point, value: f64::NAN })?;
+                *a = v;
+                if let Some(z) = next.zz.get_mut(k) {
+                    *z = vz;
+                }
                 self.spd_fallbacks += 1;
             }
         }
@@ -812,6 +906,13 @@ impl Stepper {
                 value: super::state::eigenvalues(a).0,
             });
         }
+        if (self.polymer.bounded() || !next.zz.is_empty())
+            && let Some(point) =
+                (0..next.a.len()).find(|&k| !self.polymer.admissible(&next.a[k], Polymer::zz(&next.zz, k)))
+        {
+            // A_zz ≤ 0 or trA ≥ L² after the update (cannot happen with the SPD update).
+            return Err(StepError::Inadmissible { point });
+        }
         if next.pi.iter().chain(&next.c).any(|v| !v.is_finite()) {
             return Err(StepError::NonFinite("gas pressure or concentration"));
         }
@@ -832,6 +933,9 @@ impl Stepper {
         for (a, e) in next.a.iter().zip(Self::combined_a(state, &stages, &ros::BHAT, h)) {
             let d = (a[0] - e[0]).abs().max((a[1] - e[1]).abs()).max((a[2] - e[2]).abs());
             err = err.max(d / (1.0 + a[0].abs().max(a[2].abs())));
+        }
+        for (z, e) in next.zz.iter().zip(Self::combined_zz(state, &stages, &ros::BHAT, h)) {
+            err = err.max((z - e).abs() / (1.0 + z.abs()));
         }
         if self.diffusion.is_some() {
             // Milne's device: the implicit π against the one extrapolated from the rates.
@@ -871,7 +975,7 @@ impl Stepper {
         self.stokes.factor_counts()
     }
 
-    /// Material points whose A was taken from [`advance_deformed`] because the method's
+    /// Material points whose A was taken from [`advance_deformed`](crate::physics::oldroyd_b::advance_deformed) because the method's
     /// combination was not SPD (module docs), by this stepper.
     pub fn spd_fallbacks(&self) -> usize {
         self.spd_fallbacks

@@ -446,9 +446,9 @@ struct RawFluid {
     pa_over_pg0: Option<Num>,
     /// Constitutive model of every polymer mode (docs/rheology.md): `oldroyd_b` (the
     /// paper's, default), `giesekus` (needs `alpha`), `ptt_linear`, `ptt_exponential` (need
-    /// `epsilon`), `fene_p`, `fene_cr` (need `L2`). The bubble models run the paper's fluid
-    /// only (one Oldroyd-B mode at the reference time); every fluid runs in
-    /// `foamgrowth rheometry`.
+    /// `epsilon`), `fene_p`, `fene_cr` (need `L2`). `hex` runs every fluid; the 1-D models
+    /// run the paper's fluid only (one Oldroyd-B mode at the reference time); every fluid
+    /// runs in `foamgrowth rheometry`.
     model: Option<ConstitutiveKind>,
     /// Giesekus mobility α: 0 ≤ α ≤ 1 (0 is Oldroyd-B). Only with `model = "giesekus"`.
     alpha: Option<Num>,
@@ -1033,7 +1033,7 @@ pub(crate) fn build(raw: RawCase) -> Result<CaseFile, CaseError> {
     })?;
     let (groups, physical, fluid) = fluid_input(&raw)?;
     let rheology = fluid.rheology;
-    if !rheology.is_paper_fluid() {
+    if !rheology.is_paper_fluid() && !runs_any_rheology(model) {
         let table = if raw.physical.is_some() { "physical" } else { "fluid" };
         let with_modes = raw.fluid.as_ref().is_some_and(|f| f.modes.is_some())
             || raw.physical.as_ref().is_some_and(|p| p.modes.is_some());
@@ -1061,7 +1061,7 @@ pub(crate) fn build(raw: RawCase) -> Result<CaseFile, CaseError> {
             (Case::Circles(c), cell)
         }
         ModelKind::Shell => (Case::Shell(shell(b, groups)?), None),
-        ModelKind::Hex => (Case::Hex(hex(b, groups, raw.numerics.as_ref())?), None),
+        ModelKind::Hex => (Case::Hex(hex(b, groups, raw.numerics.as_ref(), &rheology)?), None),
     };
     let default_numerics = RawNumerics::default();
     let raw_numerics = raw.numerics.as_ref().unwrap_or(&default_numerics);
@@ -1103,6 +1103,12 @@ pub fn parse_fluid(text: &str) -> Result<FluidInput, CaseError> {
 /// [`parse_fluid`] of a file.
 pub fn load_fluid(path: impl AsRef<Path>) -> Result<FluidInput, CaseError> {
     parse_fluid(&read_text(path.as_ref())?)
+}
+
+/// Whether `model` runs every fluid of `physics::constitutive` (any model, any modes);
+/// the others run the paper's fluid only.
+fn runs_any_rheology(model: ModelKind) -> bool {
+    matches!(model, ModelKind::Hex)
 }
 
 /// The fluid of a raw case: the groups the models see, the physical input, the rheology.
@@ -1324,7 +1330,12 @@ fn check_texts(title: Option<&str>, plot: &PlotSpec) -> Result<(), CaseError> {
     Ok(())
 }
 
-fn hex(b: &RawBubbles, fluid: Dimensionless, n: Option<&RawNumerics>) -> Result<HexCase, CaseError> {
+fn hex(
+    b: &RawBubbles,
+    fluid: Dimensionless,
+    n: Option<&RawNumerics>,
+    rheology: &Rheology,
+) -> Result<HexCase, CaseError> {
     b.only(&["lattice", "radii", "radius", "spacing"], ModelKind::Hex)?;
     let spacing = or(b.spacing, 3.0);
     let given = [
@@ -1381,6 +1392,12 @@ fn hex(b: &RawBubbles, fluid: Dimensionless, n: Option<&RawNumerics>) -> Result<
             dt_min: or(n.dt_min, d.dt_min),
             remesh: true,
         },
+        // The paper's fluid stays `None` (its runs, checkpoints and records unchanged);
+        // a model at its exact Oldroyd-B limit is Oldroyd-B.
+        rheology: (!rheology.is_paper_fluid() && !rheology.modes.is_empty()).then(|| Rheology {
+            model: rheology.model.effective(),
+            modes: rheology.modes.clone(),
+        }),
     };
     case.validate()?;
     Ok(case)

@@ -35,11 +35,11 @@
 pub mod update;
 
 use super::params::{ParamError, require};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::fmt;
 
 /// Which constitutive law every mode follows.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, Default)]
 #[serde(tag = "name", rename_all = "snake_case")]
 pub enum Model {
     /// Upper-convected Maxwell modes (with the solvent: Oldroyd-B), eq (13) of the paper.
@@ -242,7 +242,7 @@ impl Model {
 }
 
 /// One relaxation mode, dimensionless.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Mode {
     /// Fraction of the zero-shear viscosity, `β_i = G_i λ_i/η₀`, > 0.
     pub beta: f64,
@@ -259,7 +259,7 @@ impl Mode {
 
 /// A polymer fluid: one constitutive model, its modes and (implicitly) a Newtonian
 /// solvent carrying the rest `1 − Σβ_i` of the zero-shear viscosity.
-#[derive(Debug, Clone, PartialEq, Serialize, Default)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 pub struct Rheology {
     /// The law of every mode.
     pub model: Model,

@@ -27,7 +27,7 @@
 
 use super::{Model, Rheology};
 use crate::geom::sym2::{self, Sym2};
-use crate::physics::oldroyd_b::{advance_principal as ob_principal, advance_sym2, convect_sym2};
+use crate::physics::oldroyd_b::{advance_principal as ob_principal, advance_sym2, convect_sym2, rate_sym2};
 
 /// A relaxation over a step as a map of the eigenvalues.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -300,6 +300,82 @@ impl Model {
     }
 }
 
+impl Model {
+    /// The rate of a planar state, `L A + A Lᵀ − R(A)/λ` in the plane and `−R_zz/λ` out of
+    /// it (`L_zz = 0`): [`Model::rate`] restricted to planar kinematics, with the trace of
+    /// the full tensor. For Oldroyd-B at `λ = 1` it is [`rate_sym2`] itself (the rate the
+    /// hex model has always used, bit for bit).
+    pub fn rate_planar(&self, lambda: f64, a: &Sym2, zz: f64, l: &[[f64; 2]; 2]) -> (Sym2, f64) {
+        let model = self.effective();
+        if model == Model::OldroydB && lambda == 1.0 {
+            return (rate_sym2(a, l), -(zz - 1.0));
+        }
+        let r = model.relaxation(a[0] + a[2] + zz);
+        let u = [a[0] - 1.0, a[1], a[2] - 1.0];
+        let uz = zz - 1.0;
+        // (A − I)² of the in-plane block and of zz.
+        let sq = [
+            u[0] * u[0] + u[1] * u[1],
+            u[1] * (u[0] + u[2]),
+            u[1] * u[1] + u[2] * u[2],
+        ];
+        let conv = [
+            2.0 * (l[0][0] * a[0] + l[0][1] * a[1]),
+            l[0][0] * a[1] + l[0][1] * a[2] + a[0] * l[1][0] + a[1] * l[1][1],
+            2.0 * (l[1][0] * a[1] + l[1][1] * a[2]),
+        ];
+        let id = [1.0, 0.0, 1.0];
+        let inv = 1.0 / lambda;
+        (
+            std::array::from_fn(|k| conv[k] - inv * (r.r_a * a[k] - r.r_i * id[k] + r.r_2 * sq[k])),
+            -inv * (r.r_a * zz - r.r_i + r.r_2 * uz * uz),
+        )
+    }
+
+    /// The relaxation alone, `λ Ȧ = −R(A)` with the flow frozen, over `dt` from a planar
+    /// state: the eigenvalue map of the module docs, SPD for any `dt ≥ 0` (and below `L²`
+    /// for the FENE models, from any positive start).
+    pub fn relax_planar(&self, lambda: f64, a: &Sym2, zz: f64, dt: f64) -> (Sym2, f64) {
+        let m = relaxation(&self.effective(), a[0] + a[2] + zz, dt / lambda);
+        (m.sym2(a), m.scalar(zz))
+    }
+
+    /// One step of a planar flow whose deformation gradient over the step is `f`
+    /// (`f[i][j] = ∂xⁿ⁺¹_i/∂xⁿ_j`, `F_zz = 1`), for a model other than Oldroyd-B (whose
+    /// update from a deformation is [`crate::physics::oldroyd_b::advance_deformed`]):
+    /// Strang, half the relaxation, the exact convection of the step `A ← F A Fᵀ` (a
+    /// congruence, SPD when `det F > 0`; A_zz unchanged), half the relaxation. Second
+    /// order and SPD for any `dt` (admissible for the FENE models, [`Model::admissible_planar`]);
+    /// `None` when `det F ≤ 0` or the result is not finite.
+    pub fn advance_planar_deformed(
+        &self,
+        lambda: f64,
+        a: &Sym2,
+        zz: f64,
+        f: &[[f64; 2]; 2],
+        dt: f64,
+    ) -> Option<(Sym2, f64)> {
+        let det = f[0][0] * f[1][1] - f[0][1] * f[1][0];
+        if det.is_nan() || det <= 0.0 {
+            return None;
+        }
+        let (b, bz) = self.relax_planar(lambda, a, zz, 0.5 * dt);
+        let c = sym2::congruence(f, &b);
+        let (out, oz) = self.relax_planar(lambda, &c, bz, 0.5 * dt);
+        (out.iter().all(|v| v.is_finite()) && oz.is_finite()).then_some((out, oz))
+    }
+
+    /// Whether a planar state is one the model can hold: A SPD (and `A_zz > 0`), and for
+    /// the FENE models `trA < L²`, where the spring force is finite.
+    pub fn admissible_planar(&self, a: &Sym2, zz: f64) -> bool {
+        let spd = a[0] > 0.0 && sym2::min_eigenvalue(a) > 0.0 && zz > 0.0;
+        match self.effective() {
+            Model::FeneP { l2 } | Model::FeneCr { l2 } => spd && a[0] + a[2] + zz < l2,
+            _ => spd,
+        }
+    }
+}
+
 /// The conformation of every mode of a fluid in a planar flow.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PlanarState {
@@ -486,5 +562,85 @@ mod tests {
         // The Oldroyd-B planar update at λ = 1 is advance_sym2 bit for bit.
         let a = Model::OldroydB.advance_planar(1.0, &[1.2, 0.3, 0.9], 1.0, &l, 0.4).0;
         assert_eq!(a, advance_sym2(&[1.2, 0.3, 0.9], &l, 0.4));
+    }
+
+    #[test]
+    fn the_planar_rate_is_the_rate_of_the_full_tensor() {
+        let l = [[0.4, 1.1], [-0.3, -0.4]];
+        let (a, zz) = ([1.8, 0.4, 0.9], 1.3);
+        let full = [[a[0], a[1], 0.0], [a[1], a[2], 0.0], [0.0, 0.0, zz]];
+        let l3 = [[l[0][0], l[0][1], 0.0], [l[1][0], l[1][1], 0.0], [0.0; 3]];
+        for m in models() {
+            for lambda in [1.0, 0.3] {
+                let (r, rz) = m.rate_planar(lambda, &a, zz, &l);
+                let want = m.rate(lambda, &full, &l3);
+                let got = [r[0], r[1], r[2], rz];
+                let exp = [want[0][0], want[0][1], want[1][1], want[2][2]];
+                for (g, e) in got.iter().zip(&exp) {
+                    assert!(
+                        (g - e).abs() < 1e-13 * (1.0 + e.abs()),
+                        "{m} λ {lambda}: {got:?} vs {exp:?}"
+                    );
+                }
+            }
+        }
+        // The paper's fluid: rate_sym2 itself.
+        assert_eq!(Model::OldroydB.rate_planar(1.0, &a, 1.0, &l).0, rate_sym2(&a, &l));
+    }
+
+    #[test]
+    fn the_update_from_a_deformation_is_second_order_and_spd_for_any_step() {
+        // A homogeneous constant-gradient flow: the deformation of a step is exp(h L).
+        let expm = |l: &[[f64; 2]; 2], h: f64| {
+            let (mut out, mut term) = ([[1.0, 0.0], [0.0, 1.0]], [[1.0, 0.0], [0.0, 1.0]]);
+            for n in 1..60 {
+                let t = term;
+                term = std::array::from_fn(|i| {
+                    std::array::from_fn(|j| (0..2).map(|k| t[i][k] * l[k][j]).sum::<f64>() * h / n as f64)
+                });
+                for i in 0..2 {
+                    for j in 0..2 {
+                        out[i][j] += term[i][j];
+                    }
+                }
+            }
+            out
+        };
+        let l = [[0.4, 1.1], [-0.3, -0.4]];
+        let (a0, z0, t) = ([1.8, 0.4, 0.9], 1.2, 1.5);
+        for m in models().into_iter().filter(|m| *m != Model::OldroydB) {
+            let (mut r, mut rz) = (a0, z0);
+            for _ in 0..4000 {
+                (r, rz) = m.advance_planar(0.7, &r, rz, &l, t / 4000.0);
+            }
+            let err = |n: usize| {
+                let f = expm(&l, t / n as f64);
+                let (mut a, mut zz) = (a0, z0);
+                for _ in 0..n {
+                    (a, zz) = m.advance_planar_deformed(0.7, &a, zz, &f, t / n as f64).unwrap();
+                }
+                [a[0] - r[0], a[1] - r[1], a[2] - r[2], zz - rz]
+                    .iter()
+                    .fold(0.0f64, |e, v| e.max(v.abs()))
+            };
+            let (e1, e2) = (err(40), err(80));
+            let order = (e1 / e2).log2();
+            assert!(e2 < 1e-3 && order > 1.8, "{m}: errors {e1:e}, {e2:e}, order {order}");
+            // Long steps (up to 400 λ) of a strong deformation with rotation: admissible.
+            let lx = [[3.0, 2.0], [-1.0, -3.0]];
+            let f = expm(&lx, 0.5);
+            for dt in [0.3, 5.0, 200.0] {
+                let (mut a, mut zz) = (sym2::IDENTITY, 1.0);
+                for _ in 0..5 {
+                    (a, zz) = m.advance_planar_deformed(0.5, &a, zz, &f, dt).unwrap();
+                    assert!(m.admissible_planar(&a, zz), "{m} dt {dt}: {a:?} {zz}");
+                }
+            }
+        }
+        assert!(
+            Model::Giesekus { alpha: 0.3 }
+                .advance_planar_deformed(1.0, &sym2::IDENTITY, 1.0, &[[1.0, 0.0], [0.0, -1.0]], 0.1)
+                .is_none()
+        );
     }
 }
