@@ -50,7 +50,7 @@ fn check_prints_modes_and_reference_scales() {
     // τ_ref = Σ G τ² / Σ G τ = (2e6 + 5e4 + 1e3)/(2e5 + 5e4 + 1e4).
     let tau_ref = (2e6 + 5e4 + 1e3) / (2e5 + 5e4 + 1e4);
     assert!(out.contains(&format!("tau_ref = {} s", format_g(tau_ref))), "{out}");
-    // hex still runs the paper's fluid only: the same fluid is refused there.
+    // hex runs the same fluid: `check` accepts it there too, with the same modes.
     let hex = std::fs::read_to_string(&file)
         .unwrap()
         .replace("model = \"shell\"", "model = \"hex\"")
@@ -60,9 +60,12 @@ fn check_prints_modes_and_reference_scales() {
         );
     std::fs::write(dir.join("hex.toml"), hex).unwrap();
     let o = foamgrowth(&dir, &["check", "hex.toml"]);
-    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stdout));
-    let err = text(&o.stderr);
-    assert!(err.contains("physical.modes") && err.contains("rheometry"), "{err}");
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(
+        text(&o.stdout).contains("giesekus (alpha = 0.3), 3 mode(s)"),
+        "{}",
+        text(&o.stdout)
+    );
 }
 
 /// The crate's CSV number format for plain values.
@@ -237,8 +240,8 @@ fn one_physical_mode_and_the_exact_limits_are_the_paper_fluid() {
     assert_eq!(a.groups, b.groups);
     assert_eq!(a.physical.unwrap().scales, b.physical.unwrap().scales);
     assert!(b.rheology.is_paper_fluid());
-    // α = 0 is Oldroyd-B exactly, so hex runs it; α > 0 is refused by hex (the 1-D models
-    // run it).
+    // α = 0 is Oldroyd-B exactly: hex's case is the paper fluid's; α > 0 is a fluid of its
+    // own there, as in the 1-D models.
     const HEX: &str = "model = \"hex\"\n[bubbles]\nlattice = \"2L1S\"\nspacing = 3\n";
     let ob = parse_case(&format!("{HEX}[fluid]\nN = 1\nbeta = 0.5\n")).unwrap();
     let g0 = parse_case(&format!(
@@ -246,12 +249,12 @@ fn one_physical_mode_and_the_exact_limits_are_the_paper_fluid() {
     ))
     .unwrap();
     assert_eq!(ob.groups, g0.groups);
-    let e = parse_case(&format!(
+    assert_eq!(ob.case, g0.case);
+    let g1 = parse_case(&format!(
         "{HEX}[fluid]\nN = 1\nbeta = 0.5\nmodel = \"giesekus\"\nalpha = 0.1\n"
     ))
-    .unwrap_err()
-    .to_string();
-    assert!(e.contains("fluid.model") && e.contains("rheometry"), "{e}");
+    .unwrap();
+    assert_ne!(ob.case, g1.case);
     assert!(
         parse_case(&format!(
             "{SHELL}[fluid]\nN = 1\nbeta = 0.5\nmodel = \"giesekus\"\nalpha = 0.1\n"

@@ -421,15 +421,6 @@ impl ModelKind {
             ModelKind::Hex => "hex",
         }
     }
-
-    /// True when this model runs the fluid `rheology`: the 1-D models run every
-    /// constitutive model and spectrum, `hex` the paper's fluid only.
-    fn accepts(self, rheology: &Rheology) -> bool {
-        match self {
-            ModelKind::Spheres | ModelKind::Circles | ModelKind::Shell => true,
-            ModelKind::Hex => rheology.is_paper_fluid(),
-        }
-    }
 }
 
 /// A foamgrowth case file: one run of one model, or with `[sweep]` many.
@@ -491,9 +482,8 @@ struct RawFluid {
     pa_over_pg0: Option<Num>,
     /// Constitutive model of every polymer mode (docs/rheology.md): `oldroyd_b` (the
     /// paper's, default), `giesekus` (needs `alpha`), `ptt_linear`, `ptt_exponential` (need
-    /// `epsilon`), `fene_p`, `fene_cr` (need `L2`). `spheres`, `circles` and `shell` run
-    /// every model and spectrum; `hex` runs the paper's fluid only (one Oldroyd-B mode at
-    /// the reference time); every fluid runs in `foamgrowth rheometry`.
+    /// `epsilon`), `fene_p`, `fene_cr` (need `L2`). Every model (`spheres`, `circles`,
+    /// `shell`, `hex`) and `foamgrowth rheometry` runs every model and spectrum.
     model: Option<ConstitutiveKind>,
     /// Giesekus mobility α: 0 ≤ α ≤ 1 (0 is Oldroyd-B). Only with `model = "giesekus"`.
     alpha: Option<Num>,
@@ -1088,25 +1078,6 @@ pub(crate) fn build(raw: RawCase) -> Result<CaseFile, CaseError> {
     })?;
     let (groups, physical, fluid) = fluid_input(&raw)?;
     let rheology = fluid.rheology;
-    if !model.accepts(&rheology) {
-        let table = if raw.physical.is_some() { "physical" } else { "fluid" };
-        let with_modes = raw.fluid.as_ref().is_some_and(|f| f.modes.is_some())
-            || raw.physical.as_ref().is_some_and(|p| p.modes.is_some());
-        let key = if rheology.model.effective() == Model::OldroydB || with_modes {
-            "modes"
-        } else {
-            "model"
-        };
-        return Err(CaseError::NotApplicable {
-            field: format!("{table}.{key}"),
-            why: format!(
-                "the {} model runs the paper's fluid only (one Oldroyd-B mode at the reference time, given by                  `beta` or `G`); this fluid ({}, {} mode(s)) runs in the 1-D models (spheres, circles, shell)                  and in `foamgrowth rheometry` (docs/rheology.md)",
-                model.name(),
-                rheology.model,
-                rheology.modes.len()
-            ),
-        });
-    }
     let empty = RawBubbles::default();
     let b = raw.bubbles.as_ref().unwrap_or(&empty);
     let (case, cell) = match model {
@@ -1116,7 +1087,7 @@ pub(crate) fn build(raw: RawCase) -> Result<CaseFile, CaseError> {
             (Case::Circles(c), cell)
         }
         ModelKind::Shell => (Case::Shell(shell(b, groups)?), None),
-        ModelKind::Hex => (Case::Hex(hex(b, groups, raw.numerics.as_ref())?), None),
+        ModelKind::Hex => (Case::Hex(hex(b, groups, raw.numerics.as_ref(), &rheology)?), None),
     };
     let mut case = case;
     match &mut case {
@@ -1557,7 +1528,12 @@ fn check_texts(title: Option<&str>, plot: &PlotSpec) -> Result<(), CaseError> {
     Ok(())
 }
 
-fn hex(b: &RawBubbles, fluid: Dimensionless, n: Option<&RawNumerics>) -> Result<HexCase, CaseError> {
+fn hex(
+    b: &RawBubbles,
+    fluid: Dimensionless,
+    n: Option<&RawNumerics>,
+    rheology: &Rheology,
+) -> Result<HexCase, CaseError> {
     b.only(&["lattice", "radii", "radius", "spacing"], ModelKind::Hex)?;
     let spacing = or(b.spacing, 3.0);
     let given = [
@@ -1614,6 +1590,12 @@ fn hex(b: &RawBubbles, fluid: Dimensionless, n: Option<&RawNumerics>) -> Result<
             dt_min: or(n.dt_min, d.dt_min),
             remesh: true,
         },
+        // The paper's fluid stays `None` (its runs, checkpoints and records unchanged);
+        // a model at its exact Oldroyd-B limit is Oldroyd-B.
+        rheology: (!rheology.is_paper_fluid() && !rheology.modes.is_empty()).then(|| Rheology {
+            model: rheology.model.effective(),
+            modes: rheology.modes.clone(),
+        }),
     };
     case.validate()?;
     Ok(case)
