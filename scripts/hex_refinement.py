@@ -5,6 +5,10 @@ Run the two sweeps first:
     foamgrowth run cases/studies/fig5_beta05_refine_h.toml    --out docs/results/fig5_refine_h
     foamgrowth run cases/studies/fig5_beta05_refine_rtol.toml --out docs/results/fig5_refine_rtol
 then `python3 scripts/hex_refinement.py > docs/results/fig5_refine.md`. Standard library only.
+
+With arguments, the h-tables of the studies named (directories under docs/results/), e.g.
+the fluids of docs/rheology.md:
+    python3 scripts/hex_refinement.py fig5_giesekus_refine_h fig5_fene_p_refine_h
 """
 import csv, glob, math, os, sys
 
@@ -42,5 +46,9 @@ def table(study, what):
     g = [float(m[1][-1]["gas_area"]) for m in ms]
     print("Gas area per domain at t = 10 (docs/model.md §6 limit 9.8059): " + ", ".join(f"{m[0]}: {x:.5f}" for m, x in zip(ms, g)) + "\n")
 
+if len(sys.argv) > 1:
+    for study in sys.argv[1:]:
+        table(study, f"{study}: area ratio against element size h (rtol = 1e-3); h halves from column to column")
+    sys.exit(0)
 table("fig5_refine_h", "Area ratio against element size h (rtol = 1e-3); h halves from column to column")
 table("fig5_refine_rtol", "Area ratio against step tolerance rtol (h = 0.08); rtol falls by ~3 from column to column (order column assumes a factor 2: read the differences)")
