@@ -4,16 +4,54 @@
 # (this host, all its cores), plans a sweep (foamgrowth sweep plan), submits the job array
 # with sbatch, waits, collects (foamgrowth sweep collect), and compares the collected
 # sweep.csv with the one-process sweep of the same case (foamgrowth run CASE): every
-# column but the wall times must be equal. Not part of CI (it needs root and starts
-# daemons); its output is recorded in docs/results/slurm_demo.md.
+# column but the wall times must be equal. Then the same sweep from Python on Dask, with
+# the Dask workers started as Slurm jobs by dask-jobqueue's SLURMCluster
+# (scripts/slurm_dask_demo.py, in a venv of its own: python/requirements-slurm.txt and
+# `pip install '.[jobqueue]'`), compared with the one-process sweep in the same way.
+# Not part of CI (it needs root and starts daemons). Run with the default case, it writes
+# its output into docs/results/slurm_demo.md.
 #
-#   scripts/slurm_demo.sh [CASE.toml]     # default: a 12-member sweep of two short hex runs and spheres
+#   scripts/slurm_demo.sh [CASE.toml]     # default: a 12-member sweep of short hex runs
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$PWD
 work=$root/target/slurm-demo
 bin=$root/target/release/foamgrowth
 [ "$(id -u)" = 0 ] || { echo "slurm_demo: needs root (apt-get, daemons)" >&2; exit 2; }
+
+if [ -z "${SLURM_DEMO_INNER:-}" ]; then
+  # Run the demo below with its output copied into a log, then (default case only) write
+  # the record docs/results/slurm_demo.md from that log.
+  mkdir -p target
+  log=$root/target/slurm-demo.log
+  start=$(date +%s)
+  status=0
+  SLURM_DEMO_INNER=1 bash "$root/scripts/slurm_demo.sh" "$@" 2>&1 | tee "$log" || status=${PIPESTATUS[0]}
+  elapsed=$(( $(date +%s) - start ))
+  echo "slurm_demo: exit $status after $elapsed s"
+  if [ $# -eq 0 ]; then
+    rev=$(git describe --always --dirty 2>/dev/null || echo unknown)
+    {
+      echo "# scripts/slurm_demo.sh, run for real"
+      echo
+      echo "Written by \`scripts/slurm_demo.sh\` on $(date -u '+%Y-%m-%d %H:%M UTC'), git revision $rev, on this"
+      echo "$(nproc)-core machine ($(. /etc/os-release && echo "$PRETTY_NAME"), $(slurmctld -V 2>/dev/null || echo 'slurm ?') from Debian's packages; one node,"
+      echo "this host). The script installs munge, slurmctld and slurmd, writes a one-node slurm.conf"
+      echo "(no cgroups: proctrack/linuxproc, task/none) and starts the daemons; runs the 12-member"
+      echo "hex sweep once in one process (\`foamgrowth run\`), once as a Slurm job array (\`sweep plan\`,"
+      echo "\`sbatch --wait\`, \`sweep collect\`) and once from Python on Dask with two workers started as"
+      echo "Slurm jobs by dask-jobqueue's \`SLURMCluster\` (\`scripts/slurm_dask_demo.py\`), and compares"
+      echo "each collected \`sweep.csv\` with the one-process sweep's in every column but \`wall_time_s\`."
+      echo "Exit status $status after $elapsed s in all. A check of the mechanism, not a benchmark."
+      echo
+      echo '```text'
+      cat "$log"
+      echo '```'
+    } > docs/results/slurm_demo.md
+    echo "slurm_demo: wrote docs/results/slurm_demo.md"
+  fi
+  exit "$status"
+fi
 
 echo "== build"
 cargo build --release --quiet --bin foamgrowth
@@ -130,3 +168,18 @@ echo "== resubmitting the array reruns nothing"
 sbatch --wait "$work/plan/plan.sbatch" >/dev/null
 grep -h "nothing to do" "$work"/plan/plan.logs/*.out | wc -l | xargs echo "tasks that found their member finished:"
 "$bin" sweep collect "$work/plan" | head -1
+
+echo "== python: a venv with the package and dask-jobqueue (python/requirements-slurm.txt, pip install '.[jobqueue]')"
+export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$root/target}"
+venv=$CARGO_TARGET_DIR/slurm-venv
+rm -rf "$venv"
+python3 -m venv "$venv"
+"$venv/bin/pip" install --quiet --disable-pip-version-check -r python/requirements-slurm.txt
+# --no-build-isolation: build with the pinned maturin of the venv (on PATH for pip).
+PATH="$venv/bin:$PATH" "$venv/bin/pip" install --quiet --disable-pip-version-check --no-build-isolation '.[jobqueue]'
+"$venv/bin/python" -c 'import dask, distributed, dask_jobqueue, foamgrowth; print("foamgrowth", foamgrowth.__version__, "dask", dask.__version__, "distributed", distributed.__version__, "dask-jobqueue", dask_jobqueue.__version__)'
+
+echo "== dask on slurm: foamgrowth.sweep(case, DIR, client=Client(SLURMCluster(...)))"
+"$venv/bin/python" scripts/slurm_dask_demo.py "$case_file" "$work/dask" "$work/local/sweep.csv"
+echo "the Dask workers' Slurm jobs:"
+ls "$work/dask-logs"

@@ -93,6 +93,29 @@ def test_bad_input_raises_a_value_error_naming_the_field(change, words, tmp_path
     assert not (tmp_path / "out" / "timeseries.csv").exists()
 
 
+@pytest.mark.parametrize(
+    "change",
+    [
+        lambda c: c["fluid"].update(beta=1.5),
+        lambda c: c["fluid"].update(Dee=2.0),
+        lambda c: c["numerics"].update(t_end=-1.0),
+        lambda c: c["bubbles"].update(radii=[1.0, -0.6]),
+        lambda c: c.update(model="cubes"),
+    ],
+)
+def test_bad_input_is_refused_with_the_command_lines_message(change, tmp_path):
+    # The same validation: the dict's error is the one `foamgrowth check` gives for the
+    # same case as a file, word for word.
+    case = bad(change)
+    (tmp_path / "case.toml").write_text(foamgrowth.case_text(case))
+    p = cli("check", tmp_path / "case.toml", check=False)
+    assert p.returncode == 2, p.stdout
+    with pytest.raises(foamgrowth.CaseError) as e:
+        foamgrowth.run(case, tmp_path / "out")
+    message = str(e.value)
+    assert message and message in p.stderr, (message, p.stderr)
+
+
 def test_bad_toml_text_and_missing_file(tmp_path):
     with pytest.raises(foamgrowth.CaseError, match="line"):
         foamgrowth.run("model = \n[fluid", tmp_path / "o")
