@@ -25,6 +25,7 @@ if [ -z "${SLURM_DEMO_INNER:-}" ]; then
   mkdir -p target
   log=$root/target/slurm-demo.log
   start=$(date +%s)
+  load=$(cut -d' ' -f1 /proc/loadavg)
   status=0
   SLURM_DEMO_INNER=1 bash "$root/scripts/slurm_demo.sh" "$@" 2>&1 | tee "$log" || status=${PIPESTATUS[0]}
   elapsed=$(( $(date +%s) - start ))
@@ -41,8 +42,10 @@ if [ -z "${SLURM_DEMO_INNER:-}" ]; then
       echo "hex sweep once in one process (\`foamgrowth run\`), once as a Slurm job array (\`sweep plan\`,"
       echo "\`sbatch --wait\`, \`sweep collect\`) and once from Python on Dask with two workers started as"
       echo "Slurm jobs by dask-jobqueue's \`SLURMCluster\` (\`scripts/slurm_dask_demo.py\`), and compares"
-      echo "each collected \`sweep.csv\` with the one-process sweep's in every column but \`wall_time_s\`."
-      echo "Exit status $status after $elapsed s in all. A check of the mechanism, not a benchmark."
+      echo "each collected \`sweep.csv\` with the one-process sweep's in every column but \`wall_time_s\`;"
+      echo "then it cancels one of the two worker jobs (\`scancel\`) in the middle of a second Dask sweep."
+      echo "Exit status $status after $elapsed s in all, at a load average of $load when it started"
+      echo "(the machine is shared). A check of the mechanism, not a benchmark."
       echo
       echo '```text'
       cat "$log"
