@@ -175,6 +175,41 @@ fn collect_is_byte_identical_to_the_sweep_that_ran_the_members() {
 }
 
 #[test]
+fn collect_lists_the_members_that_failed_and_the_array_to_resubmit() {
+    let dir = temp_dir("plan_failed");
+    // Members 1 and 3 fail (a step budget of 3); 0 and 2 complete; 4 and 5 never run.
+    let case = SWEEP.replace("[0.0, 0.5]", "[0.0, 0.25, 0.5]").replace(
+        "\"bubbles.volumes[1]\" = [0.1, 0.3]\n",
+        "\"numerics.max_steps\" = [200000, 3]\n",
+    );
+    std::fs::write(dir.join("study.toml"), case).unwrap();
+    let o = foamgrowth(&dir, &["sweep", "plan", "study.toml", "--out", "p"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    assert!(text(&o.stdout).contains("plan: 6 members"), "{}", text(&o.stdout));
+    for k in ["0", "1", "2", "3"] {
+        let o = foamgrowth(&dir, &["run", "p", "--member", k, "--quiet"]);
+        assert_eq!(
+            o.status.success(),
+            k == "0" || k == "2",
+            "member {k}: {}",
+            text(&o.stderr)
+        );
+    }
+    let o = foamgrowth(&dir, &["sweep", "collect", "p"]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o.stdout));
+    let out = text(&o.stdout);
+    assert!(out.contains("2 finished, 2 missing (no run), 2 not finished"), "{out}");
+    assert!(
+        out.contains("missing: 4-5\n") && out.contains("not finished: 1,3\n"),
+        "{out}"
+    );
+    let e = text(&o.stderr);
+    assert!(e.contains("--array=1,3-5") && e.contains("plan.sbatch"), "{e}");
+    let table = std::fs::read_to_string(dir.join("p/sweep.csv")).unwrap();
+    assert_eq!(table.lines().filter(|l| l.contains(",error,")).count(), 4, "{table}");
+}
+
+#[test]
 fn a_member_run_names_what_is_wrong() {
     let dir = temp_dir("plan_errors");
     let f = write_case(&dir);

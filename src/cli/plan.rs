@@ -203,6 +203,12 @@ fn collect(args: &CollectArgs, command_line: &[String]) -> Result<ExitCode, Fail
         .filter(|(_, why)| matches!(why, Some(sweep::NotReusable::Missing { .. })))
         .map(|(r, _)| r.info.index)
         .collect();
+    // Members with a run that did not finish (failed, interrupted, of other input, ...).
+    let unfinished: Vec<usize> = got
+        .iter()
+        .filter(|(_, why)| why.is_some() && !matches!(why, Some(sweep::NotReusable::Missing { .. })))
+        .map(|(r, _)| r.info.index)
+        .collect();
     let (bad, files) = super::write_sweep_outputs(s, dir, &members, &table, time_plot);
     let failed = bad - missing.len();
     out!(
@@ -214,15 +220,22 @@ fn collect(args: &CollectArgs, command_line: &[String]) -> Result<ExitCode, Fail
     if !missing.is_empty() {
         out!("missing: {}", ranges(&missing));
     }
+    if !unfinished.is_empty() {
+        out!("not finished: {}", ranges(&unfinished));
+    }
     out!("output: {} ({})", dir.display(), files.join(", "));
     if bad == 0 {
         Ok(ExitCode::SUCCESS)
     } else {
+        let mut again: Vec<usize> = missing.iter().chain(&unfinished).copied().collect();
+        again.sort_unstable();
         Err(Failure::new(format!(
             "{bad} of {} members have no finished run (sweep.csv lists them); run them again with \
-             `foamgrowth run {} --member K` or resubmit the array with --array=<their indices>",
+             `foamgrowth run {} --member K` or resubmit the array with `sbatch --array={} {}`",
             members.len(),
-            dir.display()
+            dir.display(),
+            ranges(&again),
+            dir.join(plan::SBATCH_FILE).display()
         )))
     }
 }
