@@ -562,4 +562,28 @@ fn a_spectrum_file_in_sweeps_plans_and_reuse() {
     }
     let o = foamgrowth(&dir.join("plan"), &["run", ".", "--member", "1"]);
     assert!(o.status.success(), "{}", text(&o.stderr));
+    // The plan holds the file's digest: a job refuses it once the file has changed, and
+    // leaves the finished member as it was.
+    let summary = std::fs::read(
+        members
+            .iter()
+            .find(|m| m.join("summary.json").exists())
+            .unwrap()
+            .join("summary.json"),
+    )
+    .unwrap();
+    std::fs::write(&csv, "beta,ratio\n0.3,1\n0.2,0.3\n").unwrap();
+    let o = foamgrowth(&dir.join("plan"), &["run", ".", "--member", "0"]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o.stdout));
+    let err = text(&o.stderr);
+    assert!(err.contains("modes.csv") && err.contains("plan again"), "{err}");
+    let after = std::fs::read(
+        members
+            .iter()
+            .find(|m| m.join("summary.json").exists())
+            .unwrap()
+            .join("summary.json"),
+    )
+    .unwrap();
+    assert_eq!(summary, after);
 }

@@ -32,11 +32,15 @@ impl BucketGrid {
     /// listing item `k` in every cell its box `boxes[k] = [x_min, y_min, x_max, y_max]`
     /// meets. Boxes reaching past the grid are clamped to its border cells.
     ///
+    /// A grid of no cells (`nx` or `ny` zero) has one; a cell side that is not a positive
+    /// number (from non-finite coordinates) is taken as 1, so a search still ends (and
+    /// finds nothing near a NaN point) rather than panicking.
+    ///
     /// # Panics
-    /// If `nx` or `ny` is zero, `cell` is not positive, or there are more than `u32::MAX`
-    /// items or listings (a programming error: every caller sizes its grid).
+    /// If there are more than `u32::MAX` items or listings (more than the memory holds).
     pub fn new(origin: Point, cell: f64, nx: usize, ny: usize, boxes: &[[f64; 4]]) -> Self {
-        assert!(nx > 0 && ny > 0 && cell > 0.0, "a bucket grid needs cells");
+        let cell = if cell > 0.0 && cell.is_finite() { cell } else { 1.0 };
+        let (nx, ny) = (nx.max(1), ny.max(1));
         let mut grid = Self {
             origin,
             cell,
@@ -171,6 +175,11 @@ mod tests {
             }
             assert_eq!(seen, vec![1; 9], "rings around ({ci}, {cj})");
         }
+        // A degenerate grid (NaN coordinates upstream) is one cell, not a panic.
+        let bad = BucketGrid::new([f64::NAN; 2], f64::NAN, 0, 0, &[[f64::NAN; 4]]);
+        assert_eq!(bad.dims(), (1, 1));
+        assert_eq!(bad.cell_of([f64::NAN, 1.0]), (0, 0));
+        assert_eq!(bad.items(0, 0), &[0]);
         // Clamping and gaps.
         assert_eq!(g.cell_of([-4.0, 7.0]), (0, 2));
         assert_eq!(g.position([1.5, -0.5]), [1.5, -0.5]);

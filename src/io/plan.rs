@@ -69,6 +69,11 @@ pub struct Manifest {
     /// as text (the working directory).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub case_dir: Option<PathBuf>,
+    /// The files the members read besides their `case.toml` (spectrum files), by their
+    /// resolved path, with the SHA-256 of what was planned: a job refuses a plan whose file
+    /// has changed since, as it refuses an edited `case.toml`. (Absent in older plans.)
+    #[serde(default, skip_serializing_if = "std::collections::BTreeMap::is_empty")]
+    pub files: std::collections::BTreeMap<String, String>,
     /// The members, in index order.
     pub members: Vec<PlannedMember>,
 }
@@ -361,6 +366,16 @@ pub fn write_at(
             Ok(t)
         })
         .collect::<Result<Vec<String>, PlanError>>()?;
+    let mut files = std::collections::BTreeMap::new();
+    for t in &cases {
+        for file in sweep::referenced_files(t) {
+            if let std::collections::btree_map::Entry::Vacant(slot) = files.entry(file) {
+                let path = Path::new(slot.key());
+                let sha = sha256_hex(&std::fs::read(path).map_err(io_err(path))?);
+                slot.insert(sha);
+            }
+        }
+    }
     let _lock = rundir::lock(dir, command_line).map_err(OutputError::from)?;
     let dir = std::path::absolute(dir).map_err(io_err(dir))?;
     check_batch(&dir, batch)?;
@@ -397,6 +412,7 @@ pub fn write_at(
         sweep_file: SWEEP_FILE.into(),
         sweep_sha256: sha256_hex(text.as_bytes()),
         case_dir: case_dir.map(Path::to_path_buf),
+        files,
         members,
     };
     let plan_path = dir.join(PLAN_FILE);
@@ -454,6 +470,18 @@ impl Plan {
             ));
         }
         let text = String::from_utf8(bytes).map_err(|e| corrupt(&sweep_path, format!("is not UTF-8: {e}")))?;
+        for (file, sha) in &manifest.files {
+            let path = Path::new(file);
+            let same = std::fs::read(path).is_ok_and(|bytes| sha256_hex(&bytes) == *sha);
+            if !same {
+                return Err(corrupt(
+                    path,
+                    "(a file the plan's members read) is missing or was changed after `foamgrowth sweep plan` \
+                     read it: plan again (sweep plan --force)"
+                        .into(),
+                ));
+            }
+        }
         let sweep = sweep::parse_sweep_at(&text, manifest.case_dir.as_deref())?;
         let plan = Plan {
             dir: dir.to_path_buf(),

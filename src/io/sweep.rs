@@ -864,6 +864,25 @@ pub fn member_table(text: &str, params: &[(String, Value)]) -> Result<toml::Tabl
 
 /// Resolve the relative file paths of a case table (`fluid.spectrum`, `physical.spectrum`)
 /// against `base`, so that the table, written elsewhere, names the same files.
+/// The files a member's case text names besides itself (the spectrum files of `[fluid]`
+/// and `[physical]`), as written (resolved, in a planned member's `case.toml`). A text that
+/// does not parse names none (it is refused elsewhere).
+pub fn referenced_files(text: &str) -> Vec<String> {
+    let Ok(table) = text.parse::<toml::Table>() else {
+        return vec![];
+    };
+    ["fluid", "physical"]
+        .iter()
+        .filter_map(|t| match table.get(*t) {
+            Some(Value::Table(fluid)) => match fluid.get("spectrum") {
+                Some(Value::String(file)) => Some(file.clone()),
+                _ => None,
+            },
+            _ => None,
+        })
+        .collect()
+}
+
 pub fn resolve_paths(table: &mut toml::Table, base: Option<&Path>) {
     for t in ["fluid", "physical"] {
         if let Some(Value::Table(fluid)) = table.get_mut(t)

@@ -176,6 +176,26 @@ fn expm(a: &[f64], n: usize) -> Vec<f64> {
     result
 }
 
+/// `exp(hL)` of a 2 × 2 matrix by a long Taylor series: the test oracle of the updates
+/// from a known deformation (test matrices are small, so 60 terms are exact to round-off).
+#[cfg(test)]
+pub(crate) fn expm2(l: &[[f64; 2]; 2], h: f64) -> [[f64; 2]; 2] {
+    let mut out = [[1.0, 0.0], [0.0, 1.0]];
+    let mut term = [[1.0, 0.0], [0.0, 1.0]];
+    for n in 1..60 {
+        let t = term;
+        term = std::array::from_fn(|i| {
+            std::array::from_fn(|j| (0..2).map(|k| t[i][k] * l[k][j]).sum::<f64>() * h / n as f64)
+        });
+        for i in 0..2 {
+            for j in 0..2 {
+                out[i][j] += term[i][j];
+            }
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

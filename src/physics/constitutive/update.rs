@@ -591,21 +591,7 @@ mod tests {
     #[test]
     fn the_update_from_a_deformation_is_second_order_and_spd_for_any_step() {
         // A homogeneous constant-gradient flow: the deformation of a step is exp(h L).
-        let expm = |l: &[[f64; 2]; 2], h: f64| {
-            let (mut out, mut term) = ([[1.0, 0.0], [0.0, 1.0]], [[1.0, 0.0], [0.0, 1.0]]);
-            for n in 1..60 {
-                let t = term;
-                term = std::array::from_fn(|i| {
-                    std::array::from_fn(|j| (0..2).map(|k| t[i][k] * l[k][j]).sum::<f64>() * h / n as f64)
-                });
-                for i in 0..2 {
-                    for j in 0..2 {
-                        out[i][j] += term[i][j];
-                    }
-                }
-            }
-            out
-        };
+        use crate::physics::oldroyd_b::expm2 as expm;
         let l = [[0.4, 1.1], [-0.3, -0.4]];
         let (a0, z0, t) = ([1.8, 0.4, 0.9], 1.2, 1.5);
         for m in models().into_iter().filter(|m| *m != Model::OldroydB) {

@@ -85,24 +85,7 @@ pub fn advance_deformed(a: &Sym2, f: &[[f64; 2]; 2], l0: &[[f64; 2]; 2], h: f64)
 mod tests {
     use super::*;
     use crate::physics::oldroyd_b::advance_sym2;
-
-    /// `exp(hL)` by a long Taylor series (test matrices are small).
-    fn expm(l: &[[f64; 2]; 2], h: f64) -> [[f64; 2]; 2] {
-        let mut out = [[1.0, 0.0], [0.0, 1.0]];
-        let mut term = [[1.0, 0.0], [0.0, 1.0]];
-        for n in 1..40 {
-            let t = term;
-            term = std::array::from_fn(|i| {
-                std::array::from_fn(|j| (0..2).map(|k| t[i][k] * l[k][j]).sum::<f64>() * h / n as f64)
-            });
-            for i in 0..2 {
-                for j in 0..2 {
-                    out[i][j] += term[i][j];
-                }
-            }
-        }
-        out
-    }
+    use crate::physics::oldroyd_b::expm2 as expm;
 
     fn diff(a: &Sym2, b: &Sym2) -> f64 {
         (0..3).map(|k| (a[k] - b[k]).abs()).fold(0.0, f64::max)
