@@ -1,6 +1,12 @@
 //! What every model run produces, independent of the model: a stream of
 //! samples (the time series), and an outcome (final state, invariant errors,
 //! events, solver statistics).
+//!
+//! These are the contracts every model shares, and nothing here knows a model
+//! (ARCHITECTURE.md, "Layers"): the [`Observer`] a run streams to, its [`RunOutcome`],
+//! the [`numerics`] it is given, the [`frame`]s of its fields, the [`json`] codec of its
+//! records and the sealed [`checkpoint`] files. Which model a case runs, and the dispatch
+//! to it, is `crate::case`.
 
 use crate::physics::params::ParamError;
 use json::{de_f64, de_f64_vec};
