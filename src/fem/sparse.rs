@@ -363,6 +363,21 @@ pub fn spmv(a: SparseColMatRef<'_, usize, f64>, x: &[f64]) -> Result<Vec<f64>, S
     Ok(y)
 }
 
+/// `y += alpha · Aᵀ x` (lengths must already be checked): a dot product per column of
+/// the CSC storage, i.e. reads scattered and writes in order, about twice as fast as
+/// [`mul_acc`]'s scattered writes. For a symmetric matrix it is `A x`.
+pub(crate) fn mul_acc_transpose(a: SparseColMatRef<'_, usize, f64>, x: &[f64], y: &mut [f64], alpha: f64) {
+    for (j, yj) in y.iter_mut().enumerate() {
+        let s: f64 = a
+            .row_idx_of_col_raw(j)
+            .iter()
+            .zip(a.val_of_col(j))
+            .map(|(&i, &v)| v * x[i])
+            .sum();
+        *yj += alpha * s;
+    }
+}
+
 /// `y += alpha · A x` (lengths must already be checked).
 pub(crate) fn mul_acc(a: SparseColMatRef<'_, usize, f64>, x: &[f64], y: &mut [f64], alpha: f64) {
     for (j, &xj) in x.iter().enumerate() {
@@ -400,5 +415,43 @@ impl PatternCache {
         }
         let matrix = self.pattern.as_ref().expect("pattern just built").matrix(values)?;
         Ok((matrix, rebuilt))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use faer::sparse::Triplet;
+
+    #[test]
+    fn the_transposed_product_is_the_product_with_the_transpose() {
+        // A non-symmetric 5 × 5 pattern with a repeated index pair and an empty column.
+        let triplets: Vec<Triplet<usize, usize, f64>> = [
+            (0, 0, 2.0),
+            (1, 0, -1.0),
+            (4, 0, 0.5),
+            (0, 2, 3.0),
+            (3, 2, -2.0),
+            (3, 2, 1.25),
+            (2, 3, 4.0),
+            (4, 4, -1.5),
+            (1, 4, 0.75),
+        ]
+        .into_iter()
+        .map(|(i, j, v)| Triplet::new(i, j, v))
+        .collect();
+        let a = SparseColMat::<usize, f64>::try_new_from_triplets(5, 5, &triplets).unwrap();
+        let at = a.as_ref().transpose().to_col_major().unwrap();
+        let x = [0.3, -1.1, 2.0, 0.0, 0.7];
+        let (mut y1, mut y2) = (vec![1.0; 5], vec![1.0; 5]);
+        mul_acc_transpose(a.as_ref(), &x, &mut y1, -0.5);
+        mul_acc(at.as_ref(), &x, &mut y2, -0.5);
+        for (p, q) in y1.iter().zip(&y2) {
+            assert!((p - q).abs() <= 1e-15 * (1.0 + q.abs()), "{y1:?} vs {y2:?}");
+        }
+        // And the plain product differs, so the test tells the two apart.
+        let mut y3 = vec![1.0; 5];
+        mul_acc(a.as_ref(), &x, &mut y3, -0.5);
+        assert!(y3.iter().zip(&y1).any(|(p, q)| (p - q).abs() > 0.1));
     }
 }

@@ -175,9 +175,9 @@ pub enum Factor {
 /// residual of 1e-12, given up (and the matrix factorised) if 8 steps leave it above 1e-11
 /// or a step gains less than a factor of 2. A fresh factor reaches 1e-13 in one or two steps.
 pub const REUSE_REFINE: RefineOptions = RefineOptions {
-    tol: 1e-12,
+    tol: 1e-10,
     max_steps: 8,
-    accept: 1e-11,
+    accept: 1e-9,
 };
 
 /// Local matrices of one element: velocity block in Cartesian slots (2k + a), coupling

@@ -134,6 +134,9 @@ pub struct Progress {
     pub rows: Vec<(f64, Vec<f64>)>,
     /// The row of the last accepted step.
     pub last_row: Vec<f64>,
+    /// The rows of the last accepted steps `(t, row)`, oldest first, at most
+    /// [`super::run::DENSE_POINTS`]: the samples between steps are interpolated from them.
+    pub recent: Vec<(f64, Vec<f64>)>,
     /// Events so far (remeshes).
     pub events: Vec<ModelEvent>,
 }
@@ -231,7 +234,8 @@ fn verify(case: &HexCase, numerics: &Numerics, cp: &Checkpoint) -> Result<(), St
             .all(|(t, f)| t.is_finite() && all_finite(f.iter()))
         && all_finite(p.invariants.iter())
         && all_finite(p.last_row.iter())
-        && p.rows.iter().all(|(t, r)| t.is_finite() && all_finite(r.iter()));
+        && p.rows.iter().all(|(t, r)| t.is_finite() && all_finite(r.iter()))
+        && p.recent.iter().all(|(t, r)| t.is_finite() && all_finite(r.iter()));
     if !numbers {
         return Err("it holds a number that is not finite".into());
     }
@@ -270,8 +274,21 @@ fn verify(case: &HexCase, numerics: &Numerics, cp: &Checkpoint) -> Result<(), St
         ));
     }
     let width = super::run::columns(nb).len();
-    if p.last_row.len() != width || p.rows.iter().any(|(_, r)| r.len() != width) {
+    if p.last_row.len() != width || p.rows.iter().chain(&p.recent).any(|(_, r)| r.len() != width) {
         return Err(format!("a row does not have the {width} columns of the time series"));
+    }
+    let ordered = p.recent.windows(2).all(|w| w[0].0 < w[1].0);
+    if p.recent.is_empty()
+        || p.recent.len() > super::run::DENSE_POINTS
+        || !ordered
+        || p.recent.last().is_some_and(|(t, _)| *t != s.t)
+    {
+        return Err(format!(
+            "its {} recent rows are not at most {} rows at increasing times ending at t = {}",
+            p.recent.len(),
+            super::run::DENSE_POINTS,
+            s.t
+        ));
     }
     let snapshots = done.iter().filter(|t| t.snapshot).count();
     if p.snapshots != snapshots {

@@ -3,11 +3,17 @@
 //!
 //! The loop takes embedded W-method steps ([`Stepper::step`]) with the step size
 //! controlled by the O(h³) error estimate (`Δt ← Δt·clamp(0.9 (tol/err)^{1/3}, 0.2, 2)`),
-//! lands exactly on every sample and snapshot time, and after every accepted step checks
+//! lands exactly on every field-snapshot time and the end, and after every accepted step checks
 //! the invariants of docs/model.md §6: total gas (relative to its initial value), the trace
 //! identity and eq (22) of both Stokes solves, positive definiteness of A. A violated
 //! invariant or a failed step stops the run with [`RunStatus::Failed`], after the samples
 //! so far have been delivered and the last accepted state written.
+//!
+//! The samples of the time series between steps are *dense output*: each column is the
+//! cubic through the rows of the last four accepted steps, evaluated at the sample time
+//! (the columns that describe a step, its defects, mesh size and Δt, are the covering
+//! step's). Landing on every sample instead, as the loop did before, forced about one
+//! step in four of the default run (docs/hex.md, "Dense output").
 
 // The checks are written `!(x <= limit)` on purpose: they are true for NaN, so a
 // defect that is not a number never passes.
@@ -98,6 +104,43 @@ fn row(r: &Row) -> Vec<f64> {
         r.dt,
     ]);
     v
+}
+
+/// Accepted rows the samples between steps are interpolated from: a cubic through the
+/// last four, so the interpolation error, O(Δt⁴), is below the third-order step's own.
+pub const DENSE_POINTS: usize = 4;
+
+/// The columns of a row that belong to a step rather than to a time (the defects of its
+/// solves, the mesh size, the step size): a sample between steps takes the values of the
+/// step that covers it; every other column is interpolated.
+const STEP_COLUMNS: usize = 4;
+
+/// The row at `t` from the rows of the last accepted steps (`recent`, oldest first, the
+/// last at or after `t`): Lagrange interpolation through them in every column but the last
+/// [`STEP_COLUMNS`], which are the covering step's; with two bubbles the area ratio is
+/// that of the interpolated areas.
+fn dense_row(recent: &[(f64, Vec<f64>)], t: f64, n_bubbles: usize, initial_areas: &[f64]) -> Vec<f64> {
+    let (t_last, last) = recent.last().expect("at least the row of the step just accepted");
+    if t == *t_last || recent.len() == 1 {
+        return last.clone();
+    }
+    let weights: Vec<f64> = (0..recent.len())
+        .map(|i| {
+            (0..recent.len())
+                .filter(|&j| j != i)
+                .map(|j| (t - recent[j].0) / (recent[i].0 - recent[j].0))
+                .product()
+        })
+        .collect();
+    let smooth = last.len() - STEP_COLUMNS;
+    let mut row: Vec<f64> = (0..smooth)
+        .map(|c| recent.iter().zip(&weights).map(|((_, r), w)| w * r[c]).sum())
+        .collect();
+    row.extend_from_slice(&last[smooth..]);
+    if n_bubbles == 2 {
+        row[2] = area_ratio(&row[..2], initial_areas);
+    }
+    row
 }
 
 /// The initial mesh of a case.
@@ -449,6 +492,7 @@ impl<'a> Run<'a> {
                     peak_eig_diff: 0.0,
                     time_error: vec![0.0; d0.areas.len()],
                     rows: vec![],
+                    recent: vec![(0.0, last_row.clone())],
                     last_row,
                     events: vec![],
                 };
@@ -490,9 +534,16 @@ impl<'a> Run<'a> {
             if self.progress.stats.steps >= numerics.max_steps {
                 return Ok(self.failed(format!("numerics.max_steps = {} reached", numerics.max_steps)));
             }
-            let target = self.targets[self.progress.next_target];
-            // Land on the target when the step would reach it or leave a sliver of under
-            // 10 % of a step (slivers make the variable-step BDF2 history useless).
+            // Steps land on snapshot times (and the end); samples between are interpolated
+            // ([`dense_row`]). Land when the step would reach the snapshot or leave a sliver
+            // of under 10 % of a step (slivers make the variable-step BDF2 history useless).
+            let Some(target) = self.targets[self.progress.next_target..]
+                .iter()
+                .find(|t| t.snapshot)
+                .copied()
+            else {
+                break;
+            };
             let remaining = target.t - self.state.t;
             let wanted = self.progress.dt.min(self.case.mesh.dt_max);
             let landing = wanted >= 0.9 * remaining;
@@ -589,6 +640,26 @@ impl<'a> Run<'a> {
         }
         if !self.progress.last_row.iter().all(|v| v.is_finite()) {
             return Ok(Some(self.failed("a value of the time series is not finite".into())));
+        }
+        let p = &mut self.progress;
+        if p.recent.len() == DENSE_POINTS {
+            p.recent.remove(0);
+        }
+        p.recent.push((self.state.t, p.last_row.clone()));
+        // The samples this step passed, interpolated (the one it landed on, if any, is its own row).
+        while let Some(target) = self.targets.get(self.progress.next_target).copied()
+            && !target.snapshot
+            && target.t <= self.state.t
+        {
+            let row = dense_row(
+                &self.progress.recent,
+                target.t,
+                self.initial_areas.len(),
+                &self.initial_areas,
+            );
+            self.observer.sample(target.t, &row)?;
+            self.progress.rows.push((target.t, row));
+            self.progress.next_target += 1;
         }
         if let Some(target) = landed {
             if target.sample {
@@ -802,5 +873,64 @@ impl<'a> Run<'a> {
             solver: p.stats,
             status,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A row of the two-bubble layout whose smooth columns are cubics in t and whose step
+    /// columns mark the row they came from.
+    fn row_at(t: f64, step: f64) -> Vec<f64> {
+        let n = columns(2).len();
+        let mut r: Vec<f64> = (0..n)
+            .map(|c| 1.0 + c as f64 * t - 0.5 * t * t + 0.25 * t.powi(3))
+            .collect();
+        r[0] = 1.0 + t * t;
+        r[1] = 4.0 + t.powi(3);
+        r[2] = r[1] / r[0];
+        for v in &mut r[n - STEP_COLUMNS..] {
+            *v = step;
+        }
+        r
+    }
+
+    #[test]
+    fn dense_rows_are_exact_for_cubics_and_keep_the_covering_steps_columns() {
+        let times = [0.0, 0.3, 0.45, 1.0];
+        let recent: Vec<(f64, Vec<f64>)> = times
+            .iter()
+            .enumerate()
+            .map(|(k, &t)| (t, row_at(t, k as f64)))
+            .collect();
+        let initial = [1.0, 4.0];
+        let n = columns(2).len();
+        for t in [0.5, 0.77, 0.999] {
+            let got = dense_row(&recent, t, 2, &initial);
+            let want = row_at(t, 3.0);
+            for c in 0..n {
+                assert!(
+                    (got[c] - want[c]).abs() <= 1e-13 * (1.0 + want[c].abs()),
+                    "column {c} at t = {t}"
+                );
+            }
+            // The ratio is that of the interpolated areas, not an interpolated ratio.
+            assert_eq!(got[2], got[1] / got[0]);
+        }
+        // At a step's own time its row is returned as it is.
+        assert_eq!(dense_row(&recent, 1.0, 2, &initial), recent[3].1);
+        // With one row only (the first sample before a second step), that row.
+        assert_eq!(dense_row(&recent[..1], 0.0, 2, &initial), recent[0].1);
+        // And a quartic is not reproduced: the test can tell an interpolant from the truth.
+        let quartic: Vec<(f64, Vec<f64>)> = times
+            .iter()
+            .map(|&t| {
+                let mut r = row_at(t, 0.0);
+                r[3] = t.powi(4);
+                (t, r)
+            })
+            .collect();
+        assert!((dense_row(&quartic, 0.77, 2, &initial)[3] - 0.77f64.powi(4)).abs() > 1e-3);
     }
 }

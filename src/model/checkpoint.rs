@@ -1,7 +1,7 @@
 //! Sealed checkpoint files: a JSON body and the SHA-256 of its exact text, written last.
 //!
 //! ```text
-//! {"format":"foamgrowth-checkpoint/4","body":{ ... },"sha256":"9f86d0…"}
+//! {"format":"foamgrowth-checkpoint/5","body":{ ... },"sha256":"9f86d0…"}
 //! ```
 //!
 //! A checkpoint is the one file a run reads back and trusts, so it must not be taken
@@ -22,7 +22,7 @@ use sha2::{Digest, Sha256};
 use std::path::{Path, PathBuf};
 
 /// The `format` of a sealed checkpoint.
-pub const FORMAT: &str = "foamgrowth-checkpoint/4";
+pub const FORMAT: &str = "foamgrowth-checkpoint/5";
 
 /// Why a checkpoint cannot be used. Every variant names the file.
 #[derive(Debug, thiserror::Error)]

@@ -365,7 +365,7 @@ impl SymmetricIndefiniteSolver {
             ldlt.solve_in_place_with_conj(Conj::No, rhs, par, MemStack::new(&mut buf));
             Ok(())
         };
-        refined_solve(a, b, refine, &mut apply)
+        refined_solve(a, Product::Symmetric, b, refine, &mut apply)
     }
 
     /// [`Solve::solve_many`] with other stopping rules (see

@@ -145,7 +145,7 @@ impl SpdSolver {
             llt.solve_in_place_with_conj(Conj::No, rhs, par, MemStack::new(&mut buf));
             Ok(())
         };
-        refined_solve(a, b, &self.options, &mut apply)
+        refined_solve(a, Product::Symmetric, b, &self.options, &mut apply)
     }
 
     /// Number of unknowns.

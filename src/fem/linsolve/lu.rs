@@ -156,7 +156,7 @@ impl LuSolver {
         check_solve_matrix(a, &self.structure)?;
         check_rhs(b, self.n)?;
         let mut apply = |rhs: MatMut<'_, f64>| self.apply(rhs);
-        refined_solve(a, b, &self.options, &mut apply)
+        refined_solve(a, Product::Columns, b, &self.options, &mut apply)
     }
 
     /// Number of unknowns.

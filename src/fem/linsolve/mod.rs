@@ -72,7 +72,7 @@
 //! rayon share the global pool; on 2 cores sequential faer inside a parallel sweep was never
 //! slower).
 
-use super::sparse::{mul_acc, same_structure};
+use super::sparse::{mul_acc, mul_acc_transpose, same_structure};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::ldlt::factor::LdltError;
 use faer::linalg::cholesky::llt::factor::LltError as DenseLltError;
@@ -358,10 +358,24 @@ fn norm2(v: &[f64]) -> f64 {
     scale * v.iter().map(|x| (x / scale) * (x / scale)).sum::<f64>().sqrt()
 }
 
+/// How a solver multiplies by its matrix in the residual of refinement.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Product {
+    /// `A x` from the columns (any matrix).
+    Columns,
+    /// `Aᵀ x` by a dot product per column: `A x` for the symmetric solvers, and faster.
+    /// Their factors read only the lower triangle, so the residual, built from the upper
+    /// one, still exposes a matrix that is not symmetric.
+    Symmetric,
+}
+
 /// r = b − A x; returns ‖r‖₂.
-fn residual(a: SparseColMatRef<'_, usize, f64>, x: &[f64], b: &[f64], r: &mut [f64]) -> f64 {
+fn residual(a: SparseColMatRef<'_, usize, f64>, product: Product, x: &[f64], b: &[f64], r: &mut [f64]) -> f64 {
     r.copy_from_slice(b);
-    mul_acc(a, x, r, -1.0);
+    match product {
+        Product::Columns => mul_acc(a, x, r, -1.0),
+        Product::Symmetric => mul_acc_transpose(a, x, r, -1.0),
+    }
     norm2(r)
 }
 
@@ -369,6 +383,7 @@ fn residual(a: SparseColMatRef<'_, usize, f64>, x: &[f64], b: &[f64], r: &mut [f
 /// then refine every column against `a` until [`RefineOptions`] says stop.
 fn refined_solve(
     a: SparseColMatRef<'_, usize, f64>,
+    product: Product,
     b: MatRef<'_, f64>,
     opts: &RefineOptions,
     apply: &mut dyn FnMut(MatMut<'_, f64>) -> Result<(), SolveError>,
@@ -388,7 +403,7 @@ fn refined_solve(
     let mut r = Mat::<f64>::zeros(n, k);
     let mut res = vec![0.0; k];
     for c in 0..k {
-        let rn = residual(a, x.col_as_slice(c), bm.col_as_slice(c), r.col_as_slice_mut(c));
+        let rn = residual(a, product, x.col_as_slice(c), bm.col_as_slice(c), r.col_as_slice_mut(c));
         res[c] = rel(c, rn);
     }
     let mut steps = vec![0usize; k];
@@ -409,7 +424,7 @@ fn refined_solve(
             for ((t, &xi), &di) in xt.iter_mut().zip(x.col_as_slice(c)).zip(dc) {
                 *t = xi + di;
             }
-            let new_res = rel(c, residual(a, &xt, bm.col_as_slice(c), &mut rt));
+            let new_res = rel(c, residual(a, product, &xt, bm.col_as_slice(c), &mut rt));
             if new_res < res[c] {
                 let ratio = new_res / res[c];
                 x.col_as_slice_mut(c).copy_from_slice(&xt);
@@ -613,7 +628,7 @@ mod tests {
 
     fn rel_residual(a: &SparseColMat<usize, f64>, x: &[f64], b: &[f64]) -> f64 {
         let mut r = vec![0.0; b.len()];
-        residual(a.as_ref(), x, b, &mut r) / norm2(b)
+        residual(a.as_ref(), Product::Columns, x, b, &mut r) / norm2(b)
     }
 
     /// 5-point Laplacian on an m × m grid of interior nodes (Dirichlet), scaled like FE (O(1)).
