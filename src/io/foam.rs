@@ -165,11 +165,30 @@ pub fn foam_patch(cell: &UnstructuredGrid, radius: f64) -> Result<Patch, String>
     let mut first_image: Vec<usize> = vec![]; // per patch point: the image that placed it
     let mut buckets: HashMap<(i64, i64), Vec<usize>> = HashMap::new();
     let key = |p: Point| ((p[0] / tol).floor() as i64, (p[1] / tol).floor() as i64);
+    // Two images of F meet only on their mirror lines, so only the cell's points on a
+    // mirror can coincide with a point of another image; the others are new in every
+    // image and skip the search (most of the cost of a patch, otherwise).
+    let band = 1e3 * tol;
+    let on_mirror: Vec<bool> = cell
+        .points
+        .iter()
+        .map(|p| {
+            mirrors
+                .iter()
+                .any(|m| (m[0] * p[0] + m[1] * p[1] - m[2]).abs() <= band * m[0].hypot(m[1]))
+        })
+        .collect();
     let mut point_maps: Vec<Vec<usize>> = Vec::with_capacity(maps.len());
     for (i, g) in maps.iter().enumerate() {
         let mut index = Vec::with_capacity(cell.points.len());
-        for p in &cell.points {
+        for (p, &shared) in cell.points.iter().zip(&on_mirror) {
             let q = g.apply([p[0], p[1]]);
+            if !shared {
+                out.points.push([q[0], q[1], p[2]]);
+                first_image.push(i);
+                index.push(out.points.len() - 1);
+                continue;
+            }
             let (kx, ky) = key(q);
             let found = (-1..=1)
                 .flat_map(|dx| (-1..=1).map(move |dy| (kx + dx, ky + dy)))
