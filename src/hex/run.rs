@@ -5,7 +5,7 @@
 //! controlled by the O(h³) error estimate (`Δt ← Δt·clamp(0.9 (tol/err)^{1/3}, 0.2, 2)`),
 //! lands exactly on every field-snapshot time and the end, and after every accepted step checks
 //! the invariants of docs/model.md §6: total gas (relative to its initial value), the trace
-//! identity and eq (22) of both Stokes solves, positive definiteness of A. A violated
+//! identity and eq (22) of the step's first Stokes solve, positive definiteness of A. A violated
 //! invariant or a failed step stops the run with [`RunStatus::Failed`], after the samples
 //! so far have been delivered and the last accepted state written.
 //!

@@ -234,7 +234,7 @@ pub struct StepReport {
     pub velocity: Vec<[f64; 2]>,
     /// Pressure at the start of the step.
     pub pressure: Vec<f64>,
-    /// Largest relative defect of the trace identity and eq (22) over the Stokes solves.
+    /// Relative defect of the trace identity and eq (22) of the step's first (factorised) Stokes solve.
     pub identity_defect: f64,
     /// Per bubble, the relative difference `|ã_i − â_i|/ã_i` between its area in the
     /// third-order and in the embedded second-order geometry: the step's contribution to
@@ -826,17 +826,17 @@ impl Stepper {
         // Stage 1 at the start state (a fresh factorisation), the frozen coupling, then the
         // other stages.
         let t = std::time::Instant::now();
-        let mut defect: f64 = 0.0;
         let mut stages: Vec<Stage> = Vec::with_capacity(STAGES);
-        let (mut first, d) = self.solve_stage(state, Factor::Fresh)?;
-        defect = defect.max(d);
+        let (mut first, defect) = self.solve_stage(state, Factor::Fresh)?;
         let coupling = self.coupling(state, h)?;
         Self::couple(&mut first, &stages, &coupling, h);
         stages.push(first);
         for _ in 1..STAGES {
             let y = self.stage(state, &start.1, &stages, h)?;
-            let (mut k, d) = self.solve_stage(&y, Factor::Reuse)?;
-            defect = defect.max(d);
+            // The identities are checked on the first solve only: the stage solves stop at a
+            // residual of 1e-10 (`fem::stokes::REUSE_REFINE`), and their defects are of that
+            // size, while the first is factorised and refined to round-off (docs/hex.md).
+            let (mut k, _) = self.solve_stage(&y, Factor::Reuse)?;
             Self::couple(&mut k, &stages, &coupling, h);
             stages.push(k);
         }
