@@ -3,6 +3,7 @@
 //! * [`domain`] — fluid domains as loops of straight, circular and piecewise-quadratic sides with boundary kinds.
 //! * [`mesh`] — six-node (quadratic) triangle meshes with tagged boundary edges.
 //! * [`mesher`] — meshing a domain with spade's constrained Delaunay refinement and a size field.
+//! * [`torus_mesh`] — six-node meshes of a doubly periodic cell with circular holes (the torus of a 2-D foam).
 //! * [`remesh`] — the current domain of a moved mesh, a film-thickness size field, remeshing and when to.
 //! * [`quality`] — element quality: angles, aspect ratios, Jacobians of curved elements.
 //! * [`quadrature`] — rules on the reference triangle and interval.
@@ -30,3 +31,4 @@ pub mod quality;
 pub mod remesh;
 pub mod sparse;
 pub mod stokes;
+pub mod torus_mesh;
