@@ -14,6 +14,7 @@
 //! * [`sparse`] — sparsity patterns built once per mesh, assembly that refills values.
 //! * [`dofs`] — velocity unknowns with mirror constraints and the expansion mode.
 //! * [`stokes`] — Taylor–Hood Stokes flow with slip, traction and the expansion unknown (eqs 12, 16, 22).
+//! * [`periodic_stokes`] — Taylor–Hood Stokes in a periodic cell, velocity periodic up to a macroscopic gradient G (prescribed or free expansion).
 //! * [`diffusion`] — implicit, conservative gas diffusion coupled to the bubbles (eqs 14, 17–19).
 //! * [`crosscheck`] — problems exported for an independent solution with scikit-fem.
 pub mod basis;
@@ -26,6 +27,7 @@ pub mod linsolve;
 pub mod measures;
 pub mod mesh;
 pub mod mesher;
+pub mod periodic_stokes;
 pub mod quadrature;
 pub mod quality;
 pub mod remesh;

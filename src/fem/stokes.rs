@@ -183,16 +183,16 @@ pub const REUSE_REFINE: RefineOptions = RefineOptions {
 /// Local matrices of one element: velocity block in Cartesian slots (2k + a), coupling
 /// block, right-hand sides, and the smallest det J met (≤ 0: inverted).
 #[derive(Clone, Copy)]
-struct Local {
-    k: [[f64; 12]; 12],
-    b: [[f64; 12]; 3],
-    f: [f64; 12],
-    g: [f64; 3],
-    min_det: f64,
+pub(crate) struct Local {
+    pub(crate) k: [[f64; 12]; 12],
+    pub(crate) b: [[f64; 12]; 3],
+    pub(crate) f: [f64; 12],
+    pub(crate) g: [f64; 3],
+    pub(crate) min_det: f64,
 }
 
 impl Local {
-    const ZERO: Self = Self {
+    pub(crate) const ZERO: Self = Self {
         k: [[0.0; 12]; 12],
         b: [[0.0; 12]; 3],
         f: [0.0; 12],
@@ -663,11 +663,37 @@ impl StokesSystem {
 fn local(rv: &ReferenceValues, mesh: &Mesh, t: usize, params: &StokesParams, input: &StokesInput, loc: &mut Local) {
     let tri = &mesh.triangles[t];
     let nodes: [Point; 6] = std::array::from_fn(|k| mesh.nodes[tri[k]]);
-    let mu2 = 2.0 * (1.0 - params.beta);
+    let nq = rv.len();
+    let tau = input.polymer_stress.map(|s| &s[t * nq..(t + 1) * nq]);
+    element_local(
+        rv,
+        &nodes,
+        2.0 * (1.0 - params.beta),
+        tau,
+        input.forcing.body,
+        input.forcing.divergence,
+        loc,
+    );
+}
+
+/// The Taylor–Hood element kernel: on the element with nodes `nodes`, into `loc` (every
+/// entry overwritten), the velocity block `∫ 2μ E(φ):E(ψ)` (`mu2` = 2μ) in slots `2k + a`,
+/// the coupling `−∫ q_i ∇·φ`, the loads `−∫ τ:∇φ + ∫ f·φ` (`tau` at the points of `rv`)
+/// and `−∫ q_i g`, and the smallest det J. Shared by [`StokesSystem`] and the periodic
+/// cell (`fem::periodic_stokes`), which calls it with the nodes in an element's unwrapped frame.
+pub(crate) fn element_local(
+    rv: &ReferenceValues,
+    nodes: &[Point; 6],
+    mu2: f64,
+    tau: Option<&[[f64; 3]]>,
+    body: Option<&(dyn Fn(Point) -> [f64; 2] + Sync)>,
+    divergence: Option<&(dyn Fn(Point) -> f64 + Sync)>,
+    loc: &mut Local,
+) {
     *loc = Local::ZERO;
     let nq = rv.len();
     for q in 0..nq {
-        let (m, w) = rv.point(&nodes, q);
+        let (m, w) = rv.point(nodes, q);
         loc.min_det = loc.min_det.min(m.det);
         let gr = &m.grad;
         // 2μ E(φ_k e_a):E(φ_l e_b) = μ (δ_ab ∇φ_k·∇φ_l + ∂_b φ_k ∂_a φ_l), symmetric in
@@ -698,22 +724,22 @@ fn local(rv: &ReferenceValues, mesh: &Mesh, t: usize, params: &StokesParams, inp
                 }
             }
         }
-        if let Some(tau) = input.polymer_stress {
-            let s = tau[t * nq + q];
+        if let Some(tau) = tau {
+            let s = tau[q];
             // −∫ τ:∇v, τ = [[s0, s1], [s1, s2]]
             for k in 0..6 {
                 loc.f[2 * k] -= w * (s[0] * gr[k][0] + s[1] * gr[k][1]);
                 loc.f[2 * k + 1] -= w * (s[1] * gr[k][0] + s[2] * gr[k][1]);
             }
         }
-        if let Some(body) = input.forcing.body {
+        if let Some(body) = body {
             let fb = body(m.x);
             for k in 0..6 {
                 loc.f[2 * k] += w * fb[0] * rv.p2[q][k];
                 loc.f[2 * k + 1] += w * fb[1] * rv.p2[q][k];
             }
         }
-        if let Some(div) = input.forcing.divergence {
+        if let Some(div) = divergence {
             let gv = div(m.x);
             for i in 0..3 {
                 loc.g[i] -= w * rv.p1[q][i] * gv;
