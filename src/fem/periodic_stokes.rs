@@ -295,6 +295,11 @@ fn dense_solve(mut m: Vec<Vec<f64>>, mut r: Vec<f64>) -> Option<Vec<f64>> {
 
 /// Solve the periodic Stokes problem on `mesh` (see the [module documentation](self)).
 pub fn solve_periodic(mesh: &PeriodicMesh, input: &PeriodicInput) -> Result<PeriodicFlow, StokesError> {
+    mesh.validate()
+        .map_err(|e| StokesError::Input(format!("the periodic mesh is inconsistent: {e}")))?;
+    if mesh.triangles.is_empty() {
+        return Err(StokesError::Input("the periodic mesh has no triangles".into()));
+    }
     let nb = mesh.bubbles.len();
     if input.bubble_pressure.len() != nb {
         return Err(StokesError::Input(format!(
@@ -904,5 +909,18 @@ mod tests {
                 .to_string()
                 .contains("extra stress")
         );
+        // A hand-made inconsistent mesh is refused.
+        let mut broken = mesh.clone();
+        broken.shifts.pop();
+        let e = solve_periodic(&broken, &PeriodicInput::free_expansion(&p))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("inconsistent"), "{e}");
+        let mut inverted = mesh.clone();
+        inverted.triangles[0].swap(1, 2);
+        let e = solve_periodic(&inverted, &PeriodicInput::free_expansion(&p))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("inconsistent"), "{e}");
     }
 }

@@ -962,7 +962,7 @@ fn finish(lattice: &Lattice, bubbles: Vec<PeriodicBubble>, round: &Round) -> Res
                     let mid = match chord {
                         Some((bub, _)) => {
                             let (Some((_, ta, oa)), Some((_, tb, _))) = (round.arc[v[k].0], round.arc[v[l].0]) else {
-                                unreachable!("a chord joins two bubble points")
+                                return Err(MeshError::InvalidMesh("a chord without two bubble points".into()));
                             };
                             let c = lattice.shifted(bubbles[bub].centre, sub(v[k].1, oa));
                             let mut d = tb - ta;
