@@ -3,6 +3,7 @@
 //! * [`domain`] — fluid domains as loops of straight, circular and piecewise-quadratic sides with boundary kinds.
 //! * [`mesh`] — six-node (quadratic) triangle meshes with tagged boundary edges.
 //! * [`mesher`] — meshing a domain with spade's constrained Delaunay refinement and a size field.
+//! * [`torus_mesh`] — six-node meshes of a doubly periodic cell with circular holes (the torus of a 2-D foam).
 //! * [`remesh`] — the current domain of a moved mesh, a film-thickness size field, remeshing and when to.
 //! * [`quality`] — element quality: angles, aspect ratios, Jacobians of curved elements.
 //! * [`quadrature`] — rules on the reference triangle and interval.
@@ -13,6 +14,7 @@
 //! * [`sparse`] — sparsity patterns built once per mesh, assembly that refills values.
 //! * [`dofs`] — velocity unknowns with mirror constraints and the expansion mode.
 //! * [`stokes`] — Taylor–Hood Stokes flow with slip, traction and the expansion unknown (eqs 12, 16, 22).
+//! * [`periodic_stokes`] — Taylor–Hood Stokes in a periodic cell, velocity periodic up to a macroscopic gradient G (prescribed or free expansion).
 //! * [`diffusion`] — implicit, conservative gas diffusion coupled to the bubbles (eqs 14, 17–19).
 //! * [`crosscheck`] — problems exported for an independent solution with scikit-fem.
 pub mod basis;
@@ -25,8 +27,10 @@ pub mod linsolve;
 pub mod measures;
 pub mod mesh;
 pub mod mesher;
+pub mod periodic_stokes;
 pub mod quadrature;
 pub mod quality;
 pub mod remesh;
 pub mod sparse;
 pub mod stokes;
+pub mod torus_mesh;
