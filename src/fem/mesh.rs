@@ -44,6 +44,21 @@ pub struct Mesh {
     pub bubbles: Vec<BubbleSector>,
 }
 
+/// Triangle `t`'s node indices are below `n` and of the right kind: vertices
+/// (`< n_vertices`) in slots 0–2, midpoints in slots 3–5. Shared by [`Mesh::validate`]
+/// and the periodic mesh's check.
+pub(crate) fn check_triangle_nodes(t: usize, tri: &[usize; 6], n: usize, n_vertices: usize) -> Result<(), String> {
+    for (k, &i) in tri.iter().enumerate() {
+        if i >= n {
+            return Err(format!("triangle {t} refers to node {i}, but there are {n} nodes"));
+        }
+        if (k < 3) != (i < n_vertices) {
+            return Err(format!("triangle {t}: node slot {k} holds node {i} of the wrong kind"));
+        }
+    }
+    Ok(())
+}
+
 /// Node `k` of the reference triangle, as vertex pairs: the midpoint nodes 3, 4, 5
 /// sit on edges (0,1), (1,2), (2,0).
 pub const EDGE_VERTICES: [[usize; 2]; 3] = [[0, 1], [1, 2], [2, 0]];
@@ -129,14 +144,7 @@ impl Mesh {
     pub fn validate(&self) -> Result<(), String> {
         let n = self.nodes.len();
         for (t, tri) in self.triangles.iter().enumerate() {
-            for (k, &i) in tri.iter().enumerate() {
-                if i >= n {
-                    return Err(format!("triangle {t} refers to node {i}, but there are {n} nodes"));
-                }
-                if (k < 3) != (i < self.n_vertices) {
-                    return Err(format!("triangle {t}: node slot {k} holds node {i} of the wrong kind"));
-                }
-            }
+            check_triangle_nodes(t, tri, n, self.n_vertices)?;
             let [a, b, c] = self.corner_points(t);
             let area2 = (b[0] - a[0]) * (c[1] - a[1]) - (c[0] - a[0]) * (b[1] - a[1]);
             if area2 <= 0.0 {

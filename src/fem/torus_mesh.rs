@@ -339,14 +339,7 @@ impl PeriodicMesh {
             [1.0 / 3.0, 1.0 / 3.0],
         ];
         for (t, tri) in self.triangles.iter().enumerate() {
-            for (k, &i) in tri.iter().enumerate() {
-                if i >= n {
-                    return Err(format!("triangle {t} refers to node {i}, but there are {n} nodes"));
-                }
-                if (k < 3) != (i < self.n_vertices) {
-                    return Err(format!("triangle {t}: node slot {k} holds node {i} of the wrong kind"));
-                }
-            }
+            super::mesh::check_triangle_nodes(t, tri, n, self.n_vertices)?;
             let x = self.element_nodes(t);
             for xi in corners {
                 let det = map_point(&x, xi).det;

@@ -163,13 +163,14 @@ pub fn render(rep: &Reproduction, out: &Path, link_base: &Path) -> String {
 /// What the resolution is and why it is enough (the evidence is in docs/).
 const RESOLUTION: &str = "## Resolution\n\n\
 Hex runs: P2–P1 Taylor–Hood elements of size h = 0.08 R0 (films get at least 4 elements across \
-after each remesh), an embedded third-order Runge–Kutta pair with rtol = 10⁻³ and Δt ≤ 0.1 τ, \
-A moved on remeshes by a peak-keeping transfer. Evidence that this is converged for what the \
-statements test: the resolution study of every hex run (`docs/results/hex_study.md`, \
-`scripts/hex_study.sh`): h = 0.16, 0.08, 0.04 and rtol = 3 × 10⁻³, 10⁻³, 3 × 10⁻⁴; the final area \
-ratio of every run is within 0.1 % of its finer-mesh values and within 0.25 % of its tighter-tolerance \
-values, the peak of λ_max − λ_min within 1.4 % (docs/hex.md, \"Resolution study\", for the runs \
-where no convergence order could be measured). For the statements themselves, the hex figures are \
+after each remesh), a linearly implicit third-order W-method (ROS34PW2) with an embedded \
+second-order estimate, rtol = 10⁻³ and Δt ≤ 1 τ, samples between steps by dense output, A moved on \
+remeshes by a peak-keeping transfer. Evidence that this is converged for what the statements \
+test: the resolution study of every hex run (`docs/results/hex_study.md`, `scripts/hex_study.sh`): \
+h = 0.16, 0.08, 0.04 and rtol = 3 × 10⁻³, 10⁻³, 3 × 10⁻⁴; the final area ratio of every run is \
+within 0.23 % of its finer-mesh value and of its tighter-tolerance value, the peak of \
+λ_max − λ_min within 1.1 % (docs/hex.md, \"Resolution study\", for the runs where no convergence \
+order could be measured). For the statements themselves, the hex figures are \
 reproduced at those four other resolutions: how many verdicts stay is counted below, and under \
 each statement the numbers of those reproductions show how far each one moves: they are its error \
 bars. The run-time invariants of every run (gas conserved, the trace identity and eq. 22, A positive \
