@@ -2,9 +2,11 @@
 //! files in temporary directories.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
-const BIN: &str = env!("CARGO_BIN_EXE_foamgrowth");
+mod common;
+
+use common::foamgrowth;
 
 /// A fresh empty directory for one test.
 fn temp_dir(name: &str) -> PathBuf {
@@ -15,14 +17,6 @@ fn temp_dir(name: &str) -> PathBuf {
 }
 
 /// Run the binary in `dir` (without `CI`-dependent behaviour mattering: stderr is a pipe).
-fn foamgrowth(dir: &Path, args: &[&str]) -> Output {
-    Command::new(BIN)
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run foamgrowth")
-}
-
 fn stdout(o: &Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()
 }

@@ -1,8 +1,11 @@
 //! The hex model end to end on coarse meshes: invariants, symmetry, limits, checkpoints.
 
+mod common;
+
+use common::Crashing;
 use foamgrowth::hex::run::{CellChoice, HexCase, HexMesh, run};
 use foamgrowth::model::numerics::{Numerics, Sampling};
-use foamgrowth::model::{CheckpointSpec, Collect, Observer, RunOutcome, RunStatus};
+use foamgrowth::model::{CheckpointSpec, Collect, RunOutcome, RunStatus};
 use foamgrowth::physics::geometry::{Configuration, HexCell};
 use foamgrowth::physics::params::Dimensionless;
 
@@ -112,28 +115,6 @@ fn newtonian_runs_depend_on_de_and_n_only_through_the_peclet_number() {
     let (a, b) = (r9.column("area_ratio").unwrap(), r45.column("area_ratio").unwrap());
     for k in 0..a.len() {
         assert!((a[k] - b[k]).abs() < 1e-3 * a[k], "sample {k}: {} vs {}", a[k], b[k]);
-    }
-}
-
-/// An observer that stops the run (as a kill would) after `stop_after` samples.
-struct Crashing {
-    inner: Collect,
-    stop_after: usize,
-    spec: CheckpointSpec,
-}
-
-impl Observer for Crashing {
-    fn start(&mut self, columns: &[String]) -> std::io::Result<()> {
-        self.inner.start(columns)
-    }
-    fn sample(&mut self, t: f64, values: &[f64]) -> std::io::Result<()> {
-        if self.inner.t.len() >= self.stop_after {
-            return Err(std::io::Error::other("killed"));
-        }
-        self.inner.sample(t, values)
-    }
-    fn checkpoint(&self) -> Option<CheckpointSpec> {
-        Some(self.spec.clone())
     }
 }
 

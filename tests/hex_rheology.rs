@@ -1,9 +1,12 @@
 //! The hex model with the fluids of `physics::constitutive`: the Oldroyd-B limits of the
 //! nonlinear models, identical modes, invariants, checkpoints, and the time order.
 
+mod common;
+
+use common::Crashing;
 use foamgrowth::hex::run::{CellChoice, HexCase, HexMesh, run};
 use foamgrowth::model::numerics::{Numerics, Sampling};
-use foamgrowth::model::{CheckpointSpec, Collect, Observer, RunOutcome, RunStatus};
+use foamgrowth::model::{CheckpointSpec, Collect, RunOutcome, RunStatus};
 use foamgrowth::physics::constitutive::{Mode, Model, Rheology};
 use foamgrowth::physics::geometry::Configuration;
 use foamgrowth::physics::params::Dimensionless;
@@ -202,28 +205,6 @@ fn spectra_and_nonlinear_models_run_with_their_invariants() {
                 assert!(out.final_values != ob.final_values, "{model}");
             }
         }
-    }
-}
-
-/// An observer that stops the run (as a kill would) after `stop_after` samples.
-struct Crashing {
-    inner: Collect,
-    stop_after: usize,
-    spec: CheckpointSpec,
-}
-
-impl Observer for Crashing {
-    fn start(&mut self, columns: &[String]) -> std::io::Result<()> {
-        self.inner.start(columns)
-    }
-    fn sample(&mut self, t: f64, values: &[f64]) -> std::io::Result<()> {
-        if self.inner.t.len() >= self.stop_after {
-            return Err(std::io::Error::other("killed"));
-        }
-        self.inner.sample(t, values)
-    }
-    fn checkpoint(&self) -> Option<CheckpointSpec> {
-        Some(self.spec.clone())
     }
 }
 

@@ -2,23 +2,16 @@
 //! issue 13 in `check`, their errors, the schema, and `foamgrowth rheometry`.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-const BIN: &str = env!("CARGO_BIN_EXE_foamgrowth");
+mod common;
+
+use common::foamgrowth;
 
 fn temp_dir(name: &str) -> PathBuf {
     let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join("rheology-tests").join(name);
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).expect("create temp dir");
     d
-}
-
-fn foamgrowth(dir: &Path, args: &[&str]) -> Output {
-    Command::new(BIN)
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("run foamgrowth")
 }
 
 fn text(b: &[u8]) -> String {
@@ -564,26 +557,22 @@ fn a_spectrum_file_in_sweeps_plans_and_reuse() {
     assert!(o.status.success(), "{}", text(&o.stderr));
     // The plan holds the file's digest: a job refuses it once the file has changed, and
     // leaves the finished member as it was.
-    let summary = std::fs::read(
-        members
-            .iter()
-            .find(|m| m.join("summary.json").exists())
-            .unwrap()
-            .join("summary.json"),
-    )
-    .unwrap();
+    let finished_summary = || {
+        std::fs::read(
+            members
+                .iter()
+                .find(|m| m.join("summary.json").exists())
+                .unwrap()
+                .join("summary.json"),
+        )
+        .unwrap()
+    };
+    let summary = finished_summary();
     std::fs::write(&csv, "beta,ratio\n0.3,1\n0.2,0.3\n").unwrap();
     let o = foamgrowth(&dir.join("plan"), &["run", ".", "--member", "0"]);
     assert_eq!(o.status.code(), Some(2), "{}", text(&o.stdout));
     let err = text(&o.stderr);
     assert!(err.contains("modes.csv") && err.contains("plan again"), "{err}");
-    let after = std::fs::read(
-        members
-            .iter()
-            .find(|m| m.join("summary.json").exists())
-            .unwrap()
-            .join("summary.json"),
-    )
-    .unwrap();
+    let after = finished_summary();
     assert_eq!(summary, after);
 }
