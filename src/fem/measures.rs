@@ -148,3 +148,17 @@ pub fn integrate_p2(mesh: &Mesh, values: &[f64]) -> f64 {
         (0..6).map(|k| p2[q][k] * values[tri[k]]).sum()
     })
 }
+
+/// `½ ∫ x dy − y dx` along the quadratic edge from `a` through `m` to `b` (2-point Gauss: exact).
+pub fn quadratic_area_term(a: Point, m: Point, b: Point) -> f64 {
+    let g = 0.5 / 3f64.sqrt();
+    let mut sum = 0.0;
+    for u in [0.5 - g, 0.5 + g] {
+        let (la, lb, lm) = ((1.0 - u) * (1.0 - 2.0 * u), u * (2.0 * u - 1.0), 4.0 * u * (1.0 - u));
+        let (da, db, dm) = (4.0 * u - 3.0, 4.0 * u - 1.0, 4.0 - 8.0 * u);
+        let x = [la * a[0] + lb * b[0] + lm * m[0], la * a[1] + lb * b[1] + lm * m[1]];
+        let d = [da * a[0] + db * b[0] + dm * m[0], da * a[1] + db * b[1] + dm * m[1]];
+        sum += 0.25 * (x[0] * d[1] - x[1] * d[0]);
+    }
+    sum
+}

@@ -3,7 +3,9 @@
 //! * [`domain`] — fluid domains as loops of straight, circular and piecewise-quadratic sides with boundary kinds.
 //! * [`mesh`] — six-node (quadratic) triangle meshes with tagged boundary edges.
 //! * [`mesher`] — meshing a domain with spade's constrained Delaunay refinement and a size field.
-//! * [`torus_mesh`] — six-node meshes of a doubly periodic cell with circular holes (the torus of a 2-D foam).
+//! * [`torus_mesh`] — six-node meshes of a doubly periodic cell with holes (circles or closed P2 curves) (the torus of a 2-D foam).
+//! * [`film`] — the local fluid thickness t(x) of a symmetry cell or a periodic foam, the size field's input.
+//! * [`torus_remesh`] — remeshing a moved mesh of the torus with the foam's film-thickness size field, bubble areas kept.
 //! * [`remesh`] — the current domain of a moved mesh, a film-thickness size field, remeshing and when to.
 //! * [`quality`] — element quality: angles, aspect ratios, Jacobians of curved elements.
 //! * [`quadrature`] — rules on the reference triangle and interval.
@@ -22,6 +24,7 @@ pub mod crosscheck;
 pub mod diffusion;
 pub mod dofs;
 pub mod domain;
+pub mod film;
 pub mod jet;
 pub mod linsolve;
 pub mod measures;
@@ -34,3 +37,4 @@ pub mod remesh;
 pub mod sparse;
 pub mod stokes;
 pub mod torus_mesh;
+pub mod torus_remesh;

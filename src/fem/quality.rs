@@ -77,6 +77,16 @@ fn edge_lengths(p: [Point; 3]) -> [f64; 3] {
 ///
 /// For an empty mesh the extremes are the identities of min/max (`+∞`, `−∞`, ...).
 pub fn quality(mesh: &Mesh) -> QualityReport {
+    quality_of(
+        (0..mesh.triangles.len()).map(|t| mesh.corner_points(t)),
+        mesh.n_vertices,
+        mesh.n_nodes(),
+    )
+}
+
+/// The [`QualityReport`] of the straight triangles `corners` (a mesh of `n_vertices`
+/// vertices and `n_nodes` nodes): [`quality`] for any mesh, periodic ones included.
+pub fn quality_of(corners: impl Iterator<Item = [Point; 3]>, n_vertices: usize, n_nodes: usize) -> QualityReport {
     let mut r = QualityReport {
         min_angle_deg: f64::INFINITY,
         max_angle_deg: f64::NEG_INFINITY,
@@ -84,12 +94,12 @@ pub fn quality(mesh: &Mesh) -> QualityReport {
         min_area: f64::INFINITY,
         min_edge_length: f64::INFINITY,
         max_edge_length: f64::NEG_INFINITY,
-        n_triangles: mesh.triangles.len(),
-        n_vertices: mesh.n_vertices,
-        n_nodes: mesh.n_nodes(),
+        n_triangles: 0,
+        n_vertices,
+        n_nodes,
     };
-    for t in 0..mesh.triangles.len() {
-        let p = mesh.corner_points(t);
+    for p in corners {
+        r.n_triangles += 1;
         for a in triangle_angles(p) {
             r.min_angle_deg = r.min_angle_deg.min(a);
             r.max_angle_deg = r.max_angle_deg.max(a);

@@ -28,34 +28,9 @@
 //!
 //! # The local thickness t(x)
 //!
-//! The *walls* are the bubble and free sides of the domain and their images in the mirror
-//! lines (single and double reflections: the p6mm array around the cell). Walls that are
-//! the same physical surface are one wall: two images of bubble `i` are the same bubble iff
-//! their images of the bubble centre are closer than half its initial radius (an image
-//! across a mirror through the centre is the bubble itself; distinct bubbles of the array
-//! are at least a diameter apart); all free sides and their images are one wall. With
-//! `d_w(x)` the distance from `x` to wall `w`,
-//!
-//! ```text
-//! t(x) = min over walls a ≠ b of  d_a(x) + d_b(x)  =  d_(1)(x) + d_(2)(x),
-//! ```
-//!
-//! the sum of the distances to the nearest and the second-nearest walls. Inside a film
-//! between two walls it is the film thickness (exactly so between parallel walls, at any
-//! depth in the film), and it grows smoothly out of the film (|∇t| ≤ 2); in open regions it
-//! is large. Across a mirror, the film between a bubble and its image has thickness *twice*
-//! the distance to the mirror, as it should (the mirror is a symmetry line of the film):
-//! `elements_across` counts elements across the whole physical film, so the half film
-//! inside the cell gets `n/2` of them.
-//!
-//! Evaluation ([`FilmThickness`]): each wall is sampled by a polyline with pieces of at most
-//! `δ = cap/32` (`cap` below; the chord sag `δ²κ/8` is far below the sizes asked for), and the
-//! pieces are bucketed in a uniform grid. A query visits rings of cells around `x`,
-//! keeping the two nearest walls; after ring `r`, every piece not visited is at least `r·c`
-//! away (c the cell size), so the search stops when the second distance is below `r·c`,
-//! or when `t` is provably above `cap` — which the size field sets to `n·h_max`, since a
-//! thickness beyond it gives `h_max` anyway; cells farther than the second-nearest wall
-//! found so far are skipped. A query costs about half a microsecond (10⁵ in ~40 ms).
+//! `t(x)` is the sum of the distances to the nearest and the second-nearest walls (bubble
+//! surfaces and free sides, with their images in the mirror lines): the film thickness
+//! inside a film. It and its evaluation are described in [`super::film`].
 //!
 //! # When to remesh
 //!
@@ -71,13 +46,11 @@
 
 use super::basis::p2_gradients;
 use super::domain::{Curve, Domain, Point, Side, SideKind};
+pub use super::film::FilmThickness;
 use super::measures;
 use super::mesh::Mesh;
 use super::mesher::{MeshError, MeshOptions, mesh_domain};
-use super::quality::quality;
-use crate::geom::Affine;
-use crate::geom::buckets::BucketGrid;
-use crate::geom::symmetry::near_images;
+use super::quality::{QualityReport, quality};
 use std::collections::HashMap;
 
 /// Options of [`remesh`] and [`needs_remesh`].
@@ -251,260 +224,6 @@ fn side_path(mesh: &Mesh, k: usize) -> Result<Vec<[usize; 3]>, MeshError> {
     Ok(path)
 }
 
-/// The local fluid thickness `t(x)` of a domain (see the [module documentation](self)),
-/// exact for the polyline walls up to the cap `cap`: larger thicknesses are reported as `+∞`.
-#[derive(Debug, Clone)]
-pub struct FilmThickness {
-    cap: f64,
-    /// The pieces, bucketed by their boxes.
-    grid: BucketGrid,
-    pieces: Vec<[Point; 2]>,
-    piece_wall: Vec<u32>,
-    /// Wall samples of the domain's own sides: (point, side, parameter, wall).
-    samples: Vec<(Point, usize, f64, u32)>,
-}
-
-/// Which wall a piece belongs to.
-#[derive(Debug, Clone, Copy, PartialEq)]
-enum WallKey {
-    Bubble { index: usize, centre: Point },
-    Free,
-}
-
-impl FilmThickness {
-    /// The thickness of `domain`, resolved up to `cap` (`+∞`: all of it).
-    pub fn new(domain: &Domain, cap: f64) -> Self {
-        let total: f64 = domain.sides.iter().map(|s| s.curve.length()).sum();
-        let delta = if cap.is_finite() { cap / 32.0 } else { total / 1000.0 }.max(total / 20_000.0);
-
-        // The domain's own walls, sampled.
-        let mut own: Vec<(usize, Vec<(Point, f64)>)> = Vec::new();
-        let mut lo = [f64::INFINITY; 2];
-        let mut hi = [f64::NEG_INFINITY; 2];
-        let mut mirrors = Vec::new();
-        for (k, side) in domain.sides.iter().enumerate() {
-            for p in [side.curve.start(), side.curve.end()] {
-                for d in 0..2 {
-                    lo[d] = lo[d].min(p[d]);
-                    hi[d] = hi[d].max(p[d]);
-                }
-            }
-            match side.kind {
-                SideKind::Mirror { .. } => {
-                    mirrors.push(Affine::reflection_through(side.curve.start(), side.curve.end()))
-                }
-                SideKind::Bubble { .. } | SideKind::Free => {
-                    let n = ((side.curve.length() / delta).ceil() as usize).max(2);
-                    let pts: Vec<(Point, f64)> = (0..=n)
-                        .map(|i| {
-                            let s = i as f64 / n as f64;
-                            (side.curve.point(s), s)
-                        })
-                        .collect();
-                    for (p, _) in &pts {
-                        for d in 0..2 {
-                            lo[d] = lo[d].min(p[d]);
-                            hi[d] = hi[d].max(p[d]);
-                        }
-                    }
-                    own.push((k, pts));
-                }
-            }
-        }
-        let diag = (hi[0] - lo[0]).hypot(hi[1] - lo[1]);
-        // Pieces farther than `reach` from the bounding box of the domain never matter.
-        let reach = cap.min(diag);
-        let (glo, ghi) = ([lo[0] - reach, lo[1] - reach], [hi[0] + reach, hi[1] + reach]);
-
-        // Images: identity, single and double reflections.
-        let images = near_images(&mirrors);
-
-        let mut keys: Vec<WallKey> = Vec::new();
-        let mut wall_of = |key: WallKey| -> u32 {
-            let same = |k: &WallKey| match (k, &key) {
-                (WallKey::Free, WallKey::Free) => true,
-                (WallKey::Bubble { index: i, centre: c }, WallKey::Bubble { index: j, centre: d }) => {
-                    let r = domain.bubbles.get(*i).map_or(0.0, |b| b.radius);
-                    i == j && (c[0] - d[0]).hypot(c[1] - d[1]) < (0.5 * r).max(1e-9 * diag)
-                }
-                _ => false,
-            };
-            match keys.iter().position(same) {
-                Some(w) => w as u32,
-                None => {
-                    keys.push(key);
-                    (keys.len() - 1) as u32
-                }
-            }
-        };
-        let mut pieces = Vec::new();
-        let mut piece_wall = Vec::new();
-        let mut samples = Vec::new();
-        for (g, image) in images.iter().enumerate() {
-            for (k, pts) in &own {
-                let key = match domain.sides[*k].kind {
-                    SideKind::Bubble { index } => WallKey::Bubble {
-                        index,
-                        centre: image.apply(domain.bubbles.get(index).map_or([0.0, 0.0], |b| b.centre)),
-                    },
-                    _ => WallKey::Free,
-                };
-                let wall = wall_of(key);
-                let mapped: Vec<Point> = pts.iter().map(|(p, _)| image.apply(*p)).collect();
-                if g == 0 {
-                    samples.extend(pts.iter().map(|&(p, s)| (p, *k, s, wall)));
-                }
-                for w in mapped.windows(2) {
-                    let (a, b) = (w[0], w[1]);
-                    let out = (0..2).any(|d| a[d].max(b[d]) < glo[d] || a[d].min(b[d]) > ghi[d]);
-                    if !out {
-                        pieces.push([a, b]);
-                        piece_wall.push(wall);
-                    }
-                }
-            }
-        }
-
-        // The grid: cells of about cap/4 (at most ~2.5e5 of them).
-        let (wx, wy) = (ghi[0] - glo[0], ghi[1] - glo[1]);
-        let mut cell = if cap.is_finite() { 0.25 * cap } else { diag / 32.0 };
-        cell = cell.max((wx * wy / 250_000.0).sqrt()).max(delta).max(1e-300);
-        let nx = ((wx / cell).ceil() as usize).max(1);
-        let ny = ((wy / cell).ceil() as usize).max(1);
-        let boxes: Vec<[f64; 4]> = pieces
-            .iter()
-            .map(|[a, b]| [a[0].min(b[0]), a[1].min(b[1]), a[0].max(b[0]), a[1].max(b[1])])
-            .collect();
-        let grid = BucketGrid::new(glo, cell, nx, ny, &boxes);
-        Self {
-            cap,
-            grid,
-            pieces,
-            piece_wall,
-            samples,
-        }
-    }
-
-    /// The thickness `t(x)`, or `+∞` if it is at least the cap (or there are fewer than two walls).
-    pub fn at(&self, x: Point) -> f64 {
-        let [(d1, _), (d2, _)] = self.nearest_two(x, self.cap);
-        let t = d1 + d2;
-        if t < self.cap { t } else { f64::INFINITY }
-    }
-
-    /// The thinnest film: the smallest distance between two distinct walls (bubble
-    /// surfaces and their images), with the point of the domain's own walls where it is
-    /// reached; `None` if there are fewer than two walls within the cap.
-    pub fn thinnest(&self, domain: &Domain) -> Option<(f64, Point)> {
-        // Distance from x on wall `own` to the nearest other wall.
-        let other = |x: Point, own: u32, cap: f64| {
-            let [(d1, w1), (d2, _)] = self.nearest_two(x, cap);
-            if w1 == own { d2 } else { d1 }
-        };
-        let mut best: Option<(f64, usize)> = None;
-        for (i, &(x, _, _, wall)) in self.samples.iter().enumerate() {
-            let cap = best.map_or(self.cap, |b| b.0);
-            let d = other(x, wall, cap);
-            if d < cap {
-                best = Some((d, i));
-            }
-        }
-        let (_, i) = best?;
-        // Refine by golden-section search on the side parameter between the neighbouring samples.
-        let (_, k, s, wall) = self.samples[i];
-        let curve = &domain.sides[k].curve;
-        let neighbour = |j: Option<usize>| j.and_then(|j| self.samples.get(j)).filter(|q| q.1 == k).map(|q| q.2);
-        let (mut a, mut b) = (
-            neighbour(i.checked_sub(1)).unwrap_or(s),
-            neighbour(Some(i + 1)).unwrap_or(s),
-        );
-        let f = |s: f64| other(curve.point(s), wall, f64::INFINITY);
-        let r = 0.5 * (5f64.sqrt() - 1.0);
-        let (mut c, mut d) = (b - r * (b - a), a + r * (b - a));
-        let (mut fc, mut fd) = (f(c), f(d));
-        for _ in 0..40 {
-            if fc < fd {
-                (b, d, fd) = (d, c, fc);
-                c = b - r * (b - a);
-                fc = f(c);
-            } else {
-                (a, c, fc) = (c, d, fd);
-                d = a + r * (b - a);
-                fd = f(d);
-            }
-        }
-        let s = 0.5 * (a + b);
-        let (t, x) = (f(s), curve.point(s));
-        let x_sample = self.samples[i].0;
-        let t_sample = other(x_sample, wall, f64::INFINITY);
-        Some(if t <= t_sample { (t, x) } else { (t_sample, x_sample) })
-    }
-
-    /// The two nearest distinct walls `[(d1, w1), (d2, w2)]`, `d1 ≤ d2`, exact when
-    /// `d1 + d2 < cap` (otherwise `d1 + d2 ≥ cap` is all that is guaranteed).
-    fn nearest_two(&self, x: Point, cap: f64) -> [(f64, u32); 2] {
-        let none = u32::MAX;
-        // Squared distances while searching.
-        let mut best = [(f64::INFINITY, none), (f64::INFINITY, none)];
-        let f = self.grid.position(x);
-        let (ix, iy) = (f[0].floor() as i64, f[1].floor() as i64);
-        let visit = |cx: usize, cy: usize, best: &mut [(f64, u32); 2]| {
-            // Nothing in a cell farther than the second-best wall can change the answer.
-            let [gx, gy] = self.grid.gap(f, cx, cy);
-            if gx * gx + gy * gy >= best[1].0 {
-                return;
-            }
-            for &p in self.grid.items(cx, cy) {
-                let d = segment_distance2(x, self.pieces[p as usize]);
-                if d >= best[1].0 {
-                    continue;
-                }
-                let w = self.piece_wall[p as usize];
-                if w == best[0].1 {
-                    best[0].0 = best[0].0.min(d);
-                } else if w == best[1].1 {
-                    best[1].0 = d;
-                    if best[1].0 < best[0].0 {
-                        best.swap(0, 1);
-                    }
-                } else if d < best[0].0 {
-                    best[1] = best[0];
-                    best[0] = (d, w);
-                } else {
-                    best[1] = (d, w);
-                }
-            }
-        };
-        let mut r = 0i64;
-        loop {
-            self.grid.ring(ix, iy, r, |cx, cy| visit(cx, cy, &mut best));
-            // Every piece not visited yet is at least `bound` away.
-            let bound = r as f64 * self.grid.cell();
-            let covered = self.grid.covered(ix, iy, r);
-            let b2 = bound * bound;
-            if covered || best[1].0 <= b2 || best[0].0.min(b2).sqrt() + best[1].0.min(b2).sqrt() >= cap {
-                return best.map(|(d, w)| (d.sqrt(), w));
-            }
-            r += 1;
-        }
-    }
-}
-
-/// Squared distance from `x` to the segment `s`.
-fn segment_distance2(x: Point, s: [Point; 2]) -> f64 {
-    let [a, b] = s;
-    let d = [b[0] - a[0], b[1] - a[1]];
-    let r = [x[0] - a[0], x[1] - a[1]];
-    let l2 = d[0] * d[0] + d[1] * d[1];
-    let t = if l2 > 0.0 {
-        ((r[0] * d[0] + r[1] * d[1]) / l2).clamp(0.0, 1.0)
-    } else {
-        0.0
-    };
-    let (ex, ey) = (r[0] - t * d[0], r[1] - t * d[1]);
-    ex * ex + ey * ey
-}
-
 /// The film-thickness size field of `domain`: `h(x) = clamp(t(x)/elements_across, h_min,
 /// h_max)`, with `t` the local thickness of the [module documentation](self).
 pub fn film_size_field(
@@ -538,20 +257,6 @@ pub fn remesh_domain(domain: &Domain, options: &RemeshOptions) -> Result<Mesh, M
     Ok(mesh)
 }
 
-/// `½ ∫ x dy − y dx` along the quadratic edge from `a` through `m` to `b` (2-point Gauss: exact).
-fn edge_area_term(a: Point, m: Point, b: Point) -> f64 {
-    let g = 0.5 / 3f64.sqrt();
-    let mut sum = 0.0;
-    for u in [0.5 - g, 0.5 + g] {
-        let (la, lb, lm) = ((1.0 - u) * (1.0 - 2.0 * u), u * (2.0 * u - 1.0), 4.0 * u * (1.0 - u));
-        let (da, db, dm) = (4.0 * u - 3.0, 4.0 * u - 1.0, 4.0 - 8.0 * u);
-        let x = [la * a[0] + lb * b[0] + lm * m[0], la * a[1] + lb * b[1] + lm * m[1]];
-        let d = [da * a[0] + db * b[0] + dm * m[0], da * a[1] + db * b[1] + dm * m[1]];
-        sum += 0.25 * (x[0] * d[1] - x[1] * d[0]);
-    }
-    sum
-}
-
 /// Step 4 of [`remesh`]: move the boundary midpoints of every chain side along the chord
 /// normals so that the side's area term is the domain's.
 fn restore_side_areas(mesh: &mut Mesh, domain: &Domain) {
@@ -561,7 +266,7 @@ fn restore_side_areas(mesh: &mut Mesh, domain: &Domain) {
         let (mut current, mut chords) = (0.0, 0.0);
         for e in &edges {
             let [a, b, m] = e.map(|n| mesh.nodes[n]);
-            current += edge_area_term(a, m, b);
+            current += measures::quadratic_area_term(a, m, b);
             chords += (b[0] - a[0]).hypot(b[1] - a[1]);
         }
         let lambda = (chain.area_term() - current) / (2.0 / 3.0 * chords);
@@ -584,7 +289,12 @@ fn restore_side_areas(mesh: &mut Mesh, domain: &Domain) {
 /// point of an edge, or at the interior critical point, and all are checked.
 pub fn jacobian_ratio(mesh: &Mesh, t: usize) -> f64 {
     let tri = &mesh.triangles[t];
-    let x: [Point; 6] = std::array::from_fn(|k| mesh.nodes[tri[k]]);
+    jacobian_ratio_of(&std::array::from_fn(|k| mesh.nodes[tri[k]]))
+}
+
+/// [`jacobian_ratio`] of the six-node triangle `x` (vertices, then the midpoints of
+/// edges 01, 12, 20).
+pub fn jacobian_ratio_of(x: &[Point; 6]) -> f64 {
     let det = |xi: [f64; 2]| {
         let g = p2_gradients(xi);
         let mut j = [[0.0; 2]; 2];
@@ -641,8 +351,27 @@ pub fn jacobian_ratio(mesh: &Mesh, t: usize) -> f64 {
 /// documentation](self) for the four criteria and [`RemeshOptions`] for their thresholds.
 /// Every criterion that fails is named, with its worst value.
 pub fn needs_remesh(mesh: &Mesh, options: &RemeshOptions) -> Option<String> {
+    let film = domain_of(mesh)
+        .map(|domain| FilmThickness::new(&domain, 1.01 * options.elements_across * options.h_max))
+        .map_err(|e| e.to_string());
+    let element = |t: usize| -> [Point; 6] {
+        let tri = &mesh.triangles[t];
+        std::array::from_fn(|k| mesh.nodes[tri[k]])
+    };
+    remesh_reasons(&quality(mesh), mesh.triangles.len(), element, film, options)
+}
+
+/// The four criteria of [`needs_remesh`] for any mesh: its [`quality`] report `q`, its
+/// `n_elements` six-node triangles `element(t)` (in one frame each) and the film thickness of
+/// its domain (or why the boundary could not be recovered).
+pub fn remesh_reasons(
+    q: &QualityReport,
+    n_elements: usize,
+    element: impl Fn(usize) -> [Point; 6],
+    film: Result<FilmThickness, String>,
+    options: &RemeshOptions,
+) -> Option<String> {
     let mut reasons = Vec::new();
-    let q = quality(mesh);
     if q.min_angle_deg < options.trigger_min_angle_deg {
         reasons.push(format!(
             "smallest angle {:.2}° < {}°",
@@ -655,8 +384,8 @@ pub fn needs_remesh(mesh: &Mesh, options: &RemeshOptions) -> Option<String> {
             q.max_aspect_ratio, options.trigger_max_aspect
         ));
     }
-    let (worst_j, worst_t) = (0..mesh.triangles.len())
-        .map(|t| (jacobian_ratio(mesh, t), t))
+    let (worst_j, worst_t) = (0..n_elements)
+        .map(|t| (jacobian_ratio_of(&element(t)), t))
         .fold((f64::INFINITY, 0), |a, b| if b.0 < a.0 { b } else { a });
     if worst_j < options.trigger_min_jacobian_ratio {
         reasons.push(format!(
@@ -664,14 +393,14 @@ pub fn needs_remesh(mesh: &Mesh, options: &RemeshOptions) -> Option<String> {
             options.trigger_min_jacobian_ratio
         ));
     }
-    match domain_of(mesh) {
+    match film {
         Err(e) => reasons.push(format!("the boundary cannot be recovered: {e}")),
-        Ok(domain) => {
+        Ok(film) => {
             let n = options.elements_across;
-            let film = FilmThickness::new(&domain, 1.01 * n * options.h_max);
             let (mut count, mut worst) = (0usize, (0.0, 0.0, [0.0; 2]));
-            for t in 0..mesh.triangles.len() {
-                let p = mesh.corner_points(t);
+            for t in 0..n_elements {
+                let x = element(t);
+                let p = [x[0], x[1], x[2]];
                 let c = [(p[0][0] + p[1][0] + p[2][0]) / 3.0, (p[0][1] + p[1][1] + p[2][1]) / 3.0];
                 let thickness = film.at(c);
                 let h = (thickness / n).min(options.h_max).max(options.h_min);

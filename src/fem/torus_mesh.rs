@@ -84,7 +84,7 @@
 //! [`Mesh`](super::mesh::Mesh).
 
 use super::basis::{ReferenceValues, edge_point, map_point};
-use super::domain::Point;
+use super::domain::{Curve, Point};
 use super::mesher::{MeshError, MeshOptions, SizeField};
 use super::quadrature;
 use super::quality::triangle_angles;
@@ -125,6 +125,116 @@ pub struct PeriodicBubble {
     pub centre: Point,
     /// Radius.
     pub radius: f64,
+}
+
+/// The boundary of a bubble to mesh, of any shape: a full circle, or a closed chain of
+/// quadratic pieces (the P2 boundary of a moved mesh, [`PeriodicMesh::bubble_curves`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct BubbleCurve {
+    /// A point inside the bubble, in the frame of `curve` (its images are the bubble's).
+    pub centre: Point,
+    /// The closed curve, counter-clockwise around the bubble; the parameter `s ∈ [0, 1]` is
+    /// uniform in arc length, `s = 0` and `s = 1` the same point.
+    pub curve: Curve,
+}
+
+impl BubbleCurve {
+    /// The circle of a disc.
+    pub fn circle(b: &PeriodicBubble) -> Self {
+        Self {
+            centre: b.centre,
+            curve: Curve::Arc {
+                centre: b.centre,
+                radius: b.radius,
+                from: 0.0,
+                to: 2.0 * PI,
+            },
+        }
+    }
+
+    /// The area it encloses (for a chain, of its quadratic pieces, exactly).
+    pub fn area(&self) -> f64 {
+        match &self.curve {
+            Curve::Arc { radius, .. } => PI * radius * radius,
+            Curve::Chain(c) => {
+                let p = c.points();
+                (0..c.n_pieces())
+                    .map(|k| crate::fem::measures::quadratic_area_term(p[2 * k], p[2 * k + 1], p[2 * k + 2]))
+                    .sum()
+            }
+            Curve::Line { .. } => 0.0,
+        }
+    }
+}
+
+/// A bubble as the mesher sees it: its curve moved so that its centre is in the cell.
+#[derive(Debug, Clone)]
+struct Shape {
+    centre: Point,
+    curve: Curve,
+    /// The largest distance from the centre to the curve.
+    reach: f64,
+    /// For a circle, its radius (the exact tests); `None` for a chain.
+    radius: Option<f64>,
+    /// For a chain, its points (vertices and midpoints) as one closed polyline, for the
+    /// winding-number test.
+    polyline: Vec<Point>,
+}
+
+impl Shape {
+    fn point(&self, s: f64) -> Point {
+        self.curve.point(s.rem_euclid(1.0))
+    }
+
+    /// The parameter of the point of the curve nearest to `p` (a point near this image).
+    fn nearest_parameter(&self, p: Point) -> f64 {
+        match (&self.curve, self.radius) {
+            (Curve::Chain(c), _) => c.project(p).0,
+            _ => {
+                let mut phi = (p[1] - self.centre[1]).atan2(p[0] - self.centre[0]);
+                if phi < 0.0 {
+                    phi += 2.0 * PI;
+                }
+                phi / (2.0 * PI)
+            }
+        }
+    }
+
+    /// Whether `p` (a point near this image) is inside the bubble.
+    fn contains(&self, p: Point) -> bool {
+        match self.radius {
+            Some(r) => (p[0] - self.centre[0]).hypot(p[1] - self.centre[1]) < r,
+            None => winding(&self.polyline, p) != 0,
+        }
+    }
+
+    /// Distance from `p` (near this image, outside) to the curve.
+    fn distance(&self, p: Point) -> f64 {
+        match self.radius {
+            Some(r) => (p[0] - self.centre[0]).hypot(p[1] - self.centre[1]) - r,
+            None => {
+                let q = self.point(self.nearest_parameter(p));
+                (p[0] - q[0]).hypot(p[1] - q[1])
+            }
+        }
+    }
+}
+
+/// The winding number of the closed polyline `poly` (first point repeated at the end) about `p`.
+fn winding(poly: &[Point], p: Point) -> i32 {
+    let mut w = 0;
+    for e in poly.windows(2) {
+        let (a, b) = (e[0], e[1]);
+        let cross = (b[0] - a[0]) * (p[1] - a[1]) - (p[0] - a[0]) * (b[1] - a[1]);
+        if a[1] <= p[1] {
+            if b[1] > p[1] && cross > 0.0 {
+                w += 1;
+            }
+        } else if b[1] <= p[1] && cross < 0.0 {
+            w -= 1;
+        }
+    }
+    w
 }
 
 /// An edge of the mesh on a bubble.
@@ -259,6 +369,51 @@ impl PeriodicMesh {
         a
     }
 
+    /// The current boundary of every bubble as a closed chain of its quadratic edges
+    /// (vertex, midpoint, vertex, …, back to the first vertex), counter-clockwise around the
+    /// bubble, in the frame of the bubble's centre `bubbles[b].centre`; the centre given with
+    /// it is the centroid of the enclosed area (so it stays inside a bubble that has moved
+    /// and deformed with the fluid). What [`mesh_torus_curves`] takes to remesh.
+    pub fn bubble_curves(&self) -> Result<Vec<BubbleCurve>, MeshError> {
+        let mut out = Vec::with_capacity(self.bubbles.len());
+        for b in 0..self.bubbles.len() {
+            let broken = |what: &str| MeshError::InvalidMesh(format!("the edges of bubble {b} {what}"));
+            let edges: Vec<&BubbleEdge> = self.boundary_edges.iter().filter(|e| e.bubble == b).collect();
+            if edges.is_empty() {
+                return Err(broken("are missing"));
+            }
+            let by_start: HashMap<usize, usize> = edges.iter().enumerate().map(|(i, e)| (e.nodes[0], i)).collect();
+            if by_start.len() != edges.len() {
+                return Err(broken("branch"));
+            }
+            // Start at the edge with the smallest start vertex: the same curve for the same mesh.
+            let first = (0..edges.len()).min_by_key(|&i| edges[i].nodes[0]).unwrap_or(0);
+            let mut points = Vec::with_capacity(2 * edges.len() + 1);
+            let mut i = first;
+            for _ in 0..edges.len() {
+                let e = edges[i];
+                let back = self.lattice.shift(e.centre_shift);
+                let [a, z, m] = self.edge_nodes(e).map(|p| [p[0] - back[0], p[1] - back[1]]);
+                if points.is_empty() {
+                    points.push(a);
+                }
+                points.push(m);
+                points.push(z);
+                i = *by_start.get(&e.nodes[1]).ok_or_else(|| broken("do not close"))?;
+            }
+            if i != first {
+                return Err(broken("form more than one loop"));
+            }
+            // The fluid is on the left of the edges, so they run clockwise around the bubble.
+            points.reverse();
+            let curve = Curve::chain(points).map_err(|e| broken(&e))?;
+            let Curve::Chain(chain) = &curve else { unreachable!() };
+            let centre = chain_centroid(chain).ok_or_else(|| broken("enclose no area"))?;
+            out.push(BubbleCurve { centre, curve });
+        }
+        Ok(out)
+    }
+
     /// The smallest interior angle (degrees) of the straight-sided (vertex) triangles.
     pub fn min_angle_deg(&self) -> f64 {
         (0..self.triangles.len())
@@ -390,6 +545,23 @@ impl PeriodicMesh {
     }
 }
 
+/// The centroid of the area enclosed by a closed counter-clockwise chain:
+/// `(∮ x²/2 dy, −∮ y²/2 dx) / A` with Gauss–Legendre rules exact for the quadratic pieces.
+fn chain_centroid(chain: &super::domain::Chain) -> Option<Point> {
+    let rule = quadrature::interval(5);
+    let (mut a, mut mx, mut my) = (0.0, 0.0, 0.0);
+    for k in 0..chain.n_pieces() {
+        for (u, w) in rule.points.iter().zip(&rule.weights) {
+            let x = chain.piece_point(k, u[0]);
+            let d = chain.piece_derivative(k, u[0]);
+            a += w * 0.5 * (x[0] * d[1] - x[1] * d[0]);
+            mx += w * 0.5 * x[0] * x[0] * d[1];
+            my -= w * 0.5 * x[1] * x[1] * d[0];
+        }
+    }
+    (a > 0.0).then(|| [mx / a, my / a])
+}
+
 /// Where a refinement round stands: the torus points and the kept triangles.
 struct Round {
     /// Reduced positions of the torus points: bubble points first (bubble by bubble, in
@@ -423,12 +595,8 @@ fn size_at(lattice: &Lattice, h_max: f64, size: Option<SizeField>, p: Point) -> 
     }
 }
 
-/// Check the lattice, the bubbles and the options; the bubbles reduced to the cell.
-fn check_input(
-    lattice: &Lattice,
-    bubbles: &[PeriodicBubble],
-    options: &MeshOptions,
-) -> Result<Vec<PeriodicBubble>, MeshError> {
+/// Check the lattice and the options.
+fn check_cell(lattice: &Lattice, options: &MeshOptions) -> Result<(), MeshError> {
     options.validate()?;
     Lattice::new(lattice.l1, lattice.l2).map_err(MeshError::InvalidDomain)?;
     let height = lattice.min_height();
@@ -439,6 +607,12 @@ fn check_input(
             allowed: "at most a third of the smaller height of the cell (the image replication needs a margin)",
         });
     }
+    Ok(())
+}
+
+/// Check the discs; the shapes of their circles, reduced to the cell.
+fn check_discs(lattice: &Lattice, bubbles: &[PeriodicBubble]) -> Result<Vec<Shape>, MeshError> {
+    let height = lattice.min_height();
     let mut out = Vec::with_capacity(bubbles.len());
     for (i, b) in bubbles.iter().enumerate() {
         if !(b.centre[0].is_finite() && b.centre[1].is_finite()) {
@@ -467,9 +641,18 @@ fn check_input(
                 b.radius
             )));
         }
-        out.push(PeriodicBubble {
-            centre: lattice.reduce(b.centre).0,
-            radius: b.radius,
+        let centre = lattice.reduce(b.centre).0;
+        out.push(Shape {
+            centre,
+            curve: Curve::Arc {
+                centre,
+                radius: b.radius,
+                from: 0.0,
+                to: 2.0 * PI,
+            },
+            reach: b.radius,
+            radius: Some(b.radius),
+            polyline: Vec::new(),
         });
     }
     for i in 0..out.len() {
@@ -477,14 +660,103 @@ fn check_input(
             let d = [out[j].centre[0] - out[i].centre[0], out[j].centre[1] - out[i].centre[1]];
             let (e, _) = lattice.nearest_image(d);
             let dist = e[0].hypot(e[1]);
-            if dist <= out[i].radius + out[j].radius {
+            let (ri, rj) = (out[i].reach, out[j].reach);
+            if dist <= ri + rj {
                 return Err(MeshError::InvalidDomain(format!(
                     "bubbles[{i}] and bubbles[{j}] overlap: their centres are {dist} apart (nearest images), \
                      allowed is more than the sum of their radii {}",
-                    out[i].radius + out[j].radius
+                    ri + rj
                 )));
             }
         }
+    }
+    Ok(out)
+}
+
+/// Check general bubble curves; their shapes, each moved by the lattice vector that brings
+/// its centre into the cell. (Overlaps of curves are found by the triangulation: a chord
+/// that crosses another bubble's boundary is an error.)
+fn check_curves(lattice: &Lattice, bubbles: &[BubbleCurve]) -> Result<Vec<Shape>, MeshError> {
+    let height = lattice.min_height();
+    let mut out = Vec::with_capacity(bubbles.len());
+    for (i, b) in bubbles.iter().enumerate() {
+        let bad = |what: String| Err(MeshError::InvalidDomain(format!("bubbles[{i}]: {what}")));
+        if !(b.centre[0].is_finite() && b.centre[1].is_finite()) {
+            return bad(format!("centre = {:?}: allowed is a finite point", b.centre));
+        }
+        let centre = lattice.reduce(b.centre).0;
+        let d = [centre[0] - b.centre[0], centre[1] - b.centre[1]];
+        let (curve, radius, polyline) = match &b.curve {
+            Curve::Arc { radius, from, to, .. } => {
+                if !(radius.is_finite() && *radius > 0.0 && ((to - from).abs() - 2.0 * PI).abs() < 1e-12) {
+                    return bad(format!(
+                        "a circle of radius {radius} from {from} to {to}: allowed is a full circle of finite radius > 0"
+                    ));
+                }
+                (
+                    Curve::Arc {
+                        centre,
+                        radius: *radius,
+                        from: 0.0,
+                        to: 2.0 * PI,
+                    },
+                    Some(*radius),
+                    Vec::new(),
+                )
+            }
+            Curve::Chain(c) => {
+                let p = c.points();
+                let (first, last) = (p[0], p[p.len() - 1]);
+                if (first[0] - last[0]).hypot(first[1] - last[1]) > 1e-12 * c.length() {
+                    return bad(format!(
+                        "the chain ends at {last:?}, not at its start {first:?}: allowed is a closed curve"
+                    ));
+                }
+                let moved: Vec<Point> = p.iter().map(|q| [q[0] + d[0], q[1] + d[1]]).collect();
+                let chain =
+                    Curve::chain(moved.clone()).map_err(|e| MeshError::InvalidDomain(format!("bubbles[{i}]: {e}")))?;
+                (chain, None, moved)
+            }
+            Curve::Line { .. } => return bad("a line: allowed is a closed curve".into()),
+        };
+        let shape = Shape {
+            centre,
+            reach: 0.0,
+            curve,
+            radius,
+            polyline,
+        };
+        let reach = match radius {
+            Some(r) => r,
+            None => shape
+                .polyline
+                .iter()
+                .map(|q| (q[0] - centre[0]).hypot(q[1] - centre[1]))
+                .fold(0.0, f64::max),
+        };
+        if radius.is_none() {
+            let area = BubbleCurve {
+                centre,
+                curve: shape.curve.clone(),
+            }
+            .area();
+            if area.is_nan() || area <= 0.0 {
+                return bad(format!(
+                    "the curve encloses the area {area}: allowed is a counter-clockwise curve around the bubble"
+                ));
+            }
+            if !shape.contains(centre) {
+                return bad(format!("the centre {:?} is not inside the curve", b.centre));
+            }
+        }
+        if 2.0 * reach >= lattice.shortest() || 3.0 * reach >= height {
+            return bad(format!(
+                "reaches {reach} from its centre: allowed is less than half the shortest lattice vector ({}) \
+                 and a third of the smaller height of the cell ({height})",
+                lattice.shortest()
+            ));
+        }
+        out.push(Shape { reach, ..shape });
     }
     Ok(out)
 }
@@ -502,29 +774,87 @@ pub fn mesh_torus(
     options: &MeshOptions,
     size: Option<SizeField>,
 ) -> Result<PeriodicMesh, MeshError> {
-    let bubbles = check_input(lattice, bubbles, options)?;
+    check_cell(lattice, options)?;
+    let shapes = check_discs(lattice, bubbles)?;
+    mesh_shapes(lattice, shapes, options, size)
+}
+
+/// Mesh the periodic cell of `lattice` with bubbles of any shape (closed curves, see
+/// [`BubbleCurve`]): [`mesh_torus`] with the circles replaced by the given curves. The
+/// points on a curve are placed at equal steps of `∫ ds/h` and refined by splitting at the
+/// middle of the parameter, so every boundary node of the mesh lies on the given curve; the
+/// mesh's bubble `b` has the centre `bubbles[b].centre` (reduced to the cell) and, as its
+/// radius, that of the disc of the curve's area.
+pub fn mesh_torus_curves(
+    lattice: &Lattice,
+    bubbles: &[BubbleCurve],
+    options: &MeshOptions,
+    size: Option<SizeField>,
+) -> Result<PeriodicMesh, MeshError> {
+    check_cell(lattice, options)?;
+    let shapes = check_curves(lattice, bubbles)?;
+    mesh_shapes(lattice, shapes, options, size)
+}
+
+/// The parameters of `n` points on `shape` at equal steps of `∫ ds/h`, from samples of the
+/// size at `m` points: `n = max(MIN_ARC_POINTS, ⌈∮ ds/h⌉)`.
+fn curve_parameters(shape: &Shape, sz: &dyn Fn(Point) -> Result<f64, MeshError>) -> Result<Vec<f64>, MeshError> {
+    let m = match &shape.curve {
+        Curve::Chain(c) => (4 * c.n_pieces()).max(64),
+        _ => 64,
+    };
+    let length = shape.curve.length();
+    let mut cumulative = Vec::with_capacity(m + 1);
+    cumulative.push(0.0);
+    for k in 0..m {
+        let s = (k as f64 + 0.5) / m as f64;
+        cumulative.push(cumulative[k] + length / m as f64 / sz(shape.point(s))?);
+    }
+    let total = cumulative[m];
+    let n = (total.ceil() as usize).max(MIN_ARC_POINTS);
+    let mut out = Vec::with_capacity(n);
+    let mut k = 0;
+    for j in 0..n {
+        let target = total * j as f64 / n as f64;
+        while k + 1 < m && cumulative[k + 1] <= target {
+            k += 1;
+        }
+        let frac = ((target - cumulative[k]) / (cumulative[k + 1] - cumulative[k])).clamp(0.0, 1.0);
+        out.push((k as f64 + frac) / m as f64);
+    }
+    Ok(out)
+}
+
+/// The length of the chords of `shape` when it has `n` points (for the clearance of the
+/// initial interior points).
+fn chord_length(shape: &Shape, n: usize) -> f64 {
+    match shape.radius {
+        Some(r) => 2.0 * r * (PI / n as f64).sin(),
+        None => shape.curve.length() / n as f64,
+    }
+}
+
+/// [`mesh_torus`] and [`mesh_torus_curves`] after their checks.
+fn mesh_shapes(
+    lattice: &Lattice,
+    bubbles: Vec<Shape>,
+    options: &MeshOptions,
+    size: Option<SizeField>,
+) -> Result<PeriodicMesh, MeshError> {
     let h_max = options.h_max;
     let sz = |p: Point| size_at(lattice, h_max, size, p);
-    // (1) Points on the circles and a periodic sheared lattice of interior points.
+    // (1) Points on the curves and a periodic sheared lattice of interior points.
     let mut angles: Vec<Vec<f64>> = Vec::with_capacity(bubbles.len());
     for b in &bubbles {
-        // ∮ ds / h sampled at 64 points.
-        let m = 64;
-        let mut integral = 0.0;
-        for k in 0..m {
-            let t = 2.0 * PI * (k as f64 + 0.5) / m as f64;
-            let p = [b.centre[0] + b.radius * t.cos(), b.centre[1] + b.radius * t.sin()];
-            integral += 2.0 * PI * b.radius / m as f64 / sz(p)?;
-        }
-        let n = (integral.ceil() as usize).max(MIN_ARC_POINTS);
-        if n > options.max_vertices {
+        let params = curve_parameters(b, &sz)?;
+        if params.len() > options.max_vertices {
             return Err(MeshError::BudgetExceeded {
                 stage: "boundary discretisation",
                 max_vertices: options.max_vertices,
-                reached: n,
+                reached: params.len(),
             });
         }
-        angles.push((0..n).map(|k| 2.0 * PI * k as f64 / n as f64).collect());
+        angles.push(params);
     }
     let len1 = lattice.l1[0].hypot(lattice.l1[1]);
     let row_gap = lattice.area() / len1;
@@ -546,9 +876,13 @@ pub fn mesh_torus(
             let p = lattice.at([s, j as f64 / n2 as f64]);
             let p = [p[0] + GRID_JITTER * h_max * u, p[1] + GRID_JITTER * h_max * v];
             let clear = bubbles.iter().zip(&angles).all(|(b, a)| {
-                let chord = 2.0 * b.radius * (PI / a.len() as f64).sin();
+                let margin = 0.7 * chord_length(b, a.len()).max(0.5 * h_max);
                 let (d, _) = lattice.nearest_image([p[0] - b.centre[0], p[1] - b.centre[1]]);
-                d[0].hypot(d[1]) >= b.radius + 0.7 * chord.max(0.5 * h_max)
+                if d[0].hypot(d[1]) >= b.reach + margin {
+                    return true;
+                }
+                let q = [b.centre[0] + d[0], b.centre[1] + d[1]];
+                !b.contains(q) && b.distance(q) >= margin
             });
             if clear {
                 interior.push(lattice.reduce(p).0);
@@ -596,11 +930,9 @@ pub fn mesh_torus(
             match blocking_chord(lattice, &bubbles, &angles, p) {
                 Some((b, chord, inside)) => {
                     let (t0, t1) = chord_angles(&angles[b], chord);
-                    let half = bubbles[b].radius * (0.5 * (t1 - t0)).sin();
-                    let mid = [
-                        bubbles[b].centre[0] + bubbles[b].radius * (0.5 * (t0 + t1)).cos(),
-                        bubbles[b].centre[1] + bubbles[b].radius * (0.5 * (t0 + t1)).sin(),
-                    ];
+                    let (e0, e1) = (bubbles[b].point(t0), bubbles[b].point(t1));
+                    let half = 0.5 * (e0[0] - e1[0]).hypot(e0[1] - e1[1]);
+                    let mid = bubbles[b].point(0.5 * (t0 + t1));
                     if small_angle || inside || 2.0 * half > SIZE_TOLERANCE * sz(mid)? {
                         splits.insert((b, chord));
                     }
@@ -660,15 +992,11 @@ fn jitter(k: u64) -> (f64, f64) {
     (unit(a), unit(b))
 }
 
-/// The angles `(θ_k, θ_{k+1})` of chord `k` of a bubble (the last one wraps past 2π).
-fn chord_angles(angles: &[f64], k: usize) -> (f64, f64) {
-    let n = angles.len();
-    let t1 = if k + 1 == n {
-        angles[0] + 2.0 * PI
-    } else {
-        angles[k + 1]
-    };
-    (angles[k], t1)
+/// The parameters `(s_k, s_{k+1})` of chord `k` of a bubble (the last one wraps past 1).
+fn chord_angles(params: &[f64], k: usize) -> (f64, f64) {
+    let n = params.len();
+    let t1 = if k + 1 == n { params[0] + 1.0 } else { params[k + 1] };
+    (params[k], t1)
 }
 
 /// The circumcentre and circumradius of a triangle.
@@ -683,39 +1011,32 @@ fn circumcentre(x: [Point; 3]) -> (Point, f64) {
     ([x[0][0] + u[0], x[0][1] + u[1]], u[0].hypot(u[1]))
 }
 
-/// The chord (bubble, index) that a new point `p` would land inside of (its disc, or its
-/// diametral circle), with whether it is inside the disc; `None` when `p` is clear.
-fn blocking_chord(
-    lattice: &Lattice,
-    bubbles: &[PeriodicBubble],
-    angles: &[Vec<f64>],
-    p: Point,
-) -> Option<(usize, usize, bool)> {
-    for (b, (bub, ang)) in bubbles.iter().zip(angles).enumerate() {
+/// The chord (bubble, index) that a new point `p` would land inside of (its bubble, or its
+/// diametral circle), with whether it is inside the bubble; `None` when `p` is clear.
+fn blocking_chord(lattice: &Lattice, bubbles: &[Shape], params: &[Vec<f64>], p: Point) -> Option<(usize, usize, bool)> {
+    for (b, (bub, ang)) in bubbles.iter().zip(params).enumerate() {
         let (d, _) = lattice.nearest_image([p[0] - bub.centre[0], p[1] - bub.centre[1]]);
-        let dist = d[0].hypot(d[1]);
-        let n = ang.len();
-        let mut phi = d[1].atan2(d[0]);
-        if phi < 0.0 {
-            phi += 2.0 * PI;
+        // Every chord's diametral circle lies within twice the reach of the centre.
+        if d[0].hypot(d[1]) >= 2.0 * bub.reach {
+            continue;
         }
-        // The chord whose angular range holds phi.
-        let k = match ang.partition_point(|&t| t <= phi) {
+        let q = [bub.centre[0] + d[0], bub.centre[1] + d[1]];
+        let n = ang.len();
+        let t = bub.nearest_parameter(q);
+        // The chord whose parameter range holds t.
+        let k = match ang.partition_point(|&s| s <= t) {
             0 => n - 1,
             i => i - 1,
         };
-        if dist < bub.radius {
+        if bub.contains(q) {
             return Some((b, k, true));
         }
         for kk in [(k + n - 1) % n, k, (k + 1) % n] {
             let (t0, t1) = chord_angles(ang, kk);
-            let (e0, e1) = (
-                [bub.radius * t0.cos(), bub.radius * t0.sin()],
-                [bub.radius * t1.cos(), bub.radius * t1.sin()],
-            );
+            let (e0, e1) = (bub.point(t0), bub.point(t1));
             let m = [0.5 * (e0[0] + e1[0]), 0.5 * (e0[1] + e1[1])];
             let half = 0.5 * (e0[0] - e1[0]).hypot(e0[1] - e1[1]);
-            if (d[0] - m[0]).hypot(d[1] - m[1]) < half {
+            if (q[0] - m[0]).hypot(q[1] - m[1]) < half {
                 return Some((b, kk, false));
             }
         }
@@ -798,7 +1119,7 @@ fn chord_of(round: &Round, a: (usize, [i32; 2]), b: (usize, [i32; 2])) -> Result
 /// each class of fluid triangles.
 fn triangulate(
     lattice: &Lattice,
-    bubbles: &[PeriodicBubble],
+    bubbles: &[Shape],
     angles: &[Vec<f64>],
     interior: &[Point],
 ) -> Result<Round, MeshError> {
@@ -808,10 +1129,7 @@ fn triangulate(
     for (b, (bub, ang)) in bubbles.iter().zip(angles).enumerate() {
         arc_start.push(pos.len());
         for &t in ang {
-            let q = [
-                bub.centre[0] + bub.radius * t.cos(),
-                bub.centre[1] + bub.radius * t.sin(),
-            ];
+            let q = bub.point(t);
             let (p, o) = lattice.reduce(q);
             if o[0].abs() > 1 || o[1].abs() > 1 {
                 return Err(MeshError::InvalidDomain(format!(
@@ -913,7 +1231,7 @@ fn triangulate(
 }
 
 /// Step (6)–(7): number the nodes, add the midpoints, collect the bubble edges, validate.
-fn finish(lattice: &Lattice, bubbles: Vec<PeriodicBubble>, round: &Round) -> Result<PeriodicMesh, MeshError> {
+fn finish(lattice: &Lattice, bubbles: Vec<Shape>, round: &Round) -> Result<PeriodicMesh, MeshError> {
     let mut nodes: Vec<Point> = round.pos.clone();
     let n_vertices = nodes.len();
     let mut used = vec![false; n_vertices];
@@ -957,16 +1275,13 @@ fn finish(lattice: &Lattice, bubbles: Vec<PeriodicBubble>, round: &Round) -> Res
                             let (Some((_, ta, oa)), Some((_, tb, _))) = (round.arc[v[k].0], round.arc[v[l].0]) else {
                                 return Err(MeshError::InvalidMesh("a chord without two bubble points".into()));
                             };
-                            let c = lattice.shifted(bubbles[bub].centre, sub(v[k].1, oa));
                             let mut d = tb - ta;
-                            if d > PI {
-                                d -= 2.0 * PI;
-                            } else if d < -PI {
-                                d += 2.0 * PI;
+                            if d > 0.5 {
+                                d -= 1.0;
+                            } else if d < -0.5 {
+                                d += 1.0;
                             }
-                            let t = ta + 0.5 * d;
-                            let r = bubbles[bub].radius;
-                            [c[0] + r * t.cos(), c[1] + r * t.sin()]
+                            lattice.shifted(bubbles[bub].point(ta + 0.5 * d), sub(v[k].1, oa))
                         }
                         None => [0.5 * (a[0] + b[0]), 0.5 * (a[1] + b[1])],
                     };
@@ -1000,7 +1315,21 @@ fn finish(lattice: &Lattice, bubbles: Vec<PeriodicBubble>, round: &Round) -> Res
         triangles,
         shifts,
         boundary_edges,
-        bubbles,
+        bubbles: bubbles
+            .iter()
+            .map(|b| PeriodicBubble {
+                centre: b.centre,
+                radius: b.radius.unwrap_or_else(|| {
+                    (BubbleCurve {
+                        centre: b.centre,
+                        curve: b.curve.clone(),
+                    }
+                    .area()
+                        / PI)
+                        .sqrt()
+                }),
+            })
+            .collect(),
     };
     mesh.validate().map_err(MeshError::InvalidMesh)?;
     Ok(mesh)
