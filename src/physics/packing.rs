@@ -401,6 +401,57 @@ impl SizeStatistics {
     }
 }
 
+impl Packing {
+    /// A periodic patch of the bidisperse hex lattice of `cell` (paper Fig. 1): `copies[0] ×
+    /// copies[1]` of its primitive cell, in the hex model's own frame, with no symmetry
+    /// imposed — what the foam model runs to cross-check the hex cell.
+    ///
+    /// The sites are the triangular lattice of spacing d, `i a1 + j a2` with `a1 = d (1, 0)`
+    /// and `a2 = d (1/2, √3/2)`; bubble 1 (the less frequent) sits on the sites with
+    /// `i − j ≡ 0 (mod 3)` (O1 = 0), bubble 2 on the others (O2 = a1). The primitive cell
+    /// of that pattern is spanned by `L1 = a1 + a2` and `L2 = 2 a2 − a1` (length √3 d, at 60°)
+    /// and holds bubble 1 at 0 and bubble 2 at a1 and a2: its area `(3√3/2) d²` is twelve of
+    /// the hex model's triangles, and it holds one bubble 1 and two bubbles 2, as twelve
+    /// triangles hold 12 · 1/12 and 12 · 1/6 of them. Bubbles are listed largest first
+    /// (bubble 2 before bubble 1 for 2L:1S), each copy in the order of its sites.
+    pub fn hex_lattice(cell: &crate::physics::geometry::HexCell, copies: [usize; 2]) -> Result<Packing, ParamError> {
+        cell.validate("bubbles")?;
+        for (k, c) in copies.iter().enumerate() {
+            if !(1..=64).contains(c) {
+                return Err(ParamError::new(
+                    format!("bubbles.copies[{k}]"),
+                    *c,
+                    "an integer from 1 to 64",
+                ));
+            }
+        }
+        let d = cell.spacing;
+        let s3 = 3f64.sqrt();
+        let (a1, a2) = ([d, 0.0], [0.5 * d, 0.5 * s3 * d]);
+        let (l1, l2) = (
+            [a1[0] + a2[0], a1[1] + a2[1]],
+            [2.0 * a2[0] - a1[0], 2.0 * a2[1] - a1[1]],
+        );
+        let mut sites: Vec<(Point, f64)> = Vec::new();
+        for j in 0..copies[1] {
+            for i in 0..copies[0] {
+                let o = [i as f64 * l1[0] + j as f64 * l2[0], i as f64 * l1[1] + j as f64 * l2[1]];
+                sites.push((o, cell.r1));
+                sites.push(([o[0] + a1[0], o[1] + a1[1]], cell.r2));
+                sites.push(([o[0] + a2[0], o[1] + a2[1]], cell.r2));
+            }
+        }
+        // Largest first; a stable sort keeps the site order within one size.
+        sites.sort_by(|a, b| b.1.total_cmp(&a.1));
+        let (n1, n2) = (copies[0] as f64, copies[1] as f64);
+        Ok(Packing {
+            lattice: [[n1 * l1[0], n1 * l1[1]], [n2 * l2[0], n2 * l2[1]]],
+            centres: sites.iter().map(|s| s.0).collect(),
+            radii: sites.iter().map(|s| s.1).collect(),
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -603,5 +654,44 @@ mod tests {
             let e = s.pack("foam").unwrap_err().to_string();
             assert!(e.contains(field), "expected {field}: {e}");
         }
+    }
+
+    #[test]
+    fn a_hex_lattice_patch_is_twelve_hex_triangles_per_copy() {
+        use crate::physics::geometry::{Configuration, HexCell};
+        for conf in [Configuration::TwoLargeOneSmall, Configuration::OneLargeTwoSmall] {
+            let cell = HexCell::paper(conf, 3.0);
+            for copies in [[1, 1], [2, 1], [2, 2]] {
+                let p = Packing::hex_lattice(&cell, copies).unwrap();
+                let n = (copies[0] * copies[1]) as f64;
+                // Twelve triangles per copy: the same area and gas fraction as the hex cell.
+                assert!((p.cell_area() - 12.0 * n * cell.domain_area()).abs() < 1e-12 * p.cell_area());
+                assert!((p.gas_fraction() - cell.gas_fraction()).abs() < 1e-14);
+                assert_eq!(p.radii.len(), 3 * copies[0] * copies[1]);
+                assert!(p.radii.windows(2).all(|w| w[0] >= w[1]), "largest first");
+                // Films: between neighbouring bubbles 1 and 2, and between neighbouring bubbles 2.
+                let film = (cell.spacing - cell.r1 - cell.r2).min(cell.spacing - 2.0 * cell.r2);
+                assert!((p.min_film() - film).abs() < 1e-12, "{} vs {film}", p.min_film());
+                if copies != [2, 2] {
+                    continue;
+                }
+                // In a 2 × 2 patch every bubble has six distinct neighbours at the spacing:
+                // bubble 1 only bubbles 2, bubble 2 three of each (the honeycomb).
+                for i in 0..p.radii.len() {
+                    let near: Vec<usize> = (0..p.radii.len())
+                        .filter(|&j| j != i && (p.centre_distance(i, j) - cell.spacing).abs() < 1e-9)
+                        .collect();
+                    let unlike = near.iter().filter(|&&j| p.radii[j] != p.radii[i]).count();
+                    assert_eq!(near.len(), 6, "bubble {i}: {near:?}");
+                    assert_eq!(
+                        unlike,
+                        if p.radii[i] == cell.r1 { 6 } else { 3 },
+                        "bubble {i}: {near:?}"
+                    );
+                }
+            }
+        }
+        let bad = Packing::hex_lattice(&HexCell::paper(Configuration::TwoLargeOneSmall, 3.0), [0, 1]).unwrap_err();
+        assert!(bad.to_string().contains("bubbles.copies[0]"), "{bad}");
     }
 }
