@@ -103,3 +103,186 @@ pub fn mesh_grid(mesh: &crate::fem::mesh::Mesh) -> UnstructuredGrid {
         ..Default::default()
     }
 }
+
+/// A mesh of the torus (a periodic foam cell) laid out for ParaView: one point per pair
+/// (mesh node, lattice shift) that some triangle uses, so every six-node triangle is drawn
+/// whole in its unwrapped frame, across the sides of the cell too. `point_node[i]` is the
+/// mesh node of point `i` (to lay out nodal fields; a node on a side of the cell appears
+/// once per frame that uses it, with the same value).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PeriodicGrid {
+    /// The grid (points and quadratic triangles; fields added with the methods below).
+    pub grid: UnstructuredGrid,
+    /// Mesh node of each point.
+    pub point_node: Vec<usize>,
+    /// The cell's lattice vectors (for [`PeriodicGrid::tiled`]).
+    pub lattice: [[f64; 2]; 2],
+}
+
+/// The [`PeriodicGrid`] of `mesh`.
+pub fn periodic_grid(mesh: &crate::fem::torus_mesh::PeriodicMesh) -> PeriodicGrid {
+    let mut index: std::collections::HashMap<(usize, [i32; 2]), usize> = std::collections::HashMap::new();
+    let mut points = Vec::new();
+    let mut point_node = Vec::new();
+    let mut cells = Vec::with_capacity(mesh.triangles.len());
+    for (tri, sh) in mesh.triangles.iter().zip(&mesh.shifts) {
+        let cell: Vec<usize> = (0..6)
+            .map(|k| {
+                *index.entry((tri[k], sh[k])).or_insert_with(|| {
+                    let p = mesh.lattice.shifted(mesh.nodes[tri[k]], sh[k]);
+                    points.push([p[0], p[1], 0.0]);
+                    point_node.push(tri[k]);
+                    points.len() - 1
+                })
+            })
+            .collect();
+        cells.push((CellType::QuadraticTriangle, cell));
+    }
+    PeriodicGrid {
+        grid: UnstructuredGrid {
+            points,
+            cells,
+            ..Default::default()
+        },
+        point_node,
+        lattice: [mesh.lattice.l1, mesh.lattice.l2],
+    }
+}
+
+impl PeriodicGrid {
+    /// Add a nodal scalar field given per mesh node.
+    pub fn add_nodal(&mut self, name: &str, values: &[f64]) {
+        let v = self.point_node.iter().map(|&n| values[n]).collect();
+        self.grid.point_data.push((name.to_string(), v));
+    }
+
+    /// Add a point vector field `f(node, position)` (a velocity `G x + ũ` needs the
+    /// position of the point, not only its node).
+    pub fn add_vector(&mut self, name: &str, f: impl Fn(usize, [f64; 2]) -> [f64; 2]) {
+        let v = self
+            .point_node
+            .iter()
+            .zip(&self.grid.points)
+            .map(|(&n, p)| {
+                let u = f(n, [p[0], p[1]]);
+                [u[0], u[1], 0.0]
+            })
+            .collect();
+        self.grid.point_vectors.push((name.to_string(), v));
+    }
+
+    /// `copies[0] × copies[1]` translates of the cell's grid by `i L1 + j L2`, with cell data
+    /// `image` numbering them (0: the cell itself): a patch of the foam. Point fields are
+    /// copied (a vector field that depends on the position, like a velocity with a
+    /// macroscopic gradient, is the caller's to build on the patch). Points on the sides
+    /// between copies are not merged.
+    pub fn tiled(&self, copies: [usize; 2]) -> UnstructuredGrid {
+        let g = &self.grid;
+        let (np, nc) = (g.points.len(), g.cells.len());
+        let mut out = UnstructuredGrid {
+            field_data: g.field_data.clone(),
+            ..Default::default()
+        };
+        let mut image = Vec::with_capacity(nc * copies[0] * copies[1]);
+        let mut copy = 0usize;
+        for j in 0..copies[1] {
+            for i in 0..copies[0] {
+                let [l1, l2] = self.lattice;
+                let t = [i as f64 * l1[0] + j as f64 * l2[0], i as f64 * l1[1] + j as f64 * l2[1]];
+                let base = out.points.len();
+                out.points
+                    .extend(g.points.iter().map(|p| [p[0] + t[0], p[1] + t[1], p[2]]));
+                out.cells.extend(
+                    g.cells
+                        .iter()
+                        .map(|(ty, c)| (*ty, c.iter().map(|&k| k + base).collect::<Vec<_>>())),
+                );
+                image.extend(std::iter::repeat_n(copy as f64, nc));
+                copy += 1;
+            }
+        }
+        let n = copy;
+        out.point_data = g
+            .point_data
+            .iter()
+            .map(|(name, v)| (name.clone(), v.iter().copied().cycle().take(np * n).collect()))
+            .collect();
+        out.point_vectors = g
+            .point_vectors
+            .iter()
+            .map(|(name, v)| (name.clone(), v.iter().copied().cycle().take(np * n).collect()))
+            .collect();
+        out.cell_data = g
+            .cell_data
+            .iter()
+            .map(|(name, v)| (name.clone(), v.iter().copied().cycle().take(nc * n).collect()))
+            .collect();
+        out.cell_data.push(("image".to_string(), image));
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::fem::mesher::MeshOptions;
+    use crate::fem::torus_mesh::{PeriodicBubble, mesh_torus};
+    use crate::geom::lattice::Lattice;
+
+    /// The area of the quadratic triangles of a grid (exact for the P2 map, 3-point rule).
+    fn grid_area(g: &UnstructuredGrid) -> f64 {
+        let rule = crate::fem::quadrature::triangle(2);
+        let rv = crate::fem::basis::ReferenceValues::new(&rule);
+        g.cells
+            .iter()
+            .map(|(_, c)| {
+                let x: [[f64; 2]; 6] = std::array::from_fn(|k| [g.points[c[k]][0], g.points[c[k]][1]]);
+                (0..rv.len()).map(|q| rv.point(&x, q).1).sum::<f64>()
+            })
+            .sum()
+    }
+
+    #[test]
+    fn a_periodic_grid_draws_every_element_whole_and_tiles_the_foam() {
+        let l = Lattice::new([1.0, 0.0], [0.35, 0.95]).unwrap();
+        let b = [
+            PeriodicBubble {
+                centre: [0.02, 0.5],
+                radius: 0.18,
+            },
+            PeriodicBubble {
+                centre: [0.97, 0.93],
+                radius: 0.15,
+            },
+        ];
+        let mesh = mesh_torus(&l, &b, &MeshOptions::with_h(0.08), None).unwrap();
+        let mut pg = periodic_grid(&mesh);
+        pg.grid.validate().unwrap();
+        assert_eq!(pg.grid.cells.len(), mesh.triangles.len());
+        // More points than nodes: the nodes on the sides appear in two or more frames.
+        assert!(pg.grid.points.len() > mesh.n_nodes());
+        assert!((grid_area(&pg.grid) - mesh.fluid_area()).abs() < 1e-12);
+        // Every cell is the element in its frame.
+        for (t, (_, c)) in pg.grid.cells.iter().enumerate() {
+            let x = mesh.element_nodes(t);
+            for k in 0..6 {
+                let p = pg.grid.points[c[k]];
+                assert!((p[0] - x[k][0]).abs() < 1e-15 && (p[1] - x[k][1]).abs() < 1e-15);
+            }
+        }
+        let nodal: Vec<f64> = (0..mesh.n_nodes()).map(|n| n as f64).collect();
+        pg.add_nodal("node", &nodal);
+        let g = [[0.1, 0.02], [0.02, -0.05]];
+        pg.add_vector("u", |_, x| {
+            [g[0][0] * x[0] + g[0][1] * x[1], g[1][0] * x[0] + g[1][1] * x[1]]
+        });
+        pg.grid.validate().unwrap();
+        let patch = pg.tiled([2, 3]);
+        patch.validate().unwrap();
+        assert_eq!(patch.cells.len(), 6 * mesh.triangles.len());
+        assert!((grid_area(&patch) - 6.0 * mesh.fluid_area()).abs() < 1e-11);
+        let image = &patch.cell_data.iter().find(|(n, _)| n == "image").unwrap().1;
+        assert_eq!(image[0], 0.0);
+        assert_eq!(image[image.len() - 1], 5.0);
+    }
+}
