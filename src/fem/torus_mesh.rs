@@ -30,7 +30,11 @@
 //!    consecutive points of a bubble is a constraint edge in every image where both of its
 //!    ends exist. Around the central cell this is the Delaunay triangulation of the infinite
 //!    periodic point set (the circumcircles of its triangles are far smaller than the margin
-//!    of one cell, which `h_max ≤ height/3` guarantees).
+//!    of one cell, which `h_max ≤ height/3` guarantees). A bubble's diameter must be below
+//!    the cell's smaller height: then every image of a bubble that meets the fundamental
+//!    cell lies within one cell of it, inside the 3 × 3 block, with all its chords; the
+//!    chords missing at the rim of the block (one end beyond it) are a cell away from the
+//!    triangles kept.
 //! 3. **One triangle per class.** A face with vertices `(p_a + s_a L)` is kept in the image
 //!    whose centroid lies in the half-open fundamental cell. The test is done in integers so
 //!    that exactly one image of every class passes: with `S` the sum of the reduced lattice
@@ -635,9 +639,9 @@ fn check_discs(lattice: &Lattice, bubbles: &[PeriodicBubble]) -> Result<Vec<Shap
                 lattice.shortest()
             )));
         }
-        if 3.0 * b.radius >= height {
+        if 2.0 * b.radius >= height {
             return Err(MeshError::InvalidDomain(format!(
-                "bubbles[{i}].radius = {}: allowed is less than a third of the smaller height of the cell ({height})",
+                "bubbles[{i}].radius = {}: allowed is less than half the smaller height of the cell ({height})",
                 b.radius
             )));
         }
@@ -749,10 +753,10 @@ fn check_curves(lattice: &Lattice, bubbles: &[BubbleCurve]) -> Result<Vec<Shape>
                 return bad(format!("the centre {:?} is not inside the curve", b.centre));
             }
         }
-        if 2.0 * reach >= lattice.shortest() || 3.0 * reach >= height {
+        if 2.0 * reach >= lattice.shortest() || 2.0 * reach >= height {
             return bad(format!(
                 "reaches {reach} from its centre: allowed is less than half the shortest lattice vector ({}) \
-                 and a third of the smaller height of the cell ({height})",
+                 and half the smaller height of the cell ({height})",
                 lattice.shortest()
             ));
         }
@@ -1538,5 +1542,38 @@ mod tests {
             mesh_torus(&l, &[bubble([0.5, 0.5], 0.2)], &tiny, None),
             Err(MeshError::BudgetExceeded { .. })
         ));
+    }
+
+    #[test]
+    fn bubbles_of_nearly_the_cell_height_are_meshed_at_full_order() {
+        // A bubble image that meets the cell lies within its diameter of it, so with the
+        // diameter below the cell's height it is whole in the 3 × 3 block: gas fractions
+        // up to 0.64 here (r = 0.45 in the unit square).
+        for (l, r, c) in [
+            (square(), 0.45, [0.02, 0.97]),
+            (
+                Lattice::new([1.0, 0.0], [0.5, 0.75f64.sqrt()]).unwrap(),
+                0.42,
+                [0.1, 0.05],
+            ),
+            (skewed(), 0.44, [0.99, 0.5]),
+        ] {
+            let exact = l.area() - PI * r * r;
+            let hs = [0.1, 0.05, 0.025];
+            let errs: Vec<f64> = hs
+                .iter()
+                .map(|&h| {
+                    let m = mesh_torus(&l, &[bubble(c, r)], &MeshOptions::with_h(h), None).unwrap();
+                    assert_eq!(m.topology().euler_characteristic(), -1);
+                    assert!(m.min_angle_deg() >= 24.9);
+                    (m.fluid_area() - exact).abs()
+                })
+                .collect();
+            let orders: Vec<f64> = (1..3).map(|i| (errs[i - 1] / errs[i]).log2()).collect();
+            assert!(orders.iter().all(|&o| o > 3.5), "r = {r}: {errs:?} {orders:?}");
+        }
+        // Half the height and more is refused.
+        let e = mesh_torus(&square(), &[bubble([0.5, 0.5], 0.5)], &MeshOptions::with_h(0.1), None).unwrap_err();
+        assert!(e.to_string().contains("bubbles[0].radius = 0.5"), "{e}");
     }
 }
