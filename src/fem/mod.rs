@@ -10,6 +10,7 @@
 //! * [`quality`] — element quality: angles, aspect ratios, Jacobians of curved elements.
 //! * [`quadrature`] — rules on the reference triangle and interval.
 //! * [`basis`] — P1 and P2 Lagrange bases and the isoparametric map.
+//! * [`locate`] — point location in six-node meshes (bucket grid, inverse isoparametric map), planar and on the torus.
 //! * [`measures`] — areas, arc lengths, their rates, integrals of fields on the curved geometry.
 //! * [`jet`] — second-order automatic differentiation for manufactured solutions.
 //! * [`linsolve`] — sparse direct solves with faer, symbolic factorisations reused.
@@ -27,6 +28,7 @@ pub mod domain;
 pub mod film;
 pub mod jet;
 pub mod linsolve;
+pub mod locate;
 pub mod measures;
 pub mod mesh;
 pub mod mesher;

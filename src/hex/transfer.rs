@@ -32,17 +32,14 @@
 //! isoparametric map, nearest-element fallback for the points a hair outside the old domain).
 //! [`transfer_fields`] does everything with one locator and returns a [`TransferReport`].
 
-use crate::fem::basis::{edge_derivatives, edge_values, p2_gradients, p2_values};
+use crate::fem::basis::p2_values;
 use crate::fem::domain::{Point, SideKind};
-use crate::fem::mesh::{EDGE_VERTICES, Mesh};
+use crate::fem::locate::map_and_jacobian;
+pub use crate::fem::locate::{LOCATE_TOL, Location, Locator};
+use crate::fem::mesh::Mesh;
 use crate::fem::{measures, quadrature};
-use crate::geom::buckets::BucketGrid;
 use crate::geom::sym2::{self, min_eigenvalue};
 use rayon::prelude::*;
-
-/// Tolerance on the reference coordinates for a point to count as inside an element:
-/// `ξ, η ≥ −tol` and `ξ + η ≤ 1 + tol`.
-pub const LOCATE_TOL: f64 = 1e-10;
 
 /// Degree of the triangle rule whose points carry the configuration tensor (6 points).
 pub const TENSOR_RULE_DEGREE: usize = 4;
@@ -65,309 +62,10 @@ const LME_MAX_ITERATIONS: usize = 40;
 const LME_TOL: f64 = 1e-13;
 /// Size of the LME tilt |μ| taken to mean the point is outside the hull of its candidates.
 const LME_MAX_TILT: f64 = 500.0;
-/// Newton iterations of the inversion of the element map.
-const NEWTON_MAX_ITERATIONS: usize = 30;
-
-// ---------------------------------------------------------------------------------------------
-// Geometry of one element
-// ---------------------------------------------------------------------------------------------
 
 fn element_nodes(mesh: &Mesh, t: usize) -> [Point; 6] {
-    std::array::from_fn(|k| mesh.nodes[mesh.triangles[t][k]])
-}
-
-/// `x(ξ)` and `J = ∂x/∂ξ` (`j[a][b] = ∂x_a/∂ξ_b`) of the isoparametric map.
-fn map_and_jacobian(nodes: &[Point; 6], xi: [f64; 2]) -> (Point, [[f64; 2]; 2]) {
-    let phi = p2_values(xi);
-    let dphi = p2_gradients(xi);
-    let mut x = [0.0; 2];
-    let mut j = [[0.0; 2]; 2];
-    for k in 0..6 {
-        for a in 0..2 {
-            x[a] += phi[k] * nodes[k][a];
-            j[a][0] += nodes[k][a] * dphi[k][0];
-            j[a][1] += nodes[k][a] * dphi[k][1];
-        }
-    }
-    (x, j)
-}
-
-/// Reference coordinates of `p` in the straight triangle of the vertices (the Newton start).
-fn straight_guess(nodes: &[Point; 6], p: Point) -> [f64; 2] {
-    let (a, b, c) = (nodes[0], nodes[1], nodes[2]);
-    let d1 = [b[0] - a[0], b[1] - a[1]];
-    let d2 = [c[0] - a[0], c[1] - a[1]];
-    let r = [p[0] - a[0], p[1] - a[1]];
-    let det = d1[0] * d2[1] - d1[1] * d2[0];
-    [(r[0] * d2[1] - r[1] * d2[0]) / det, (d1[0] * r[1] - d1[1] * r[0]) / det]
-}
-
-/// Invert the element map at `p` by Newton's method from the straight-triangle guess.
-/// `None` if the iteration leaves the neighbourhood of the element or does not converge.
-fn invert(nodes: &[Point; 6], p: Point) -> Option<[f64; 2]> {
-    let mut xi = straight_guess(nodes, p);
-    if !(xi[0].is_finite() && xi[1].is_finite()) {
-        return None;
-    }
-    for _ in 0..NEWTON_MAX_ITERATIONS {
-        let (x, j) = map_and_jacobian(nodes, xi);
-        let r = [x[0] - p[0], x[1] - p[1]];
-        let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
-        if det.is_nan() || det <= 0.0 {
-            return None;
-        }
-        let d = [
-            (j[1][1] * r[0] - j[0][1] * r[1]) / det,
-            (-j[1][0] * r[0] + j[0][0] * r[1]) / det,
-        ];
-        xi = [xi[0] - d[0], xi[1] - d[1]];
-        if xi[0].abs().max(xi[1].abs()) > 4.0 {
-            return None;
-        }
-        if d[0].abs().max(d[1].abs()) <= 1e-9 {
-            // Quadratic convergence: one more step reaches round-off.
-            let (x, j) = map_and_jacobian(nodes, xi);
-            let r = [x[0] - p[0], x[1] - p[1]];
-            let det = j[0][0] * j[1][1] - j[0][1] * j[1][0];
-            let d = [
-                (j[1][1] * r[0] - j[0][1] * r[1]) / det,
-                (-j[1][0] * r[0] + j[0][0] * r[1]) / det,
-            ];
-            return Some([xi[0] - d[0], xi[1] - d[1]]);
-        }
-    }
-    None
-}
-
-fn inside_reference(xi: [f64; 2], tol: f64) -> bool {
-    xi[0] >= -tol && xi[1] >= -tol && xi[0] + xi[1] <= 1.0 + tol
-}
-
-const REFERENCE_VERTICES: [[f64; 2]; 3] = [[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]];
-
-/// Closest point to `p` on the quadratic curve through `a` (s = 0), `b` (s = 1), `m` (s = ½):
-/// (squared distance, s).
-fn closest_on_edge(a: Point, b: Point, m: Point, p: Point) -> (f64, f64) {
-    let q = |s: f64| {
-        let n = edge_values(s);
-        [
-            n[0] * a[0] + n[1] * b[0] + n[2] * m[0],
-            n[0] * a[1] + n[1] * b[1] + n[2] * m[1],
-        ]
-    };
-    let dist2 = |s: f64| {
-        let x = q(s);
-        (x[0] - p[0]).powi(2) + (x[1] - p[1]).powi(2)
-    };
-    let mut best = (f64::INFINITY, 0.0);
-    for k in 0..=8 {
-        let s = f64::from(k) / 8.0;
-        let d = dist2(s);
-        if d < best.0 {
-            best = (d, s);
-        }
-    }
-    // Newton on g(s) = (q − p)·q', with q'' = 4a + 4b − 8m constant.
-    let qpp = [4.0 * (a[0] + b[0]) - 8.0 * m[0], 4.0 * (a[1] + b[1]) - 8.0 * m[1]];
-    let mut s = best.1;
-    for _ in 0..12 {
-        let x = q(s);
-        let dn = edge_derivatives(s);
-        let qp = [
-            dn[0] * a[0] + dn[1] * b[0] + dn[2] * m[0],
-            dn[0] * a[1] + dn[1] * b[1] + dn[2] * m[1],
-        ];
-        let r = [x[0] - p[0], x[1] - p[1]];
-        let g = r[0] * qp[0] + r[1] * qp[1];
-        let gp = qp[0] * qp[0] + qp[1] * qp[1] + r[0] * qpp[0] + r[1] * qpp[1];
-        if gp.is_nan() || gp <= 0.0 {
-            break;
-        }
-        let s_new = (s - g / gp).clamp(0.0, 1.0);
-        let step = (s_new - s).abs();
-        s = s_new;
-        if step < 1e-15 {
-            break;
-        }
-    }
-    let d = dist2(s);
-    if d < best.0 { (d, s) } else { best }
-}
-
-/// Closest point to `p` (outside the element) on the boundary of the curved element:
-/// (distance, reference coordinates of that point, which lie on the reference triangle).
-fn closest_on_element(nodes: &[Point; 6], p: Point) -> (f64, [f64; 2]) {
-    let mut best = (f64::INFINITY, [0.0; 2]);
-    for (k, [i, j]) in EDGE_VERTICES.iter().enumerate() {
-        let (d2, s) = closest_on_edge(nodes[*i], nodes[*j], nodes[3 + k], p);
-        if d2 < best.0 {
-            let (ri, rj) = (REFERENCE_VERTICES[*i], REFERENCE_VERTICES[*j]);
-            best = (d2, [(1.0 - s) * ri[0] + s * rj[0], (1.0 - s) * ri[1] + s * rj[1]]);
-        }
-    }
-    (best.0.sqrt(), best.1)
-}
-
-/// Bounding box `[xmin, ymin, xmax, ymax]` of a curved element: the box of its Bézier control
-/// points (vertices, and `2m − (a + b)/2` for each edge), which contain the element (convex
-/// hull property), enlarged by a relative 1e-8.
-fn element_box(nodes: &[Point; 6]) -> [f64; 4] {
-    let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
-    let mut add = |p: Point| {
-        b[0] = b[0].min(p[0]);
-        b[1] = b[1].min(p[1]);
-        b[2] = b[2].max(p[0]);
-        b[3] = b[3].max(p[1]);
-    };
-    for p in nodes {
-        add(*p);
-    }
-    for (k, [i, j]) in EDGE_VERTICES.iter().enumerate() {
-        let (a, c, m) = (nodes[*i], nodes[*j], nodes[3 + k]);
-        add([2.0 * m[0] - 0.5 * (a[0] + c[0]), 2.0 * m[1] - 0.5 * (a[1] + c[1])]);
-    }
-    let margin = 1e-8 * (b[2] - b[0]).max(b[3] - b[1]);
-    [b[0] - margin, b[1] - margin, b[2] + margin, b[3] + margin]
-}
-
-// ---------------------------------------------------------------------------------------------
-// Point location
-// ---------------------------------------------------------------------------------------------
-
-/// Where a point was found in a mesh.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Location {
-    /// Element index.
-    pub element: usize,
-    /// Reference coordinates (ξ, η) in that element.
-    pub xi: [f64; 2],
-    /// 0 if the point lies in the element (within [`LOCATE_TOL`]); otherwise the distance from
-    /// the point to the nearest element, at whose nearest boundary point `xi` is.
-    pub distance: f64,
-}
-
-/// Point location in a six-node mesh: a uniform bucket grid over element bounding boxes and
-/// Newton inversion of the isoparametric map. The locator copies the element coordinates, so
-/// it does not borrow the mesh.
-#[derive(Debug, Clone)]
-pub struct Locator {
-    elements: Vec<[Point; 6]>,
-    boxes: Vec<[f64; 4]>,
-    /// The elements, bucketed by their boxes.
-    grid: BucketGrid,
-    tol: f64,
-}
-
-impl Locator {
-    /// Build the locator of `mesh` (which must have at least one triangle).
-    pub fn new(mesh: &Mesh) -> Self {
-        assert!(
-            !mesh.triangles.is_empty(),
-            "cannot locate points in a mesh without triangles"
-        );
-        let elements: Vec<[Point; 6]> = (0..mesh.triangles.len()).map(|t| element_nodes(mesh, t)).collect();
-        let boxes: Vec<[f64; 4]> = elements.iter().map(element_box).collect();
-        let mut bounds = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
-        for b in &boxes {
-            bounds[0] = bounds[0].min(b[0]);
-            bounds[1] = bounds[1].min(b[1]);
-            bounds[2] = bounds[2].max(b[2]);
-            bounds[3] = bounds[3].max(b[3]);
-        }
-        let (w, h) = ((bounds[2] - bounds[0]).max(1e-300), (bounds[3] - bounds[1]).max(1e-300));
-        // About one cell per element.
-        let cell = (w * h / elements.len() as f64).sqrt().max(w.max(h) / 4096.0);
-        let nx = ((w / cell).ceil() as usize).max(1);
-        let ny = ((h / cell).ceil() as usize).max(1);
-        let grid = BucketGrid::new([bounds[0], bounds[1]], cell, nx, ny, &boxes);
-        Self {
-            elements,
-            boxes,
-            grid,
-            tol: LOCATE_TOL,
-        }
-    }
-
-    /// Number of elements of the mesh located in.
-    pub fn n_elements(&self) -> usize {
-        self.elements.len()
-    }
-
-    /// The element containing `p` and the reference coordinates (ξ, η) of `p` in it, found by
-    /// inverting the isoparametric map; `None` if `p` lies in no element (within [`LOCATE_TOL`]).
-    pub fn locate(&self, p: Point) -> Option<(usize, [f64; 2])> {
-        if !(p[0].is_finite() && p[1].is_finite()) {
-            return None;
-        }
-        let (i, j) = self.grid.cell_of(p);
-        for &e in self.grid.items(i, j) {
-            let e = e as usize;
-            let b = &self.boxes[e];
-            if p[0] < b[0] || p[0] > b[2] || p[1] < b[1] || p[1] > b[3] {
-                continue;
-            }
-            if let Some(xi) = invert(&self.elements[e], p)
-                && inside_reference(xi, self.tol)
-            {
-                return Some((e, xi));
-            }
-        }
-        None
-    }
-
-    /// Like [`locate`](Self::locate), but never fails: a point in no element is given the
-    /// nearest point of the nearest element (reference coordinates on its boundary, so the
-    /// fields are evaluated, never extrapolated), with the distance reported.
-    pub fn locate_nearest(&self, p: Point) -> Location {
-        if let Some((element, xi)) = self.locate(p) {
-            return Location {
-                element,
-                xi,
-                distance: 0.0,
-            };
-        }
-        // A NaN point cannot be measured: give it element 0's centroid rather than fail.
-        if !(p[0].is_finite() && p[1].is_finite()) {
-            return Location {
-                element: 0,
-                xi: [1.0 / 3.0; 2],
-                distance: f64::INFINITY,
-            };
-        }
-        let (ci, cj) = self.grid.cell_of(p);
-        let mut best = Location {
-            element: 0,
-            xi: [0.0; 2],
-            distance: f64::INFINITY,
-        };
-        let (nx, ny) = self.grid.dims();
-        for r in 0..=nx.max(ny) {
-            self.grid.ring(ci as i64, cj as i64, r as i64, |i, j| {
-                for &e in self.grid.items(i, j) {
-                    let e = e as usize;
-                    let b = &self.boxes[e];
-                    let dx = (b[0] - p[0]).max(p[0] - b[2]).max(0.0);
-                    let dy = (b[1] - p[1]).max(p[1] - b[3]).max(0.0);
-                    if dx.hypot(dy) >= best.distance {
-                        continue;
-                    }
-                    let (d, xi) = closest_on_element(&self.elements[e], p);
-                    if d < best.distance {
-                        best = Location {
-                            element: e,
-                            xi,
-                            distance: d,
-                        };
-                    }
-                }
-            });
-            // Elements not yet seen lie outside the block of rings 0..=r: at least r cells away.
-            if best.distance <= r as f64 * self.grid.cell() {
-                break;
-            }
-        }
-        best
-    }
+    let tri = &mesh.triangles[t];
+    std::array::from_fn(|k| mesh.nodes[tri[k]])
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1322,8 +1020,11 @@ pub fn transfer_fields_with(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::fem::basis::edge_values;
     use crate::fem::basis::map_point;
     use crate::fem::domain::Domain;
+    use crate::fem::locate::{closest_on_element, inside_reference};
+    use crate::fem::mesh::EDGE_VERTICES;
     use crate::fem::mesher::{MeshOptions, mesh_domain};
     use crate::physics::geometry::{Configuration, HexCell};
     use std::sync::OnceLock;
