@@ -1,8 +1,9 @@
 //! Plane geometry without model knowledge: isometries of the plane ([`affine`]), the
 //! reflection group of a kaleidoscopic cell, the p6mm images of the hex unit cell
 //! ([`symmetry`]), symmetric 2 × 2 tensors with their eigenvalues ([`sym2`]), bucket
-//! grids for nearest-item searches ([`buckets`]), and translation lattices with their
-//! reduction into a periodic cell ([`lattice`]).
+//! grids for nearest-item searches ([`buckets`]), translation lattices with their
+//! reduction into a periodic cell ([`lattice`]), and the Laguerre tessellation of a
+//! periodic foam of discs, its cells and neighbours ([`laguerre`]).
 //!
 //! This layer sits below `fem` and `paper`: the film-thickness size field of remeshing
 //! (`fem::remesh`), the field maps of Figs 11–12 (`paper::fieldmap`) and the foam-patch
@@ -13,6 +14,7 @@
 
 pub mod affine;
 pub mod buckets;
+pub mod laguerre;
 pub mod lattice;
 pub mod sym2;
 pub mod symmetry;
