@@ -69,6 +69,10 @@ impl LaguerreCell {
     }
 }
 
+/// A vertex of a polygon being clipped, with the neighbour (bubble, shift) whose radical
+/// axis its outgoing edge lies on (`None` for an edge of the starting box).
+type Vertex = (Point, Option<(usize, [i32; 2])>);
+
 /// Edges shorter than this fraction of the cell size are dropped as degenerate (a vertex
 /// where four cells meet, split by rounding).
 const EDGE_TOLERANCE: f64 = 1e-9;
@@ -82,14 +86,13 @@ pub fn laguerre_cells(lattice: &Lattice, centres: &[Point], radii: &[f64]) -> Ve
         .map(|i| {
             let c = centres[i];
             // The start: lattice coordinates [−2, 2]² about c, counter-clockwise, no neighbour.
-            let mut poly: Vec<(Point, Option<(usize, [i32; 2])>)> =
-                [[-2.0, -2.0], [2.0, -2.0], [2.0, 2.0], [-2.0, 2.0]]
-                    .iter()
-                    .map(|&s| {
-                        let v = lattice.at(s);
-                        ([c[0] + v[0], c[1] + v[1]], None)
-                    })
-                    .collect();
+            let mut poly: Vec<Vertex> = [[-2.0, -2.0], [2.0, -2.0], [2.0, 2.0], [-2.0, 2.0]]
+                .iter()
+                .map(|&s| {
+                    let v = lattice.at(s);
+                    ([c[0] + v[0], c[1] + v[1]], None)
+                })
+                .collect();
             if lattice.cross() < 0.0 {
                 poly.reverse();
             }
@@ -133,12 +136,7 @@ pub fn laguerre_cells(lattice: &Lattice, centres: &[Point], radii: &[f64]) -> Ve
 
 /// Clip the polygon (vertices, each tagged with the half-plane whose line its outgoing edge
 /// lies on) by `n·x ≤ h`, tagging the new edge along the line with `tag`.
-fn clip(
-    poly: &[(Point, Option<(usize, [i32; 2])>)],
-    n: Point,
-    h: f64,
-    tag: (usize, [i32; 2]),
-) -> Vec<(Point, Option<(usize, [i32; 2])>)> {
+fn clip(poly: &[Vertex], n: Point, h: f64, tag: (usize, [i32; 2])) -> Vec<Vertex> {
     let side = |p: Point| n[0] * p[0] + n[1] * p[1] - h;
     let m = poly.len();
     if poly.iter().all(|&(p, _)| side(p) <= 0.0) {
