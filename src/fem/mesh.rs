@@ -85,6 +85,39 @@ impl Connectivity {
         }
     }
 
+    /// A connectivity from its parts: the triangles, the boundary edges as (nodes, side or
+    /// bubble), and the numbers of nodes and of sides (for meshes other than [`Mesh`]).
+    pub(crate) fn from_parts(
+        triangles: Vec<[usize; 6]>,
+        edges: Vec<([usize; 3], usize)>,
+        n_nodes: usize,
+        n_sides: usize,
+    ) -> Self {
+        Self {
+            triangles,
+            edges,
+            n_nodes,
+            n_sides,
+        }
+    }
+
+    /// Whether the parts (as for [`Connectivity::from_parts`], the edges as an iterator of
+    /// `n_edges` items) are this connectivity.
+    pub(crate) fn matches_parts(
+        &self,
+        triangles: &[[usize; 6]],
+        edges: impl Iterator<Item = ([usize; 3], usize)>,
+        n_edges: usize,
+        n_nodes: usize,
+        n_sides: usize,
+    ) -> bool {
+        self.n_nodes == n_nodes
+            && self.n_sides == n_sides
+            && self.triangles == triangles
+            && self.edges.len() == n_edges
+            && self.edges.iter().zip(edges).all(|(a, e)| *a == e)
+    }
+
     /// Whether `mesh` has this connectivity.
     pub fn matches(&self, mesh: &Mesh) -> bool {
         self.n_nodes == mesh.n_nodes()
