@@ -29,9 +29,43 @@
 //! ```
 //!
 //! the integrals over the cell sides cancelling between opposite sides (σ and v are
-//! periodic, the normals opposite). On bubble b the traction is −P_b n (n out of the
-//! fluid); surface tension is left for later. The kernels are those of `fem::stokes`: the
-//! element matrices come from the same function, evaluated on the element's unwrapped nodes.
+//! periodic, the normals opposite). On bubble b the traction is `−P_b n + (1/Ca) κ n`
+//! (n out of the fluid; see *Surface tension* below for the tension term). The kernels are
+//! those of `fem::stokes`: the element matrices come from the same function, evaluated on
+//! the element's unwrapped nodes.
+//!
+//! # Surface tension
+//!
+//! With tension γ = 1/Ca (`inv_capillary`) the bubble traction gains the Laplace term
+//! `γ κ n`, κ the curvature (positive for a bubble seen from the fluid). As in
+//! `fem::stokes` it is integrated by parts along the curve, with `∂_s t = −κ n` for the
+//! unit tangent t of the boundary (fluid on the left):
+//!
+//! ```text
+//! ∫_Γb γ κ n·v ds = −γ ∫_Γb t·∂_s v ds,
+//! ```
+//!
+//! with no end-point terms: on the torus every bubble boundary is a closed curve. Only
+//! first derivatives along the edge appear, which the P2 edges have (`dphi_ds`), and the
+//! curvature of the discrete curve is never formed.
+//!
+//! **Its term in the free-expansion equations.** The mean-stress equations are the
+//! momentum balance tested with the affine fields `v = E_k x` (below), so the tension
+//! enters them as the line term evaluated at `v = E_k x`: `∂_s(E_k x) = E_k t`, and
+//!
+//! ```text
+//! −γ ∮_Γb t·∂_s(E_k x) ds = −γ ∮_Γb t·E_k t ds,
+//! ```
+//!
+//! i.e. `−γ ∮ t₁²`, `−2γ ∮ t₁t₂`, `−γ ∮ t₂²` for E1, E2, E3 (the lattice shifts of x in
+//! an element's frame are constants, which ∂_s removes). For `E = I`, `t·t = 1` and the
+//! term is `−γ·(arc length)`: the `− inv_capillary · arc_length` of the trace equation of
+//! `fem::stokes`, where the expansion mode is `v = x`. In the mean stress it is the
+//! interfaces' membrane stress, `Σ̄ ∋ (γ/|Y|) Σ_b ∮ t ⊗ t ds`, tensile; for a circle of
+//! radius r, `∮ t⊗t ds = π r I`, which cancels the gas term `−P_b π r² I` exactly at the
+//! Laplace pressure `P_b = γ/r`: a bubble at Laplace equilibrium is a solution at rest,
+//! u = 0, p = 0, G = 0. The discrete solution is not exactly at rest (the P2 curve is
+//! not a circle): the spurious currents vanish with h, at the order the tests measure.
 //!
 //! # The free-expansion condition
 //!
@@ -41,7 +75,8 @@
 //! |Y| Σ̄ = ∫_Ω σ dA − Σ_b P_b A_b I = |Y| Σ̄_given      (Σ̄_given = 0 for free expansion),
 //! ```
 //!
-//! three equations, `Σ̄:E_k` for the three symmetric E_k. Without body force this is the
+//! (plus the tension term `γ Σ_b ∮ t⊗t ds` of the section above), three equations,
+//! `Σ̄:E_k` for the three symmetric E_k. Without body force this is the
 //! momentum balance tested with the affine fields `v = E_k x` (Hill–Mandel): `∫ σ:E_k` is
 //! `∫ σ:∇(E_k x)`, and the gas term is the bubble traction's work on `E_k (x − c_b)`,
 //! `P_b ∮ n_B·E_k(x − c_b) ds = P_b A_b tr E_k`. In the unknowns the equations read
@@ -112,6 +147,8 @@ pub struct PeriodicInput<'a> {
     pub viscosity: f64,
     /// Pressure P_b of each bubble.
     pub bubble_pressure: &'a [f64],
+    /// Surface tension 1/Ca (0 for none), the same on every bubble.
+    pub inv_capillary: f64,
     /// Extra stress τ as (xx, xy, yy) at each point of [`stress_rule`] of each element,
     /// element-major; `None` for τ = 0.
     pub extra_stress: Option<&'a [[f64; 3]]>,
@@ -129,6 +166,7 @@ impl<'a> PeriodicInput<'a> {
         Self {
             viscosity: 1.0,
             bubble_pressure,
+            inv_capillary: 0.0,
             extra_stress: None,
             gradient: Gradient::FREE,
             body: None,
@@ -166,6 +204,24 @@ fn affine(k: usize, x: Point) -> [f64; 2] {
 
 /// `tr E_k`.
 const TRACE: [f64; 3] = [1.0, 0.0, 1.0];
+
+/// `∮ t ⊗ t ds` over the boundary of bubble b, as (xx, xy, yy): the interface's membrane
+/// stress per unit tension (its trace is the arc length; `π r I` for a circle of radius r).
+pub fn tangent_tensor(mesh: &PeriodicMesh, b: usize) -> [f64; 3] {
+    let rule = quadrature::interval(StokesSystem::EDGE_POINTS);
+    let mut s = [0.0; 3];
+    for e in mesh.boundary_edges.iter().filter(|e| e.bubble == b) {
+        let x = mesh.edge_nodes(e);
+        for (q, w) in rule.points.iter().zip(&rule.weights) {
+            let ep = edge_point(&x, q[0], *w);
+            let t = ep.tangent;
+            s[0] += ep.ds * t[0] * t[0];
+            s[1] += ep.ds * t[0] * t[1];
+            s[2] += ep.ds * t[1] * t[1];
+        }
+    }
+    s
+}
 
 impl PeriodicFlow {
     /// G as a matrix.
@@ -228,7 +284,7 @@ impl PeriodicFlow {
     }
 
     /// The mean Cauchy stress of the cell (xx, xy, yy),
-    /// `(1/|Y|) (∫_Ω (−p I + 2μ E(u) + τ) dA − Σ_b P_b A_b I)`.
+    /// `(1/|Y|) (∫_Ω (−p I + 2μ E(u) + τ) dA − Σ_b P_b A_b I + (1/Ca) Σ_b ∮ t⊗t ds)`.
     pub fn mean_stress(&self, mesh: &PeriodicMesh, input: &PeriodicInput) -> [f64; 3] {
         let rv = ReferenceValues::new(&stress_rule());
         let nq = rv.len();
@@ -259,6 +315,12 @@ impl PeriodicFlow {
             let a = mesh.bubble_area(b);
             s[0] -= pb * a;
             s[2] -= pb * a;
+            if input.inv_capillary != 0.0 {
+                let tt = tangent_tensor(mesh, b);
+                for k in 0..3 {
+                    s[k] += input.inv_capillary * tt[k];
+                }
+            }
         }
         let area = mesh.cell_area();
         s.map(|v| v / area)
@@ -310,6 +372,12 @@ pub fn solve_periodic(mesh: &PeriodicMesh, input: &PeriodicInput) -> Result<Peri
     if let Some((b, p)) = input.bubble_pressure.iter().enumerate().find(|(_, p)| !p.is_finite()) {
         return Err(StokesError::Input(format!(
             "bubble_pressure[{b}] = {p}: allowed is a finite number"
+        )));
+    }
+    if !input.inv_capillary.is_finite() {
+        return Err(StokesError::Input(format!(
+            "inv_capillary = {}: allowed is a finite number",
+            input.inv_capillary
         )));
     }
     if !(input.viscosity.is_finite() && input.viscosity > 0.0) {
@@ -443,18 +511,24 @@ pub fn solve_periodic(mesh: &PeriodicMesh, input: &PeriodicInput) -> Result<Peri
             }
         }
     }
-    // Bubble tractions −P_b n, and the gas term of the mean stress.
+    // Bubble tractions −P_b n − γ t·∂_s v, and the gas and tension terms of the mean stress.
     let edge_rule = quadrature::interval(StokesSystem::EDGE_POINTS);
+    let gamma = input.inv_capillary;
     for e in &mesh.boundary_edges {
         let x = mesh.edge_nodes(e);
         let pb = input.bubble_pressure[e.bubble];
         let mut load = [[0.0; 2]; 3];
         for (s, w) in edge_rule.points.iter().zip(&edge_rule.weights) {
             let ep = edge_point(&x, s[0], *w);
+            let t = ep.tangent;
             for (k, l) in load.iter_mut().enumerate() {
-                l[0] -= ep.ds * pb * ep.normal[0] * ep.phi[k];
-                l[1] -= ep.ds * pb * ep.normal[1] * ep.phi[k];
+                l[0] -= ep.ds * (pb * ep.normal[0] * ep.phi[k] + gamma * t[0] * ep.dphi_ds[k]);
+                l[1] -= ep.ds * (pb * ep.normal[1] * ep.phi[k] + gamma * t[1] * ep.dphi_ds[k]);
             }
+            // −γ ∮ t·E_k t ds.
+            f_border[0] -= ep.ds * gamma * t[0] * t[0];
+            f_border[1] -= ep.ds * gamma * 2.0 * t[0] * t[1];
+            f_border[2] -= ep.ds * gamma * t[1] * t[1];
         }
         for k in 0..3 {
             if let Some(g) = vdof(e.nodes[k]) {
@@ -655,6 +729,11 @@ mod tests {
         }
     }
 
+    /// Observed orders below which the spurious-current test fails (measured: docs/foam.md).
+    const ORDER_U: f64 = 3.2;
+    const ORDER_G: f64 = 3.7;
+    const ORDER_P: f64 = 2.2;
+
     fn orders(e: &[f64]) -> Vec<f64> {
         e.windows(2).map(|w| (w[0] / w[1]).ln() / 2f64.ln()).collect()
     }
@@ -680,6 +759,7 @@ mod tests {
         let input = PeriodicInput {
             viscosity: mu,
             bubble_pressure: &[],
+            inv_capillary: 0.0,
             extra_stress: Some(&tau),
             gradient,
             body: Some(&body),
@@ -863,6 +943,150 @@ mod tests {
         eprintln!("dilute differences {diffs:?}, orders in φ {o:?}");
         assert!(o.iter().all(|&o| o > 3.3 && o < 5.0), "{diffs:?} {o:?}");
         assert!(diffs[2] < 1e-4, "{diffs:?}");
+    }
+
+    /// `(∫_Ω |ũ|² / |Ω|)^½` and `(∫_Ω p² / |Ω|)^½`.
+    fn rms(mesh: &PeriodicMesh, flow: &PeriodicFlow) -> (f64, f64) {
+        let rv = ReferenceValues::new(&stress_rule());
+        let (mut e, mut ep) = (0.0, 0.0);
+        for (t, tri) in mesh.triangles.iter().enumerate() {
+            let x = mesh.element_nodes(t);
+            for q in 0..rv.len() {
+                let (_, dx) = rv.point(&x, q);
+                for a in 0..2 {
+                    let u: f64 = (0..6).map(|k| rv.p2[q][k] * flow.periodic_velocity[tri[k]][a]).sum();
+                    e += dx * u * u;
+                }
+                let p: f64 = (0..3).map(|i| rv.p1[q][i] * flow.pressure[tri[i]]).sum();
+                ep += dx * p * p;
+            }
+        }
+        let area = mesh.fluid_area();
+        ((e / area).sqrt(), (ep / area).sqrt())
+    }
+
+    #[test]
+    fn a_bubble_at_laplace_pressure_is_at_rest_up_to_spurious_currents_that_vanish_with_h() {
+        let l = skewed();
+        let (r, gamma) = (0.3, 0.5);
+        let pb = [gamma / r];
+        let input = PeriodicInput {
+            inv_capillary: gamma,
+            ..PeriodicInput::free_expansion(&pb)
+        };
+        let (mut us, mut gs, mut ps) = (Vec::new(), Vec::new(), Vec::new());
+        for h in [0.08, 0.04, 0.02] {
+            let mesh = one_bubble(&l, [0.45, 0.5], r, h);
+            let flow = solve_periodic(&mesh, &input).unwrap();
+            // ∮ t⊗t ds → π r I; its trace is the arc length, the E = I term of fem::stokes.
+            let tt = tangent_tensor(&mesh, 0);
+            assert!(
+                (tt[0] - PI * r).abs() < 1e-3 * r && (tt[2] - PI * r).abs() < 1e-3 * r && tt[1].abs() < 1e-3 * r,
+                "{tt:?}"
+            );
+            let (u, p) = rms(&mesh, &flow);
+            let g = flow.gradient.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            let pmax = flow.pressure.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            // Even at rest, the discrete identities hold to solver tolerance.
+            let rate = flow.area_rate(&mesh, 0);
+            let cell = (flow.gradient[0] + flow.gradient[2]) * mesh.cell_area();
+            assert!((cell - rate).abs() < 1e-10 * gamma, "tr G |Y| = {cell:e}, ȧ = {rate:e}");
+            let s = flow.mean_stress(&mesh, &input);
+            assert!(s.iter().all(|v| v.abs() < 1e-11), "mean stress {s:?}");
+            eprintln!("Laplace bubble, h = {h}: rms ũ {u:e}, max |G| {g:e}, rms p {p:e} (max {pmax:e}), ∮t⊗t {tt:?}");
+            us.push(u);
+            gs.push(g);
+            ps.push(p);
+        }
+        let (ou, og, op) = (orders(&us), orders(&gs), orders(&ps));
+        eprintln!("spurious currents: ũ {us:?} orders {ou:?}; G {gs:?} orders {og:?}; p {ps:?} orders {op:?}");
+        // Measured (docs/foam.md): rms ũ at about h^3.5, G at h⁴, rms p at h^2.4–3 (the
+        // pressure error sits in the elements along the curve, where the P2 curve's
+        // curvature differs from 1/r at O(h)).
+        assert!(ou.iter().all(|&o| o > ORDER_U), "{ou:?}");
+        assert!(og.iter().all(|&o| o > ORDER_G), "{og:?}");
+        assert!(op.iter().all(|&o| o > ORDER_P), "{op:?}");
+        assert!(us[2] < 1e-5 * gamma && gs[2] < 1e-5 * gamma, "{us:?} {gs:?}");
+    }
+
+    #[test]
+    fn surface_tension_keeps_the_area_rate_identity_and_the_mean_stress_condition() {
+        let l = skewed();
+        let bubbles = [
+            PeriodicBubble {
+                centre: [0.25, 0.3],
+                radius: 0.18,
+            },
+            PeriodicBubble {
+                centre: [0.95, 0.75],
+                radius: 0.12,
+            },
+        ];
+        let mesh = mesh_torus(&l, &bubbles, &MeshOptions::with_h(0.04), None).unwrap();
+        let pb = [2.0, 0.5];
+        for gamma in [0.0, 0.3] {
+            let input = PeriodicInput {
+                inv_capillary: gamma,
+                viscosity: 1.7,
+                ..PeriodicInput::free_expansion(&pb)
+            };
+            let flow = solve_periodic(&mesh, &input).unwrap();
+            let rates: Vec<f64> = (0..2).map(|b| flow.area_rate(&mesh, b)).collect();
+            let total: f64 = rates.iter().sum();
+            let cell = (flow.gradient[0] + flow.gradient[2]) * mesh.cell_area();
+            let scale = rates.iter().fold(0.0f64, |a, r| a.max(r.abs()));
+            eprintln!(
+                "γ = {gamma}: G = {:?}, ȧ = {rates:?}, tr G |Y| − Σȧ = {:e}",
+                flow.gradient,
+                cell - total
+            );
+            assert!((cell - total).abs() < 1e-10 * scale, "{cell} vs {total}");
+            let s = flow.mean_stress(&mesh, &input);
+            assert!(s.iter().all(|v| v.abs() < 1e-11), "mean stress {s:?}");
+            // The small bubble, above its gas pressure without tension, is below it with:
+            // 0.5 < 0.3/0.12 = 2.5 (and the big one at 2 − 0.3/0.18 still grows).
+            if gamma > 0.0 {
+                assert!(rates[1] < 0.0 && rates[0] > 0.0, "{rates:?}");
+            } else {
+                assert!(rates[0] > 0.0, "{rates:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_dilute_bubble_with_tension_grows_or_shrinks_at_the_rate_of_its_excess_over_laplace() {
+        // As the dilute test above, with P replaced by P − γ/a (the tension term of the
+        // traction and of the mean stress both shift the gas pressure by the Laplace one).
+        let (a, mu, gamma, side) = (0.5, 2.0, 0.6, 2.8);
+        let l = Lattice::new([side, 0.0], [0.0, side]).unwrap();
+        let c = [0.5 * side, 0.5 * side];
+        let size = move |p: Point| {
+            let (d, _) = l.nearest_image([p[0] - c[0], p[1] - c[1]]);
+            0.015 + 0.1 * (d[0].hypot(d[1]) - a).max(0.0)
+        };
+        let mesh = mesh_torus(
+            &l,
+            &[PeriodicBubble { centre: c, radius: a }],
+            &MeshOptions::with_h(0.4),
+            Some(&size),
+        )
+        .unwrap();
+        let phi = PI * a * a / l.area();
+        for pb in [2.0, 0.5] {
+            let p = [pb];
+            let input = PeriodicInput {
+                viscosity: mu,
+                inv_capillary: gamma,
+                ..PeriodicInput::free_expansion(&p)
+            };
+            let q = solve_periodic(&mesh, &input).unwrap().area_rate(&mesh, 0);
+            let predicted = PI * a * a * (pb - gamma / a) / (mu * (1.0 - phi));
+            let diff = (q / predicted - 1.0).abs();
+            eprintln!(
+                "dilute with tension, P = {pb}: ȧ = {q:.10}, predicted {predicted:.10}, relative difference {diff:e}"
+            );
+            assert!(q * predicted > 0.0 && diff < 1e-4, "{q} vs {predicted}");
+        }
     }
 
     #[test]
