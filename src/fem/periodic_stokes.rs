@@ -116,11 +116,14 @@
 
 use super::basis::{ReferenceValues, edge_point};
 use super::domain::Point;
-use super::linsolve::SymmetricIndefiniteSolver;
+use super::linsolve::{RefineOptions, SymmetricIndefiniteSolver};
+use super::mesh::Connectivity;
 use super::quadrature;
-use super::sparse::Assembler;
-use super::stokes::{Local, StokesError, StokesSystem, element_local};
+use super::sparse::SparsePattern;
+use super::stokes::{Factor, Local, StokesError, StokesSystem, element_local, solve_factored};
 use super::torus_mesh::PeriodicMesh;
+use faer::sparse::SparseColMat;
+use faer::sparse::linalg::SupernodalThreshold;
 use rayon::prelude::*;
 
 /// The macroscopic velocity gradient: prescribed, or fixed by the mean stress.
@@ -355,119 +358,481 @@ fn dense_solve(mut m: Vec<Vec<f64>>, mut r: Vec<f64>) -> Option<Vec<f64>> {
     Some(x)
 }
 
-/// Solve the periodic Stokes problem on `mesh` (see the [module documentation](self)).
+/// Solve the periodic Stokes problem on `mesh` (see the [module documentation](self)) with
+/// a system built for it and dropped after (a fresh factorisation).
 pub fn solve_periodic(mesh: &PeriodicMesh, input: &PeriodicInput) -> Result<PeriodicFlow, StokesError> {
-    mesh.validate()
-        .map_err(|e| StokesError::Input(format!("the periodic mesh is inconsistent: {e}")))?;
-    if mesh.triangles.is_empty() {
-        return Err(StokesError::Input("the periodic mesh has no triangles".into()));
+    PeriodicStokesSystem::new().solve(mesh, input)
+}
+
+/// The periodic Stokes operator on one mesh connectivity: unknown numbering, sparsity
+/// pattern, scatter map and the (symbolic and numeric) LDLᵀ factorisation, kept while the
+/// connectivity is unchanged, as [`StokesSystem`] keeps them for the symmetry cell.
+///
+/// A solve adds the element matrices straight into the kept matrix (the same sums, in the
+/// same order, as a triplet assembly: the same matrix to the bit). With [`Factor::Reuse`]
+/// the factor of the last solve preconditions iterative refinement against the new matrix
+/// (a mesh moved a little: the stages of a time step), and the matrix is factorised afresh
+/// only if that fails to converge — the loop shared with [`StokesSystem`]. The bordered
+/// columns of the last solve are kept too, so that [`PeriodicStokesSystem::pressure_responses`]
+/// costs one solve per bubble with the kept factor.
+pub struct PeriodicStokesSystem {
+    reference: ReferenceValues,
+    layout: Option<Layout>,
+    locals: Vec<Local>,
+    solver: Option<SymmetricIndefiniteSolver>,
+    factorization: SupernodalThreshold,
+    /// What the bordered elimination of the last solve computed (`None` before one).
+    bordered: Option<Bordered>,
+    factorizations: usize,
+    reused: usize,
+}
+
+/// The numbering and the matrix of one connectivity.
+struct Layout {
+    connectivity: Connectivity,
+    /// No bubbles: p at vertex 0 is eliminated.
+    pin_p: bool,
+    /// Reduced velocity unknowns, `2 (n_nodes − 1)`.
+    nu: usize,
+    /// All sparse unknowns.
+    n: usize,
+    /// Entries of element t are `slots[slot_start[t]..slot_start[t + 1]]`, in assembly order.
+    slot_start: Vec<usize>,
+    slots: Vec<usize>,
+    matrix: SparseColMat<usize, f64>,
+}
+
+impl Layout {
+    /// ũ at node 0 is eliminated: the first reduced index of node i.
+    fn vdof(i: usize) -> Option<usize> {
+        if i == 0 { None } else { Some(2 * (i - 1)) }
     }
-    let nb = mesh.bubbles.len();
-    if input.bubble_pressure.len() != nb {
-        return Err(StokesError::Input(format!(
-            "bubble_pressure has {} values for {nb} bubbles",
-            input.bubble_pressure.len()
-        )));
+
+    /// The reduced index of the pressure at vertex j.
+    fn pdof(&self, j: usize) -> Option<usize> {
+        Self::pressure_dof(self.pin_p, self.nu, j)
     }
-    if let Some((b, p)) = input.bubble_pressure.iter().enumerate().find(|(_, p)| !p.is_finite()) {
-        return Err(StokesError::Input(format!(
-            "bubble_pressure[{b}] = {p}: allowed is a finite number"
-        )));
-    }
-    if !input.inv_capillary.is_finite() {
-        return Err(StokesError::Input(format!(
-            "inv_capillary = {}: allowed is a finite number",
-            input.inv_capillary
-        )));
-    }
-    if !(input.viscosity.is_finite() && input.viscosity > 0.0) {
-        return Err(StokesError::Input(format!(
-            "viscosity = {}: allowed is a finite number > 0",
-            input.viscosity
-        )));
-    }
-    let given = match input.gradient {
-        Gradient::Prescribed(g) => Some(g),
-        Gradient::Free { .. } => None,
-    };
-    let sigma_given = match input.gradient {
-        Gradient::Free { mean_stress } => mean_stress,
-        Gradient::Prescribed(_) => [0.0; 3],
-    };
-    for (name, v) in [("gradient", given.unwrap_or([0.0; 3])), ("mean_stress", sigma_given)] {
-        if v.iter().any(|x| !x.is_finite()) {
-            return Err(StokesError::Input(format!(
-                "{name} = {v:?}: allowed are finite numbers"
-            )));
-        }
-    }
-    let rule = stress_rule();
-    let rv = ReferenceValues::new(&rule);
-    let nq = rv.len();
-    let ne = mesh.triangles.len();
-    if let Some(tau) = input.extra_stress
-        && tau.len() != ne * nq
-    {
-        return Err(StokesError::Input(format!(
-            "extra stress has {} values, expected {} ({ne} elements × {nq} points)",
-            tau.len(),
-            ne * nq
-        )));
-    }
-    // Numbering: ũ at node 0 eliminated; p at vertex 0 eliminated when there are no bubbles.
-    let nn = mesh.n_nodes();
-    let nu = 2 * (nn - 1);
-    let vdof = |i: usize| if i == 0 { None } else { Some(2 * (i - 1)) };
-    let pin_p = nb == 0;
-    let np = mesh.n_vertices - usize::from(pin_p);
-    let pdof = |j: usize| {
+
+    fn pressure_dof(pin_p: bool, nu: usize, j: usize) -> Option<usize> {
         if pin_p {
             if j == 0 { None } else { Some(nu + j - 1) }
         } else {
             Some(nu + j)
         }
-    };
-    let n = nu + np;
-    // Bordered unknowns: the three G_k when free, and the pressure constant c when free without bubbles.
-    let free = given.is_none();
-    let with_c = free && pin_p;
-    let m = if free { 3 + usize::from(with_c) } else { 0 };
-
-    let mu2 = 2.0 * input.viscosity;
-    let mut locals = vec![Local::ZERO; ne];
-    locals.par_iter_mut().enumerate().for_each(|(t, loc)| {
-        let x = mesh.element_nodes(t);
-        let tau = input.extra_stress.map(|s| &s[t * nq..(t + 1) * nq]);
-        element_local(&rv, &x, mu2, tau, input.body, input.divergence, loc);
-    });
-    if let Some((element, loc)) = locals.iter().enumerate().find(|(_, l)| l.min_det <= 0.0) {
-        return Err(StokesError::Inverted {
-            element,
-            det: loc.min_det,
-        });
     }
-    let mut asm = Assembler::new(n, n);
+
+    fn connectivity_of(mesh: &PeriodicMesh) -> Connectivity {
+        Connectivity::from_parts(
+            mesh.triangles.clone(),
+            mesh.boundary_edges.iter().map(|e| (e.nodes, e.bubble)).collect(),
+            mesh.n_nodes(),
+            mesh.bubbles.len(),
+        )
+    }
+
+    fn fits(&self, mesh: &PeriodicMesh) -> bool {
+        self.connectivity.matches_parts(
+            &mesh.triangles,
+            mesh.boundary_edges.iter().map(|e| (e.nodes, e.bubble)),
+            mesh.boundary_edges.len(),
+            mesh.n_nodes(),
+            mesh.bubbles.len(),
+        )
+    }
+
+    /// The pattern, in the order of the assembly loop of [`PeriodicStokesSystem::solve_with`].
+    fn new(mesh: &PeriodicMesh) -> Result<Self, StokesError> {
+        let nn = mesh.n_nodes();
+        let pin_p = mesh.bubbles.is_empty();
+        let nu = 2 * (nn - 1);
+        let n = nu + mesh.n_vertices - usize::from(pin_p);
+        let pdof = |j: usize| Self::pressure_dof(pin_p, nu, j);
+        let mut slot_start = Vec::with_capacity(mesh.triangles.len() + 1);
+        let mut pairs = Vec::new();
+        for tri in &mesh.triangles {
+            slot_start.push(pairs.len());
+            let slot = |s: usize| Self::vdof(tri[s / 2]).map(|g| g + s % 2);
+            for r in 0..12 {
+                let Some(gr) = slot(r) else { continue };
+                for c in 0..12 {
+                    if let Some(gc) = slot(c) {
+                        pairs.push((gr, gc));
+                    }
+                }
+                for &j in &tri[..3] {
+                    if let Some(p) = pdof(j) {
+                        pairs.push((p, gr));
+                        pairs.push((gr, p));
+                    }
+                }
+            }
+            for &j in &tri[..3] {
+                if let Some(p) = pdof(j) {
+                    pairs.push((p, p));
+                }
+            }
+        }
+        slot_start.push(pairs.len());
+        let pattern = SparsePattern::new(n, n, &pairs)?;
+        Ok(Self {
+            connectivity: Self::connectivity_of(mesh),
+            pin_p,
+            nu,
+            n,
+            slot_start,
+            slots: pattern.slots().to_vec(),
+            matrix: pattern.matrix(&vec![0.0; pairs.len()])?,
+        })
+    }
+}
+
+/// The bordered elimination of the last solve.
+struct Bordered {
+    /// G was free (else prescribed: the responses have G = 0).
+    free: bool,
+    /// The pressure constant was a bordered unknown (free G, no bubbles).
+    with_c: bool,
+    /// The columns C of G_k (and c) in the rows of M.
+    cols: Vec<Vec<f64>>,
+    /// `Z = M⁻¹ C` for the bordered unknowns.
+    z: Vec<Vec<f64>>,
+    /// The Schur complement `D − Cᵀ Z`.
+    schur: Vec<Vec<f64>>,
+}
+
+/// What one assembly gives besides the matrix.
+struct Loads {
+    rhs: Vec<f64>,
+    cols: Vec<Vec<f64>>,
+    d: [[f64; 4]; 4],
+    f_border: [f64; 4],
+}
+
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+impl Default for PeriodicStokesSystem {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl PeriodicStokesSystem {
+    /// A system with nothing built yet (the first solve builds it for its mesh).
+    pub fn new() -> Self {
+        Self::with_factorization(SupernodalThreshold::AUTO)
+    }
+
+    /// As [`PeriodicStokesSystem::new`], with faer's simplicial/supernodal choice set by `threshold`.
+    pub fn with_factorization(threshold: SupernodalThreshold) -> Self {
+        Self {
+            reference: ReferenceValues::new(&stress_rule()),
+            layout: None,
+            locals: Vec::new(),
+            solver: None,
+            factorization: threshold,
+            bordered: None,
+            factorizations: 0,
+            reused: 0,
+        }
+    }
+
+    /// Numeric factorisations so far, and solves that reused an earlier one.
+    pub fn factor_counts(&self) -> (usize, usize) {
+        (self.factorizations, self.reused)
+    }
+
+    /// Assemble and solve with a fresh factorisation.
+    pub fn solve(&mut self, mesh: &PeriodicMesh, input: &PeriodicInput) -> Result<PeriodicFlow, StokesError> {
+        self.solve_with(mesh, input, Factor::Fresh)
+    }
+
+    /// Check the input against the mesh: (prescribed G, the mean stress to carry).
+    fn check(
+        mesh: &PeriodicMesh,
+        input: &PeriodicInput,
+        ne_nq: usize,
+    ) -> Result<(Option<[f64; 3]>, [f64; 3]), StokesError> {
+        if mesh.triangles.is_empty() {
+            return Err(StokesError::Input("the periodic mesh has no triangles".into()));
+        }
+        let nb = mesh.bubbles.len();
+        if input.bubble_pressure.len() != nb {
+            return Err(StokesError::Input(format!(
+                "bubble_pressure has {} values for {nb} bubbles",
+                input.bubble_pressure.len()
+            )));
+        }
+        if let Some((b, p)) = input.bubble_pressure.iter().enumerate().find(|(_, p)| !p.is_finite()) {
+            return Err(StokesError::Input(format!(
+                "bubble_pressure[{b}] = {p}: allowed is a finite number"
+            )));
+        }
+        if !input.inv_capillary.is_finite() {
+            return Err(StokesError::Input(format!(
+                "inv_capillary = {}: allowed is a finite number",
+                input.inv_capillary
+            )));
+        }
+        if !(input.viscosity.is_finite() && input.viscosity > 0.0) {
+            return Err(StokesError::Input(format!(
+                "viscosity = {}: allowed is a finite number > 0",
+                input.viscosity
+            )));
+        }
+        let given = match input.gradient {
+            Gradient::Prescribed(g) => Some(g),
+            Gradient::Free { .. } => None,
+        };
+        let sigma_given = match input.gradient {
+            Gradient::Free { mean_stress } => mean_stress,
+            Gradient::Prescribed(_) => [0.0; 3],
+        };
+        for (name, v) in [("gradient", given.unwrap_or([0.0; 3])), ("mean_stress", sigma_given)] {
+            if v.iter().any(|x| !x.is_finite()) {
+                return Err(StokesError::Input(format!(
+                    "{name} = {v:?}: allowed are finite numbers"
+                )));
+            }
+        }
+        if let Some(tau) = input.extra_stress
+            && tau.len() != ne_nq
+        {
+            return Err(StokesError::Input(format!(
+                "extra stress has {} values, expected {ne_nq} ({} elements × {} points)",
+                tau.len(),
+                mesh.triangles.len(),
+                ne_nq / mesh.triangles.len()
+            )));
+        }
+        Ok((given, sigma_given))
+    }
+
+    /// Assemble, factorise as `factor` says, and solve. A new connectivity (or the first
+    /// solve) validates the mesh and builds the layout; [`Factor::Reuse`] on a mesh of the
+    /// same connectivity refines with the last factor (see the type's documentation).
+    pub fn solve_with(
+        &mut self,
+        mesh: &PeriodicMesh,
+        input: &PeriodicInput,
+        factor: Factor,
+    ) -> Result<PeriodicFlow, StokesError> {
+        let nq = self.reference.len();
+        let ne = mesh.triangles.len();
+        let mut layout = match self.layout.take() {
+            Some(layout) if layout.fits(mesh) => layout,
+            _ => {
+                mesh.validate()
+                    .map_err(|e| StokesError::Input(format!("the periodic mesh is inconsistent: {e}")))?;
+                Self::check(mesh, input, ne * nq)?;
+                self.solver = None;
+                self.bordered = None;
+                Layout::new(mesh)?
+            }
+        };
+        let result = self.solve_on(&mut layout, mesh, input, factor);
+        self.layout = Some(layout);
+        result
+    }
+
+    fn solve_on(
+        &mut self,
+        layout: &mut Layout,
+        mesh: &PeriodicMesh,
+        input: &PeriodicInput,
+        factor: Factor,
+    ) -> Result<PeriodicFlow, StokesError> {
+        let rv = &self.reference;
+        let nq = rv.len();
+        let ne = mesh.triangles.len();
+        let (given, sigma_given) = Self::check(mesh, input, ne * nq)?;
+        let n = layout.n;
+        // Bordered unknowns: the three G_k when free, and the pressure constant c when free without bubbles.
+        let free = given.is_none();
+        let with_c = free && layout.pin_p;
+        let m = if free { 3 + usize::from(with_c) } else { 0 };
+
+        let mu2 = 2.0 * input.viscosity;
+        self.locals.resize(ne, Local::ZERO);
+        self.locals.par_iter_mut().enumerate().for_each(|(t, loc)| {
+            let x = mesh.element_nodes(t);
+            let tau = input.extra_stress.map(|s| &s[t * nq..(t + 1) * nq]);
+            element_local(rv, &x, mu2, tau, input.body, input.divergence, loc);
+        });
+        if let Some((element, loc)) = self.locals.iter().enumerate().find(|(_, l)| l.min_det <= 0.0) {
+            return Err(StokesError::Inverted {
+                element,
+                det: loc.min_det,
+            });
+        }
+        let mut loads = assemble(layout, mesh, &self.locals, rv, input.extra_stress);
+        bubble_loads(mesh, input, &mut loads.rhs, &mut loads.f_border, |i| Layout::vdof(i));
+        let area = mesh.cell_area();
+        let sg = sigma_given;
+        loads.f_border[0] += area * sg[0];
+        loads.f_border[1] += area * 2.0 * sg[1];
+        loads.f_border[2] += area * sg[2];
+
+        let matrix = &layout.matrix;
+        let reuse = factor == Factor::Reuse && self.solver.as_ref().is_some_and(|s| s.is_factored());
+        let solver = match &mut self.solver {
+            Some(solver) => solver,
+            none => {
+                let signs: Vec<i8> = (0..n).map(|i| if i < layout.nu { 1 } else { -1 }).collect();
+                none.insert(SymmetricIndefiniteSolver::with_threshold(
+                    matrix,
+                    signs,
+                    Default::default(),
+                    self.factorization,
+                )?)
+            }
+        };
+        let Loads {
+            mut rhs,
+            cols,
+            d,
+            f_border,
+        } = loads;
+        if let Some(g) = given {
+            for (k, gk) in g.iter().enumerate() {
+                for (r, c) in rhs.iter_mut().zip(&cols[k]) {
+                    *r -= gk * c;
+                }
+            }
+        }
+        let columns = |solver: &SymmetricIndefiniteSolver, refine: Option<&RefineOptions>| {
+            let refine = refine.unwrap_or(&solver.options().refine);
+            let mut columns: Vec<&[f64]> = vec![rhs.as_slice()];
+            columns.extend(cols[..m].iter().map(Vec::as_slice));
+            let (sol, info) = solver.solve_many_with(matrix, &columns, refine)?;
+            Ok((sol, info.residual))
+        };
+        let counts = (&mut self.factorizations, &mut self.reused);
+        let ((mut sol, residual), _) = solve_factored(solver, matrix, reuse, counts, columns)?;
+        let z: Vec<Vec<f64>> = sol.drain(1..).collect();
+        let z0 = sol.swap_remove(0);
+        let schur: Vec<Vec<f64>> = (0..m)
+            .map(|k| (0..m).map(|l| d[k][l] - dot(&cols[k], &z[l])).collect())
+            .collect();
+        let bordered = Bordered {
+            free,
+            with_c,
+            cols,
+            z,
+            schur,
+        };
+        let (w, gradient) = match given {
+            Some(g) => (z0, [g[0], g[1], g[2], 0.0]),
+            None => bordered.eliminate(z0, &f_border)?,
+        };
+        self.bordered = Some(bordered);
+        finish(layout, mesh, rv, w, gradient, free, residual)
+    }
+
+    /// The flow driven by a unit pressure on each bubble in turn, with no extra stress,
+    /// tension, forcing or mean stress: the columns `∂(ũ, p, G)/∂P_b` of the (linear)
+    /// response of the solution to the bubble pressures, with G free or prescribed (then
+    /// its response is zero) as in the last solve. The loads are assembled on `mesh` and
+    /// solved with the matrix, factor and bordered columns of the last solve, which must
+    /// have been a fresh factorisation ([`Factor::Fresh`]) of this geometry; one solve per
+    /// bubble. The flow of any pressures is the flow of zero pressures plus
+    /// `Σ_b P_b R_b`.
+    pub fn pressure_responses(&mut self, mesh: &PeriodicMesh) -> Result<Vec<PeriodicFlow>, StokesError> {
+        let not_ready = || StokesError::Input("pressure responses need a solve of this mesh first".into());
+        let (Some(layout), Some(solver), Some(bordered)) =
+            (self.layout.as_ref(), self.solver.as_ref(), self.bordered.as_ref())
+        else {
+            return Err(not_ready());
+        };
+        if !layout.fits(mesh) || !solver.is_factored() {
+            return Err(not_ready());
+        }
+        let nb = mesh.bubbles.len();
+        let mut rhs = vec![vec![0.0; layout.n]; nb];
+        let mut f_border = vec![[0.0; 4]; nb];
+        for j in 0..nb {
+            let pressure: Vec<f64> = (0..nb).map(|k| if k == j { 1.0 } else { 0.0 }).collect();
+            let input = PeriodicInput {
+                inv_capillary: 0.0,
+                ..PeriodicInput::free_expansion(&pressure)
+            };
+            bubble_loads(mesh, &input, &mut rhs[j], &mut f_border[j], |i| Layout::vdof(i));
+        }
+        let columns: Vec<&[f64]> = rhs.iter().map(Vec::as_slice).collect();
+        let (sol, info) = solver.solve_many_with(&layout.matrix, &columns, &solver.options().refine)?;
+        sol.into_iter()
+            .zip(&f_border)
+            .map(|(z0, fb)| {
+                let (w, gradient) = if bordered.free {
+                    bordered.eliminate(z0, fb)?
+                } else {
+                    (z0, [0.0; 4])
+                };
+                finish(layout, mesh, &self.reference, w, gradient, bordered.free, info.residual)
+            })
+            .collect()
+    }
+}
+
+impl Bordered {
+    /// The bordered unknowns `y = S⁻¹ (f_border − Cᵀ z₀)` and the rest `w = z₀ − Z y`.
+    fn eliminate(&self, z0: Vec<f64>, f_border: &[f64; 4]) -> Result<(Vec<f64>, [f64; 4]), StokesError> {
+        let m = self.z.len();
+        let r: Vec<f64> = (0..m).map(|k| f_border[k] - dot(&self.cols[k], &z0)).collect();
+        let y = dense_solve(self.schur.clone(), r).ok_or(StokesError::SingularExpansion(f64::NAN))?;
+        let mut w = z0;
+        for (l, yl) in y.iter().enumerate() {
+            for (wi, z) in w.iter_mut().zip(&self.z[l]) {
+                *wi -= yl * z;
+            }
+        }
+        let c = if self.with_c { y[3] } else { 0.0 };
+        Ok((w, [y[0], y[1], y[2], c]))
+    }
+}
+
+/// Add the element matrices into the kept matrix (through the scatter map) and build the
+/// right-hand side, the columns C of G_k and c, the corner D and the element part of the
+/// bordered right-hand sides.
+fn assemble(
+    layout: &mut Layout,
+    mesh: &PeriodicMesh,
+    locals: &[Local],
+    rv: &ReferenceValues,
+    extra_stress: Option<&[[f64; 3]]>,
+) -> Loads {
+    let nq = rv.len();
+    let n = layout.n;
     let mut rhs = vec![0.0; n];
-    // Columns of G_k (and c) in the rows of M, the corner D and the bordered right-hand sides.
     let mut cols = vec![vec![0.0; n]; 4];
     let mut d = [[0.0; 4]; 4];
     let mut f_border = [0.0; 4];
+    let pdofs: Vec<Option<usize>> = (0..mesh.n_vertices).map(|j| layout.pdof(j)).collect();
+    let val = layout.matrix.val_mut();
+    val.fill(0.0);
     for (t, loc) in locals.iter().enumerate() {
         let tri = &mesh.triangles[t];
         let x = mesh.element_nodes(t);
-        let slot = |s: usize| vdof(tri[s / 2]).map(|g| g + s % 2);
+        let slot = |s: usize| Layout::vdof(tri[s / 2]).map(|g| g + s % 2);
         let ex: [[f64; 12]; 3] = std::array::from_fn(|k| std::array::from_fn(|s| affine(k, x[s / 2])[s % 2]));
+        let mut slots = layout.slots[layout.slot_start[t]..layout.slot_start[t + 1]].iter();
+        let mut add = |v: f64| {
+            if let Some(&s) = slots.next() {
+                val[s] += v;
+            }
+        };
         for r in 0..12 {
             let Some(gr) = slot(r) else { continue };
             for c in 0..12 {
-                if let Some(gc) = slot(c) {
-                    asm.push(gr, gc, loc.k[r][c]);
+                if slot(c).is_some() {
+                    add(loc.k[r][c]);
                 }
             }
             for i in 0..3 {
-                if let Some(p) = pdof(tri[i]) {
-                    asm.push(p, gr, loc.b[i][r]);
-                    asm.push(gr, p, loc.b[i][r]);
+                if pdofs[tri[i]].is_some() {
+                    add(loc.b[i][r]);
+                    add(loc.b[i][r]);
                 }
             }
             rhs[gr] += loc.f[r];
@@ -479,8 +844,8 @@ pub fn solve_periodic(mesh: &PeriodicMesh, input: &PeriodicInput) -> Result<Peri
         }
         for i in 0..3 {
             let bx: [f64; 3] = std::array::from_fn(|k| (0..12).map(|c| loc.b[i][c] * ex[k][c]).sum());
-            if let Some(p) = pdof(tri[i]) {
-                asm.push(p, p, 0.0);
+            if let Some(p) = pdofs[tri[i]] {
+                add(0.0);
                 rhs[p] += loc.g[i];
                 for k in 0..3 {
                     cols[k][p] += bx[k];
@@ -501,7 +866,7 @@ pub fn solve_periodic(mesh: &PeriodicMesh, input: &PeriodicInput) -> Result<Peri
             }
         }
         // −∫ τ:E_k.
-        if let Some(tau) = input.extra_stress {
+        if let Some(tau) = extra_stress {
             for q in 0..nq {
                 let (_, dx) = rv.point(&x, q);
                 let s = tau[t * nq + q];
@@ -511,7 +876,18 @@ pub fn solve_periodic(mesh: &PeriodicMesh, input: &PeriodicInput) -> Result<Peri
             }
         }
     }
-    // Bubble tractions −P_b n − γ t·∂_s v, and the gas and tension terms of the mean stress.
+    Loads { rhs, cols, d, f_border }
+}
+
+/// The bubble loads: tractions `−P_b n − γ t·∂_s v` into the momentum rows of `rhs`, and the
+/// gas and tension terms of the mean-stress equations into `f_border`.
+fn bubble_loads(
+    mesh: &PeriodicMesh,
+    input: &PeriodicInput,
+    rhs: &mut [f64],
+    f_border: &mut [f64; 4],
+    vdof: impl Fn(usize) -> Option<usize>,
+) {
     let edge_rule = quadrature::interval(StokesSystem::EDGE_POINTS);
     let gamma = input.inv_capillary;
     for e in &mesh.boundary_edges {
@@ -543,60 +919,34 @@ pub fn solve_periodic(mesh: &PeriodicMesh, input: &PeriodicInput) -> Result<Peri
             f_border[k] += pb * a * TRACE[k];
         }
     }
-    let area = mesh.cell_area();
-    let sg = sigma_given;
-    f_border[0] += area * sg[0];
-    f_border[1] += area * 2.0 * sg[1];
-    f_border[2] += area * sg[2];
+}
 
-    let matrix = asm.matrix()?;
-    let signs: Vec<i8> = (0..n).map(|i| if i < nu { 1 } else { -1 }).collect();
-    let mut solver = SymmetricIndefiniteSolver::new(&matrix, signs)?;
-    solver.factor(&matrix)?;
-    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
-    let (w, gradient, residual) = match given {
-        Some(g) => {
-            for (k, gk) in g.iter().enumerate() {
-                for (r, c) in rhs.iter_mut().zip(&cols[k]) {
-                    *r -= gk * c;
-                }
-            }
-            let (mut sol, info) = solver.solve_many_with(&matrix, &[rhs.as_slice()], &solver.options().refine)?;
-            (sol.swap_remove(0), [g[0], g[1], g[2], 0.0], info.residual)
-        }
-        None => {
-            let mut columns: Vec<&[f64]> = vec![rhs.as_slice()];
-            columns.extend(cols[..m].iter().map(Vec::as_slice));
-            let (sol, info) = solver.solve_many_with(&matrix, &columns, &solver.options().refine)?;
-            let schur: Vec<Vec<f64>> = (0..m)
-                .map(|k| (0..m).map(|l| d[k][l] - dot(&cols[k], &sol[1 + l])).collect())
-                .collect();
-            let r: Vec<f64> = (0..m).map(|k| f_border[k] - dot(&cols[k], &sol[0])).collect();
-            let y = dense_solve(schur, r).ok_or(StokesError::SingularExpansion(f64::NAN))?;
-            let mut w = sol[0].clone();
-            for (l, yl) in y.iter().enumerate() {
-                for (wi, z) in w.iter_mut().zip(&sol[1 + l]) {
-                    *wi -= yl * z;
-                }
-            }
-            let c = if with_c { y[3] } else { 0.0 };
-            (w, [y[0], y[1], y[2], c], info.residual)
-        }
-    };
+/// The flow from the reduced solution `w` and the bordered unknowns: ũ with zero mean,
+/// p with zero mean when its constant is arbitrary (no bubbles, G prescribed).
+fn finish(
+    layout: &Layout,
+    mesh: &PeriodicMesh,
+    rv: &ReferenceValues,
+    w: Vec<f64>,
+    gradient: [f64; 4],
+    free: bool,
+    residual: f64,
+) -> Result<PeriodicFlow, StokesError> {
     if w.iter().any(|v| !v.is_finite()) || gradient.iter().any(|v| !v.is_finite()) {
         return Err(StokesError::Input("the solution is not finite".into()));
     }
+    let nn = mesh.n_nodes();
+    let nq = rv.len();
     let mut periodic_velocity: Vec<[f64; 2]> = (0..nn)
-        .map(|i| vdof(i).map_or([0.0; 2], |g| [w[g], w[g + 1]]))
+        .map(|i| Layout::vdof(i).map_or([0.0; 2], |g| [w[g], w[g + 1]]))
         .collect();
     let mut pressure: Vec<f64> = (0..mesh.n_vertices)
-        .map(|j| pdof(j).map_or(0.0, |p| w[p]) + gradient[3])
+        .map(|j| layout.pdof(j).map_or(0.0, |p| w[p]) + gradient[3])
         .collect();
-    // Zero-mean ũ; zero-mean p when the constant is arbitrary.
     let fluid = mesh.fluid_area();
     let mut mean_u = [0.0; 2];
     let mut mean_p = 0.0;
-    for t in 0..ne {
+    for t in 0..mesh.triangles.len() {
         let x = mesh.element_nodes(t);
         let tri = &mesh.triangles[t];
         for q in 0..nq {
@@ -612,7 +962,7 @@ pub fn solve_periodic(mesh: &PeriodicMesh, input: &PeriodicInput) -> Result<Peri
         u[0] -= mean_u[0] / fluid;
         u[1] -= mean_u[1] / fluid;
     }
-    if pin_p && !free {
+    if layout.pin_p && !free {
         for p in &mut pressure {
             *p -= mean_p / fluid;
         }
@@ -630,6 +980,7 @@ mod tests {
     use super::*;
     use crate::fem::jet::Jet;
     use crate::fem::mesher::MeshOptions;
+    use crate::fem::stokes::REUSE_REFINE;
     use crate::fem::torus_mesh::{PeriodicBubble, mesh_torus};
     use crate::geom::lattice::Lattice;
     use std::f64::consts::PI;
@@ -1087,6 +1438,193 @@ mod tests {
             );
             assert!(q * predicted > 0.0 && diff < 1e-4, "{q} vs {predicted}");
         }
+    }
+
+    /// The mesh moved by `x ↦ (I + εA) x + ε d(x)`, d periodic, the lattice carried along.
+    fn deformed(base: &PeriodicMesh, eps: f64) -> PeriodicMesh {
+        let f = [[1.0 + 0.4 * eps, 0.25 * eps], [-0.1 * eps, 1.0 + 0.3 * eps]];
+        let l = &base.lattice;
+        let c = l.cross();
+        let k = [[l.l2[1] / c, -l.l2[0] / c], [-l.l1[1] / c, l.l1[0] / c]];
+        let map = |p: Point| {
+            let a = 2.0 * PI * (k[0][0] * p[0] + k[0][1] * p[1]);
+            let b = 2.0 * PI * (k[1][0] * p[0] + k[1][1] * p[1]);
+            let d = [0.02 * eps * (a + b).sin(), 0.015 * eps * (a - 2.0 * b).cos()];
+            [
+                f[0][0] * p[0] + f[0][1] * p[1] + d[0],
+                f[1][0] * p[0] + f[1][1] * p[1] + d[1],
+            ]
+        };
+        let lin = |v: Point| [f[0][0] * v[0] + f[0][1] * v[1], f[1][0] * v[0] + f[1][1] * v[1]];
+        let mut m = base.clone();
+        m.lattice = Lattice::new(lin(l.l1), lin(l.l2)).unwrap();
+        for p in &mut m.nodes {
+            *p = map(*p);
+        }
+        for b in &mut m.bubbles {
+            b.centre = map(b.centre);
+        }
+        m
+    }
+
+    fn two_bubbles(h: f64) -> PeriodicMesh {
+        let bubbles = [
+            PeriodicBubble {
+                centre: [0.25, 0.3],
+                radius: 0.18,
+            },
+            PeriodicBubble {
+                centre: [0.95, 0.75],
+                radius: 0.12,
+            },
+        ];
+        mesh_torus(&skewed(), &bubbles, &MeshOptions::with_h(h), None).unwrap()
+    }
+
+    /// A smooth periodic extra stress at the stress points of `mesh`.
+    fn wavy_tau(mesh: &PeriodicMesh) -> Vec<[f64; 3]> {
+        let rv = ReferenceValues::new(&stress_rule());
+        let mut out = Vec::new();
+        for t in 0..mesh.triangles.len() {
+            let x = mesh.element_nodes(t);
+            for q in 0..rv.len() {
+                let c = mesh.lattice.coordinates(rv.point(&x, q).0.x);
+                let (a, b) = (2.0 * PI * c[0], 2.0 * PI * c[1]);
+                out.push([0.2 * a.cos(), 0.1 * (a + b).sin(), 0.3 * b.sin()]);
+            }
+        }
+        out
+    }
+
+    /// Largest difference of two flows, relative to the largest entry of `b`.
+    fn flow_difference(a: &PeriodicFlow, b: &PeriodicFlow) -> f64 {
+        let mut diff = 0.0f64;
+        let mut scale = 0.0f64;
+        for (u, v) in a.periodic_velocity.iter().zip(&b.periodic_velocity) {
+            diff = diff.max((u[0] - v[0]).abs()).max((u[1] - v[1]).abs());
+            scale = scale.max(v[0].abs()).max(v[1].abs());
+        }
+        for (p, q) in a.pressure.iter().zip(&b.pressure) {
+            diff = diff.max((p - q).abs());
+            scale = scale.max(q.abs());
+        }
+        for k in 0..3 {
+            diff = diff.max((a.gradient[k] - b.gradient[k]).abs());
+            scale = scale.max(b.gradient[k].abs());
+        }
+        diff / scale
+    }
+
+    #[test]
+    fn a_kept_factor_solves_a_moved_mesh_to_the_fresh_answer_or_refactorises() {
+        let base = two_bubbles(0.05);
+        let pb = [1.3, 0.4];
+        for gradient in [Gradient::FREE, Gradient::Prescribed([0.1, -0.05, 0.2])] {
+            let mut sys = PeriodicStokesSystem::new();
+            let run = |sys: &mut PeriodicStokesSystem, mesh: &PeriodicMesh, factor: Factor| {
+                let tau = wavy_tau(mesh);
+                let input = PeriodicInput {
+                    inv_capillary: 0.2,
+                    extra_stress: Some(&tau),
+                    gradient,
+                    ..PeriodicInput::free_expansion(&pb)
+                };
+                sys.solve_with(mesh, &input, factor).unwrap()
+            };
+            let first = run(&mut sys, &base, Factor::Fresh);
+            assert_eq!(
+                first,
+                solve_periodic(
+                    &base,
+                    &PeriodicInput {
+                        inv_capillary: 0.2,
+                        extra_stress: Some(&wavy_tau(&base)),
+                        gradient,
+                        ..PeriodicInput::free_expansion(&pb)
+                    }
+                )
+                .unwrap()
+            );
+            // A small move: the old factor preconditions refinement to the fresh answer.
+            let small = deformed(&base, 2e-3);
+            let reused = run(&mut sys, &small, Factor::Reuse);
+            let fresh = run(&mut PeriodicStokesSystem::new(), &small, Factor::Fresh);
+            let d = flow_difference(&reused, &fresh);
+            eprintln!(
+                "{gradient:?}: reused vs fresh on a moved mesh {d:e}, residual {:e}, counts {:?}",
+                reused.residual,
+                sys.factor_counts()
+            );
+            assert_eq!(sys.factor_counts(), (1, 1));
+            assert!(d < 1e-8 && reused.residual < REUSE_REFINE.accept, "{d:e}");
+            assert!(flow_difference(&first, &fresh) > 1e3 * d, "the move changed the flow");
+            // A large move: refinement with the old factor fails, the matrix is factorised.
+            let large = deformed(&base, 0.3);
+            let fallback = run(&mut sys, &large, Factor::Reuse);
+            let fresh = run(&mut PeriodicStokesSystem::new(), &large, Factor::Fresh);
+            assert_eq!(sys.factor_counts(), (2, 1));
+            assert!(flow_difference(&fallback, &fresh) < 1e-11);
+        }
+    }
+
+    #[test]
+    fn pressure_responses_superpose_to_the_direct_solve() {
+        let mesh = two_bubbles(0.05);
+        let tau = wavy_tau(&mesh);
+        let pb = [1.3, 0.4];
+        for gradient in [
+            Gradient::Free {
+                mean_stress: [0.1, 0.02, -0.05],
+            },
+            Gradient::Prescribed([0.1, -0.05, 0.2]),
+        ] {
+            let input = |p: &'static [f64]| PeriodicInput {
+                inv_capillary: 0.2,
+                viscosity: 1.4,
+                extra_stress: Some(&tau),
+                gradient,
+                ..PeriodicInput::free_expansion(p)
+            };
+            let direct = solve_periodic(&mesh, &input(&[1.3, 0.4])).unwrap();
+            let mut sys = PeriodicStokesSystem::new();
+            let zero = sys.solve(&mesh, &input(&[0.0, 0.0])).unwrap();
+            let responses = sys.pressure_responses(&mesh).unwrap();
+            assert_eq!(responses.len(), 2);
+            let mut sum = zero.clone();
+            for (r, p) in responses.iter().zip(pb) {
+                for (s, u) in sum.periodic_velocity.iter_mut().zip(&r.periodic_velocity) {
+                    s[0] += p * u[0];
+                    s[1] += p * u[1];
+                }
+                for (s, q) in sum.pressure.iter_mut().zip(&r.pressure) {
+                    *s += p * q;
+                }
+                for k in 0..3 {
+                    sum.gradient[k] += p * r.gradient[k];
+                }
+            }
+            let d = flow_difference(&sum, &direct);
+            eprintln!(
+                "{gradient:?}: Σ P_b R_b + flow(P = 0) vs direct {d:e}; ∂G/∂P = {:?}, {:?}",
+                responses[0].gradient, responses[1].gradient
+            );
+            assert!(d < 1e-12, "{d:e}");
+            // A unit pressure in a bubble expands the cell (free G) at the rate of its area.
+            if matches!(gradient, Gradient::Free { .. }) {
+                for (b, r) in responses.iter().enumerate() {
+                    let cell = (r.gradient[0] + r.gradient[2]) * mesh.cell_area();
+                    let rates: f64 = (0..2).map(|k| r.area_rate(&mesh, k)).sum();
+                    assert!(
+                        cell > 0.0 && (cell - rates).abs() < 1e-10 * cell,
+                        "bubble {b}: {cell} vs {rates}"
+                    );
+                }
+            } else {
+                assert!(responses.iter().all(|r| r.gradient == [0.0; 3]));
+            }
+        }
+        // Without a solve of this mesh there is nothing to respond with.
+        assert!(PeriodicStokesSystem::new().pressure_responses(&mesh).is_err());
     }
 
     #[test]

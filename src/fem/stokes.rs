@@ -614,31 +614,9 @@ impl StokesSystem {
                 Ok((sol.swap_remove(0), 0.0, info.residual))
             }
         };
-        let mut factor_time = 0.0;
         let clock = std::time::Instant::now();
-        let stale = if reuse {
-            match columns(solver, Some(&REUSE_REFINE)) {
-                Ok(x) => Some(x),
-                // The old factor no longer preconditions well enough: factorise afresh.
-                Err(StokesError::Solve(SolveError::NotConverged { .. })) => None,
-                Err(e) => return Err(e),
-            }
-        } else {
-            None
-        };
-        let (w, eps, residual) = match stale {
-            Some(x) => {
-                self.reused += 1;
-                x
-            }
-            None => {
-                let c = std::time::Instant::now();
-                solver.factor(matrix)?;
-                factor_time = c.elapsed().as_secs_f64();
-                self.factorizations += 1;
-                columns(solver, None)?
-            }
-        };
+        let counts = (&mut self.factorizations, &mut self.reused);
+        let ((w, eps, residual), factor_time) = solve_factored(solver, matrix, reuse, counts, columns)?;
         let solve_time = clock.elapsed().as_secs_f64() - factor_time;
         if !eps.is_finite() || w.iter().any(|v| !v.is_finite()) {
             return Err(StokesError::Input("the solution is not finite".into()));
@@ -656,6 +634,45 @@ impl StokesSystem {
                 solve: solve_time,
             },
         })
+    }
+}
+
+/// The factor-or-reuse step shared by [`StokesSystem`] and the periodic cell's system
+/// (`fem::periodic_stokes`): with `reuse`, first `columns(solver, Some(&REUSE_REFINE))`, the
+/// solves of one step with the factor of an earlier matrix refined against `matrix`;
+/// if that does not converge, or without `reuse`, factorise `matrix` and
+/// `columns(solver, None)` (the solver's own refinement). Counts the numeric
+/// factorisations and the reuses in `counts`; returns the solves' result and the seconds
+/// spent factorising.
+pub(crate) fn solve_factored<T>(
+    solver: &mut SymmetricIndefiniteSolver,
+    matrix: &SparseColMat<usize, f64>,
+    reuse: bool,
+    counts: (&mut usize, &mut usize),
+    columns: impl Fn(&SymmetricIndefiniteSolver, Option<&RefineOptions>) -> Result<T, StokesError>,
+) -> Result<(T, f64), StokesError> {
+    let stale = if reuse {
+        match columns(solver, Some(&REUSE_REFINE)) {
+            Ok(x) => Some(x),
+            // The old factor no longer preconditions well enough: factorise afresh.
+            Err(StokesError::Solve(SolveError::NotConverged { .. })) => None,
+            Err(e) => return Err(e),
+        }
+    } else {
+        None
+    };
+    match stale {
+        Some(x) => {
+            *counts.1 += 1;
+            Ok((x, 0.0))
+        }
+        None => {
+            let c = std::time::Instant::now();
+            solver.factor(matrix)?;
+            let factor_time = c.elapsed().as_secs_f64();
+            *counts.0 += 1;
+            Ok((columns(solver, None)?, factor_time))
+        }
     }
 }
 
