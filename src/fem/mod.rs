@@ -14,8 +14,8 @@
 //! * [`sparse`] — sparsity patterns built once per mesh, assembly that refills values.
 //! * [`dofs`] — velocity unknowns with mirror constraints and the expansion mode.
 //! * [`stokes`] — Taylor–Hood Stokes flow with slip, traction and the expansion unknown (eqs 12, 16, 22).
-//! * [`periodic_stokes`] — Taylor–Hood Stokes in a periodic cell, velocity periodic up to a macroscopic gradient G (prescribed or free expansion).
-//! * [`diffusion`] — implicit, conservative gas diffusion coupled to the bubbles (eqs 14, 17–19).
+//! * [`periodic_stokes`] — Taylor–Hood Stokes in a periodic cell, velocity periodic up to a macroscopic gradient G (prescribed or free expansion), surface tension, a kept factorisation and pressure responses.
+//! * [`diffusion`] — implicit, conservative gas diffusion coupled to the bubbles (eqs 14, 17–19), on the symmetry cell or the torus.
 //! * [`crosscheck`] — problems exported for an independent solution with scikit-fem.
 pub mod basis;
 pub mod crosscheck;

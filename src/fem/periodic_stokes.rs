@@ -113,6 +113,25 @@
 //!
 //! The body force f (for manufactured solutions) enters the momentum equation only; the
 //! mean-stress condition is the one stated above, whatever f.
+//!
+//! # The kept system and the pressure responses
+//!
+//! A time step solves the same connectivity many times with the nodes moved a little, so
+//! [`PeriodicStokesSystem`] keeps what depends only on the connectivity: the numbering, the
+//! sparsity pattern with the position of every element entry in the CSC values, and the
+//! symbolic LDLᵀ factorisation; a solve refills the values and factorises numerically.
+//! With [`Factor::Reuse`] it first tries the last numeric factor as the preconditioner of
+//! iterative refinement against the new matrix and factorises only if that does not
+//! converge — the loop `fem::stokes` uses, shared (`stokes::solve_factored`).
+//!
+//! The solution is linear in the bubble pressures: writing the loads of a unit pressure on
+//! bubble b alone (`−∮_Γb n·v ds` in the momentum rows, `A_b tr E_k` in the mean-stress
+//! equations), the flow of pressures P is the flow of zero pressures (tension, extra stress,
+//! forcing, mean stress) plus `Σ_b P_b R_b` with `R_b = ∂(ũ, p, G)/∂P_b` the flow of that
+//! unit load. [`PeriodicStokesSystem::pressure_responses`] solves the unit loads with the kept
+//! factor and eliminates G with the bordered columns `Z = M⁻¹C` and the Schur complement kept
+//! from the last solve: one solve per bubble, what a linearly implicit step (the bubbles'
+//! pressure–volume coupling of docs/hex.md) needs.
 
 use super::basis::{ReferenceValues, edge_point};
 use super::domain::Point;
@@ -667,7 +686,7 @@ impl PeriodicStokesSystem {
             });
         }
         let mut loads = assemble(layout, mesh, &self.locals, rv, input.extra_stress);
-        bubble_loads(mesh, input, &mut loads.rhs, &mut loads.f_border, |i| Layout::vdof(i));
+        bubble_loads(mesh, input, &mut loads.rhs, &mut loads.f_border);
         let area = mesh.cell_area();
         let sg = sigma_given;
         loads.f_border[0] += area * sg[0];
@@ -757,7 +776,7 @@ impl PeriodicStokesSystem {
                 inv_capillary: 0.0,
                 ..PeriodicInput::free_expansion(&pressure)
             };
-            bubble_loads(mesh, &input, &mut rhs[j], &mut f_border[j], |i| Layout::vdof(i));
+            bubble_loads(mesh, &input, &mut rhs[j], &mut f_border[j]);
         }
         let columns: Vec<&[f64]> = rhs.iter().map(Vec::as_slice).collect();
         let (sol, info) = solver.solve_many_with(&layout.matrix, &columns, &solver.options().refine)?;
@@ -881,13 +900,7 @@ fn assemble(
 
 /// The bubble loads: tractions `−P_b n − γ t·∂_s v` into the momentum rows of `rhs`, and the
 /// gas and tension terms of the mean-stress equations into `f_border`.
-fn bubble_loads(
-    mesh: &PeriodicMesh,
-    input: &PeriodicInput,
-    rhs: &mut [f64],
-    f_border: &mut [f64; 4],
-    vdof: impl Fn(usize) -> Option<usize>,
-) {
+fn bubble_loads(mesh: &PeriodicMesh, input: &PeriodicInput, rhs: &mut [f64], f_border: &mut [f64; 4]) {
     let edge_rule = quadrature::interval(StokesSystem::EDGE_POINTS);
     let gamma = input.inv_capillary;
     for e in &mesh.boundary_edges {
@@ -907,7 +920,7 @@ fn bubble_loads(
             f_border[2] -= ep.ds * gamma * t[1] * t[1];
         }
         for k in 0..3 {
-            if let Some(g) = vdof(e.nodes[k]) {
+            if let Some(g) = Layout::vdof(e.nodes[k]) {
                 rhs[g] += load[k][0];
                 rhs[g + 1] += load[k][1];
             }
