@@ -22,7 +22,7 @@ pub mod numerics;
 /// written into `summary.json`; a finished run is reused instead of run again only by a
 /// program with the same value (`io::reuse`), so a new method never silently inherits the
 /// numbers of an old one.
-pub const NUMERICS_REVISION: &str = "2026-12-17 hex W-method, dense output";
+pub const NUMERICS_REVISION: &str = "2026-12-18 hex W-method, dense output, bordered stage refinement";
 
 /// Write `bytes` to `path` through `<path>.tmp` and a rename, so that `path` is always
 /// either the old file or the whole new one. If writing fails (a full disk), the

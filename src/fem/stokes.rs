@@ -158,6 +158,24 @@ pub struct StokesSystem {
     /// Numeric factorisations and solves that reused the last one, so far.
     factorizations: usize,
     reused: usize,
+    /// The border of the bordered system at the last factorisation (with the expansion
+    /// unknown): with the factor, the preconditioner of [`Factor::Reuse`] solves.
+    border: Option<Border>,
+}
+
+/// The expansion border of the matrix at the last factorisation F: `k_ε`, `z = K⁻¹ k_ε`
+/// and the Schur complement `s = k_εε − k_εᵀ z`. The block factorisation
+///
+/// ```text
+/// P = [F  k_ε; k_εᵀ  k_εε],   P⁻¹ (r, ρ) = (y − δ z, δ),   y = F⁻¹ r,  δ = (ρ − k_εᵀ y)/s,
+/// ```
+///
+/// preconditions refinement of the whole bordered system of a moved mesh, one
+/// right-hand side per step (the Schur route of a fresh solve needs two: the load and `k_ε`).
+struct Border {
+    k_eps: Vec<f64>,
+    z: Vec<f64>,
+    schur: f64,
 }
 
 /// Whether a solve factorises its matrix or first tries the factor of the last solve.
@@ -168,11 +186,13 @@ pub enum Factor {
     /// Solve with the last factorisation as the preconditioner of iterative refinement
     /// against the new matrix (same mesh connectivity, nodes moved a little: the stages of a
     /// time step); factorise afresh if that does not reach [`REUSE_REFINE`]'s `accept`.
+    /// With the expansion unknown the whole bordered system is refined, one right-hand
+    /// side per step ([`Border`]).
     Reuse,
 }
 
 /// Refinement with a factor of an earlier matrix ([`Factor::Reuse`]): converged at a relative
-/// residual of 1e-12, given up (and the matrix factorised) if 8 steps leave it above 1e-11
+/// residual of 1e-10, given up (and the matrix factorised) if 8 steps leave it above 1e-9
 /// or a step gains less than a factor of 2. A fresh factor reaches 1e-13 in one or two steps.
 pub const REUSE_REFINE: RefineOptions = RefineOptions {
     tol: 1e-10,
@@ -380,6 +400,7 @@ impl StokesSystem {
             factorization: threshold,
             factorizations: 0,
             reused: 0,
+            border: None,
         }
     }
 
@@ -533,6 +554,7 @@ impl StokesSystem {
                 self.dofs = VelocityDofs::new(mesh);
                 self.n_p = mesh.n_vertices;
                 self.solver = None;
+                self.border = None;
                 Layout::new(mesh, &self.dofs)?
             }
         };
@@ -608,16 +630,27 @@ impl StokesSystem {
                 }
                 let eps = (f_eps - dot(k_eps, z1)) / schur;
                 let w: Vec<f64> = z1.iter().zip(z2).map(|(a, b)| a - eps * b).collect();
-                Ok((w, eps, info.residual))
+                let border = Border {
+                    k_eps: k_eps.clone(),
+                    z: z2.clone(),
+                    schur,
+                };
+                Ok((w, eps, info.residual, Some(border)))
             } else {
                 let (mut sol, info) = solver.solve_many_with(matrix, &[rhs.as_slice()], refine)?;
-                Ok((sol.swap_remove(0), 0.0, info.residual))
+                Ok((sol.swap_remove(0), 0.0, info.residual, None))
             }
         };
         let mut factor_time = 0.0;
         let clock = std::time::Instant::now();
         let stale = if reuse {
-            match columns(solver, Some(&REUSE_REFINE)) {
+            let attempt = match &self.border {
+                Some(border) if expansion => {
+                    bordered_refine(solver, matrix, rhs, f_eps, k_eps, k_ee, border, &REUSE_REFINE)
+                }
+                _ => columns(solver, Some(&REUSE_REFINE)).map(|(w, eps, res, _)| (w, eps, res)),
+            };
+            match attempt {
                 Ok(x) => Some(x),
                 // The old factor no longer preconditions well enough: factorise afresh.
                 Err(StokesError::Solve(SolveError::NotConverged { .. })) => None,
@@ -633,10 +666,13 @@ impl StokesSystem {
             }
             None => {
                 let c = std::time::Instant::now();
+                self.border = None;
                 solver.factor(matrix)?;
                 factor_time = c.elapsed().as_secs_f64();
                 self.factorizations += 1;
-                columns(solver, None)?
+                let (w, eps, residual, border) = columns(solver, None)?;
+                self.border = border;
+                (w, eps, residual)
             }
         };
         let solve_time = clock.elapsed().as_secs_f64() - factor_time;
@@ -657,6 +693,80 @@ impl StokesSystem {
             },
         })
     }
+}
+
+/// Refinement of the bordered system `[K k_ε; k_εᵀ k_εε] (w, ε) = (b, f_ε)` of the current
+/// matrix, preconditioned by the block factorisation of the last factor and its
+/// [`Border`]; stops as [`RefineOptions`] says (a correction is kept only if it lowers the
+/// relative residual of the whole system, and refinement continues only while each
+/// correction gains at least a factor of 2). Returns `(w, ε, relative residual)`.
+#[allow(clippy::too_many_arguments)]
+fn bordered_refine(
+    solver: &SymmetricIndefiniteSolver,
+    matrix: &SparseColMat<usize, f64>,
+    rhs: &[f64],
+    f_eps: f64,
+    k_eps: &[f64],
+    k_ee: f64,
+    border: &Border,
+    opts: &RefineOptions,
+) -> Result<(Vec<f64>, f64, f64), StokesError> {
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let norm = |a: &[f64]| dot(a, a).sqrt();
+    let precondition = |r: &[f64], rho: f64| -> Result<(Vec<f64>, f64), StokesError> {
+        let mut y = r.to_vec();
+        solver.apply_factor(&mut y)?;
+        let delta = (rho - dot(&border.k_eps, &y)) / border.schur;
+        for (v, z) in y.iter_mut().zip(&border.z) {
+            *v -= delta * z;
+        }
+        Ok((y, delta))
+    };
+    let a = matrix.as_ref();
+    // r = b − K w − k_ε ε, ρ = f_ε − k_εᵀ w − k_εε ε; returns ρ and ‖(r, ρ)‖.
+    let residual = |w: &[f64], eps: f64, r: &mut [f64]| {
+        r.copy_from_slice(rhs);
+        super::sparse::mul_acc_transpose(a, w, r, -1.0);
+        for (v, k) in r.iter_mut().zip(k_eps) {
+            *v -= eps * k;
+        }
+        let rho = f_eps - dot(k_eps, w) - k_ee * eps;
+        (rho, norm(r).hypot(rho))
+    };
+    let scale = norm(rhs).hypot(f_eps);
+    let rel = |x: f64| if scale > 0.0 { x / scale } else { x };
+    let (mut w, mut eps) = precondition(rhs, f_eps)?;
+    let mut r = vec![0.0; rhs.len()];
+    let (mut rho, rn) = residual(&w, eps, &mut r);
+    let mut res = rel(rn);
+    let (mut steps, mut attempts) = (0, 0);
+    let mut rt = vec![0.0; rhs.len()];
+    while res > opts.tol && attempts < opts.max_steps {
+        attempts += 1;
+        let (d, delta) = precondition(&r, rho)?;
+        let wt: Vec<f64> = w.iter().zip(&d).map(|(x, y)| x + y).collect();
+        let et = eps + delta;
+        let (rho_t, rn) = residual(&wt, et, &mut rt);
+        let new = rel(rn);
+        if new.is_nan() || new >= res {
+            break;
+        }
+        let ratio = new / res;
+        (w, eps, rho, res) = (wt, et, rho_t, new);
+        std::mem::swap(&mut r, &mut rt);
+        steps += 1;
+        if ratio >= 0.5 {
+            break;
+        }
+    }
+    if res.is_nan() || res > opts.accept {
+        return Err(StokesError::Solve(SolveError::NotConverged {
+            column: 0,
+            residual: res,
+            steps,
+        }));
+    }
+    Ok((w, eps, res))
 }
 
 /// The local matrices of element `t` into `loc` (every entry overwritten).
@@ -1194,6 +1304,10 @@ mod tests {
         let mut sys = StokesSystem::new(&a);
         sys.solve(&a, &PARAMS, &input).unwrap();
         assert_eq!(sys.factor_counts(), (1, 0));
+        assert!(
+            sys.dofs.expansion && sys.border.is_some(),
+            "the bordered refinement is tested"
+        );
         // A small move: the old factor preconditions refinement to the fresh answer.
         let small = moved(2e-3);
         let fresh = StokesSystem::new(&small).solve(&small, &PARAMS, &input).unwrap();

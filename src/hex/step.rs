@@ -51,6 +51,32 @@
 //! costs one Stokes solve (the first factorises; the others refine with that factor,
 //! [`Factor::Reuse`]) and the responses R cost nb more right-hand sides of the first.
 //!
+//! **The stage solves.** The Stokes system is bordered by the expansion unknown ε:
+//!
+//! ```text
+//! [K  k_ε; k_εᵀ  k_εε] (w, ε) = (b, f_ε).
+//! ```
+//!
+//! The first stage factorises `K = F` and eliminates ε through two solves with F (b and
+//! `k_ε`) and the Schur complement `s = k_εε − k_εᵀ F⁻¹ k_ε`. A later stage has the matrix
+//! of its own geometry; it is solved by refinement `x ← x + P⁻¹ (rhs − A x)` on the whole
+//! bordered system A, with P the block factorisation of the first stage's bordered matrix
+//! (F, its `k_ε`, `z = F⁻¹ k_ε` and s, kept): `P⁻¹ (r, ρ) = (y − δ z, δ)`, `y = F⁻¹ r`,
+//! `δ = (ρ − k_εᵀ y)/s`. One solve with F per correction, where refining the two columns of
+//! the Schur route needs two; the rate, `‖I − P⁻¹A‖`, is the stage's strain, as before.
+//! Refinement stops at a relative residual of 1e-10 of the bordered system.
+//!
+//! **Why every step factorises.** The order conditions of a W-method hold for any J, so a
+//! step could start from an earlier step's factor and responses (same connectivity), with
+//! stage 1 refined like the others. Measured on the default run, it does not pay: a factor
+//! one or more steps old preconditions slowly (its error is a whole step's strain, not a
+//! stage's), so a step that reused took 30–36 corrections over its four solves, where one
+//! that factorised took 15–25 (the first stage, which the identity check needs refined
+//! to 1e-12 or below, 1–2 of them); a factorisation costs about twelve corrections. Kept
+//! R moreover moves the step's result by the size of the time error (the default run's
+//! area ratio by 3e-5), not of the solver tolerance, and R recomputed by refinement
+//! against the current matrix would cost three more columns of corrections (docs/hex.md).
+//!
 //! **A.** The relaxation `−(A − I)` is the A rows' part of J (`−I`), so the stage rates
 //! are `Kᴬᵢ = (f_A(Yᵢ) − h Σ γᵢⱼ Kᴬⱼ)/(1 + γh)` with `f_A = L A + A Lᵀ − (A − I)` at the
 //! stage's own flow; stage values of A only feed the stage Stokes solves. (Another fluid:

@@ -368,6 +368,37 @@ impl SymmetricIndefiniteSolver {
         refined_solve(a, Product::Symmetric, b, refine, &mut apply)
     }
 
+    /// `x ← F⁻¹ x` with the last factorisation F, no refinement (the preconditioner of a
+    /// caller's own iteration).
+    pub fn apply_factor(&self, x: &mut [f64]) -> Result<(), SolveError> {
+        if !self.factored {
+            return Err(SolveError::NotFactored);
+        }
+        if x.len() != self.n {
+            return Err(SolveError::DimensionMismatch {
+                what: "right-hand side length",
+                expected: self.n,
+                got: x.len(),
+            });
+        }
+        let par = par();
+        let symbolic = &self.analysis.symbolic;
+        let ldlt = LdltRef::new(symbolic, &self.l_values);
+        let mut buf = mem(symbolic.solve_in_place_scratch::<f64>(1, par))?;
+        let n = self.n;
+        ldlt.solve_in_place_with_conj(
+            Conj::No,
+            faer::MatMut::from_column_major_slice_mut(x, n, 1),
+            par,
+            MemStack::new(&mut buf),
+        );
+        if x.iter().all(|v| v.is_finite()) {
+            Ok(())
+        } else {
+            Err(SolveError::NonFinite { what: "solution" })
+        }
+    }
+
     /// [`Solve::solve_many`] with other stopping rules (see
     /// [`SymmetricIndefiniteSolver::solve_mat_with`]).
     pub fn solve_many_with(
