@@ -161,6 +161,8 @@ pub struct StokesSystem {
     /// The border of the bordered system at the last factorisation (with the expansion
     /// unknown): with the factor, the preconditioner of [`Factor::Reuse`] solves.
     border: Option<Border>,
+    /// Whether the last solve factorised (so that [`Border`] is that of the kept matrix).
+    last_factorised: bool,
 }
 
 /// The expansion border of the matrix at the last factorisation F: `k_ε`, `z = K⁻¹ k_ε`
@@ -401,6 +403,7 @@ impl StokesSystem {
             factorizations: 0,
             reused: 0,
             border: None,
+            last_factorised: false,
         }
     }
 
@@ -487,8 +490,11 @@ impl StokesSystem {
             loads.push((rhs, f_eps));
         }
         let expansion = self.dofs.expansion;
+        // `K⁻¹ k_ε` and the Schur complement of the kept matrix are the factorising
+        // solve's own when that was the last solve ([`Border`]); else solved here.
+        let border = self.border.as_ref().filter(|_| expansion && self.last_factorised);
         let mut columns: Vec<&[f64]> = loads.iter().map(|(r, _)| r.as_slice()).collect();
-        if expansion {
+        if expansion && border.is_none() {
             columns.push(layout.k_eps.as_slice());
         }
         let (sol, _) = solver.solve_many_with(&layout.matrix, &columns, &solver.options().refine)?;
@@ -496,8 +502,10 @@ impl StokesSystem {
         (0..nb)
             .map(|j| {
                 let (w, eps) = if expansion {
-                    let z2 = &sol[nb];
-                    let schur = layout.k_ee - dot(&layout.k_eps, z2);
+                    let (z2, schur) = match border {
+                        Some(b) => (&b.z, b.schur),
+                        None => (&sol[nb], layout.k_ee - dot(&layout.k_eps, &sol[nb])),
+                    };
                     if schur.abs() <= 1e-14 * layout.k_ee.abs() {
                         return Err(StokesError::SingularExpansion(schur));
                     }
@@ -662,6 +670,7 @@ impl StokesSystem {
         let (w, eps, residual) = match stale {
             Some(x) => {
                 self.reused += 1;
+                self.last_factorised = false;
                 x
             }
             None => {
@@ -672,6 +681,7 @@ impl StokesSystem {
                 self.factorizations += 1;
                 let (w, eps, residual, border) = columns(solver, None)?;
                 self.border = border;
+                self.last_factorised = true;
                 (w, eps, residual)
             }
         };
