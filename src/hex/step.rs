@@ -72,7 +72,8 @@
 //! one or more steps old preconditions slowly (its error is a whole step's strain, not a
 //! stage's), so a step that reused took 30–36 corrections over its four solves, where one
 //! that factorised took 15–25 (the first stage, which the identity check needs refined
-//! to 1e-12 or below, 1–2 of them); a factorisation costs about twelve corrections. Kept
+//! to 1e-12 or below, 1–2 of them); a factorisation costs about twelve corrections of
+//! two columns (measured before the bordered refinement above, with the Schur route). Kept
 //! R moreover moves the step's result by the size of the time error (the default run's
 //! area ratio by 3e-5), not of the solver tolerance, and R recomputed by refinement
 //! against the current matrix would cost three more columns of corrections (docs/hex.md).
