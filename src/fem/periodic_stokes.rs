@@ -139,7 +139,7 @@ use super::linsolve::{RefineOptions, SymmetricIndefiniteSolver};
 use super::mesh::Connectivity;
 use super::quadrature;
 use super::sparse::SparsePattern;
-use super::stokes::{Factor, Local, StokesError, StokesSystem, element_local, solve_factored};
+use super::stokes::{Factor, Local, REUSE_REFINE, StokesError, StokesSystem, element_local, solve_factored};
 use super::torus_mesh::PeriodicMesh;
 use faer::sparse::SparseColMat;
 use faer::sparse::linalg::SupernodalThreshold;
@@ -728,7 +728,9 @@ impl PeriodicStokesSystem {
             Ok((sol, info.residual))
         };
         let counts = (&mut self.factorizations, &mut self.reused);
-        let ((mut sol, residual), _) = solve_factored(solver, matrix, reuse, counts, columns)?;
+        let stale = |solver: &SymmetricIndefiniteSolver| columns(solver, Some(&REUSE_REFINE));
+        let fresh = |solver: &SymmetricIndefiniteSolver| columns(solver, None);
+        let ((mut sol, residual), _, _) = solve_factored(solver, matrix, reuse, counts, stale, fresh)?;
         let z: Vec<Vec<f64>> = sol.drain(1..).collect();
         let z0 = sol.swap_remove(0);
         let schur: Vec<Vec<f64>> = (0..m)
@@ -993,7 +995,6 @@ mod tests {
     use super::*;
     use crate::fem::jet::Jet;
     use crate::fem::mesher::MeshOptions;
-    use crate::fem::stokes::REUSE_REFINE;
     use crate::fem::torus_mesh::{PeriodicBubble, mesh_torus};
     use crate::geom::lattice::Lattice;
     use std::f64::consts::PI;

@@ -158,6 +158,26 @@ pub struct StokesSystem {
     /// Numeric factorisations and solves that reused the last one, so far.
     factorizations: usize,
     reused: usize,
+    /// The border of the bordered system at the last factorisation (with the expansion
+    /// unknown): with the factor, the preconditioner of [`Factor::Reuse`] solves.
+    border: Option<Border>,
+    /// Whether the last solve factorised (so that [`Border`] is that of the kept matrix).
+    last_factorised: bool,
+}
+
+/// The expansion border of the matrix at the last factorisation F: `k_ε`, `z = K⁻¹ k_ε`
+/// and the Schur complement `s = k_εε − k_εᵀ z`. The block factorisation
+///
+/// ```text
+/// P = [F  k_ε; k_εᵀ  k_εε],   P⁻¹ (r, ρ) = (y − δ z, δ),   y = F⁻¹ r,  δ = (ρ − k_εᵀ y)/s,
+/// ```
+///
+/// preconditions refinement of the whole bordered system of a moved mesh, one
+/// right-hand side per step (the Schur route of a fresh solve needs two: the load and `k_ε`).
+struct Border {
+    k_eps: Vec<f64>,
+    z: Vec<f64>,
+    schur: f64,
 }
 
 /// Whether a solve factorises its matrix or first tries the factor of the last solve.
@@ -168,11 +188,13 @@ pub enum Factor {
     /// Solve with the last factorisation as the preconditioner of iterative refinement
     /// against the new matrix (same mesh connectivity, nodes moved a little: the stages of a
     /// time step); factorise afresh if that does not reach [`REUSE_REFINE`]'s `accept`.
+    /// With the expansion unknown the whole bordered system is refined, one right-hand
+    /// side per step ([`Border`]).
     Reuse,
 }
 
 /// Refinement with a factor of an earlier matrix ([`Factor::Reuse`]): converged at a relative
-/// residual of 1e-12, given up (and the matrix factorised) if 8 steps leave it above 1e-11
+/// residual of 1e-10, given up (and the matrix factorised) if 8 steps leave it above 1e-9
 /// or a step gains less than a factor of 2. A fresh factor reaches 1e-13 in one or two steps.
 pub const REUSE_REFINE: RefineOptions = RefineOptions {
     tol: 1e-10,
@@ -380,6 +402,8 @@ impl StokesSystem {
             factorization: threshold,
             factorizations: 0,
             reused: 0,
+            border: None,
+            last_factorised: false,
         }
     }
 
@@ -466,8 +490,11 @@ impl StokesSystem {
             loads.push((rhs, f_eps));
         }
         let expansion = self.dofs.expansion;
+        // `K⁻¹ k_ε` and the Schur complement of the kept matrix are the factorising
+        // solve's own when that was the last solve ([`Border`]); else solved here.
+        let border = self.border.as_ref().filter(|_| expansion && self.last_factorised);
         let mut columns: Vec<&[f64]> = loads.iter().map(|(r, _)| r.as_slice()).collect();
-        if expansion {
+        if expansion && border.is_none() {
             columns.push(layout.k_eps.as_slice());
         }
         let (sol, _) = solver.solve_many_with(&layout.matrix, &columns, &solver.options().refine)?;
@@ -475,8 +502,10 @@ impl StokesSystem {
         (0..nb)
             .map(|j| {
                 let (w, eps) = if expansion {
-                    let z2 = &sol[nb];
-                    let schur = layout.k_ee - dot(&layout.k_eps, z2);
+                    let (z2, schur) = match border {
+                        Some(b) => (&b.z, b.schur),
+                        None => (&sol[nb], layout.k_ee - dot(&layout.k_eps, &sol[nb])),
+                    };
                     if schur.abs() <= 1e-14 * layout.k_ee.abs() {
                         return Err(StokesError::SingularExpansion(schur));
                     }
@@ -533,6 +562,7 @@ impl StokesSystem {
                 self.dofs = VelocityDofs::new(mesh);
                 self.n_p = mesh.n_vertices;
                 self.solver = None;
+                self.border = None;
                 Layout::new(mesh, &self.dofs)?
             }
         };
@@ -608,15 +638,37 @@ impl StokesSystem {
                 }
                 let eps = (f_eps - dot(k_eps, z1)) / schur;
                 let w: Vec<f64> = z1.iter().zip(z2).map(|(a, b)| a - eps * b).collect();
-                Ok((w, eps, info.residual))
+                let border = Border {
+                    k_eps: k_eps.clone(),
+                    z: z2.clone(),
+                    schur,
+                };
+                Ok((w, eps, info.residual, Some(border)))
             } else {
                 let (mut sol, info) = solver.solve_many_with(matrix, &[rhs.as_slice()], refine)?;
-                Ok((sol.swap_remove(0), 0.0, info.residual))
+                Ok((sol.swap_remove(0), 0.0, info.residual, None))
             }
         };
         let clock = std::time::Instant::now();
+        // Stages after the first refine the whole bordered system with the first stage's
+        // block factorisation (one solve with the factor per correction); without an
+        // expansion unknown, or without that border, the columns are refined as they are.
+        let border = &self.border;
+        let stale = |solver: &SymmetricIndefiniteSolver| match border {
+            Some(border) if expansion => {
+                bordered_refine(solver, matrix, rhs, f_eps, k_eps, k_ee, border, &REUSE_REFINE)
+                    .map(|(w, eps, res)| (w, eps, res, None))
+            }
+            _ => columns(solver, Some(&REUSE_REFINE)),
+        };
+        let fresh = |solver: &SymmetricIndefiniteSolver| columns(solver, None);
         let counts = (&mut self.factorizations, &mut self.reused);
-        let ((w, eps, residual), factor_time) = solve_factored(solver, matrix, reuse, counts, columns)?;
+        let ((w, eps, residual, border), factor_time, factorised) =
+            solve_factored(solver, matrix, reuse, counts, stale, fresh)?;
+        if factorised {
+            self.border = border;
+        }
+        self.last_factorised = factorised;
         let solve_time = clock.elapsed().as_secs_f64() - factor_time;
         if !eps.is_finite() || w.iter().any(|v| !v.is_finite()) {
             return Err(StokesError::Input("the solution is not finite".into()));
@@ -638,21 +690,21 @@ impl StokesSystem {
 }
 
 /// The factor-or-reuse step shared by [`StokesSystem`] and the periodic cell's system
-/// (`fem::periodic_stokes`): with `reuse`, first `columns(solver, Some(&REUSE_REFINE))`, the
-/// solves of one step with the factor of an earlier matrix refined against `matrix`;
-/// if that does not converge, or without `reuse`, factorise `matrix` and
-/// `columns(solver, None)` (the solver's own refinement). Counts the numeric
-/// factorisations and the reuses in `counts`; returns the solves' result and the seconds
-/// spent factorising.
+/// (`fem::periodic_stokes`): with `reuse`, first `stale(solver)`, the solves of one step with
+/// the factor of an earlier matrix refined against `matrix`; if that does not converge, or
+/// without `reuse`, factorise `matrix` and `fresh(solver)` (the solver's own refinement).
+/// Counts the numeric factorisations and the reuses in `counts`; returns the solves'
+/// result, the seconds spent factorising, and whether it factorised.
 pub(crate) fn solve_factored<T>(
     solver: &mut SymmetricIndefiniteSolver,
     matrix: &SparseColMat<usize, f64>,
     reuse: bool,
     counts: (&mut usize, &mut usize),
-    columns: impl Fn(&SymmetricIndefiniteSolver, Option<&RefineOptions>) -> Result<T, StokesError>,
-) -> Result<(T, f64), StokesError> {
+    stale: impl FnOnce(&SymmetricIndefiniteSolver) -> Result<T, StokesError>,
+    fresh: impl FnOnce(&SymmetricIndefiniteSolver) -> Result<T, StokesError>,
+) -> Result<(T, f64, bool), StokesError> {
     let stale = if reuse {
-        match columns(solver, Some(&REUSE_REFINE)) {
+        match stale(solver) {
             Ok(x) => Some(x),
             // The old factor no longer preconditions well enough: factorise afresh.
             Err(StokesError::Solve(SolveError::NotConverged { .. })) => None,
@@ -664,16 +716,90 @@ pub(crate) fn solve_factored<T>(
     match stale {
         Some(x) => {
             *counts.1 += 1;
-            Ok((x, 0.0))
+            Ok((x, 0.0, false))
         }
         None => {
             let c = std::time::Instant::now();
             solver.factor(matrix)?;
             let factor_time = c.elapsed().as_secs_f64();
             *counts.0 += 1;
-            Ok((columns(solver, None)?, factor_time))
+            Ok((fresh(solver)?, factor_time, true))
         }
     }
+}
+
+/// Refinement of the bordered system `[K k_ε; k_εᵀ k_εε] (w, ε) = (b, f_ε)` of the current
+/// matrix, preconditioned by the block factorisation of the last factor and its
+/// [`Border`]; stops as [`RefineOptions`] says (a correction is kept only if it lowers the
+/// relative residual of the whole system, and refinement continues only while each
+/// correction gains at least a factor of 2). Returns `(w, ε, relative residual)`.
+#[allow(clippy::too_many_arguments)]
+fn bordered_refine(
+    solver: &SymmetricIndefiniteSolver,
+    matrix: &SparseColMat<usize, f64>,
+    rhs: &[f64],
+    f_eps: f64,
+    k_eps: &[f64],
+    k_ee: f64,
+    border: &Border,
+    opts: &RefineOptions,
+) -> Result<(Vec<f64>, f64, f64), StokesError> {
+    let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum::<f64>();
+    let norm = |a: &[f64]| dot(a, a).sqrt();
+    let precondition = |r: &[f64], rho: f64| -> Result<(Vec<f64>, f64), StokesError> {
+        let mut y = r.to_vec();
+        solver.apply_factor(&mut y)?;
+        let delta = (rho - dot(&border.k_eps, &y)) / border.schur;
+        for (v, z) in y.iter_mut().zip(&border.z) {
+            *v -= delta * z;
+        }
+        Ok((y, delta))
+    };
+    let a = matrix.as_ref();
+    // r = b − K w − k_ε ε, ρ = f_ε − k_εᵀ w − k_εε ε; returns ρ and ‖(r, ρ)‖.
+    let residual = |w: &[f64], eps: f64, r: &mut [f64]| {
+        r.copy_from_slice(rhs);
+        super::sparse::mul_acc_transpose(a, w, r, -1.0);
+        for (v, k) in r.iter_mut().zip(k_eps) {
+            *v -= eps * k;
+        }
+        let rho = f_eps - dot(k_eps, w) - k_ee * eps;
+        (rho, norm(r).hypot(rho))
+    };
+    let scale = norm(rhs).hypot(f_eps);
+    let rel = |x: f64| if scale > 0.0 { x / scale } else { x };
+    let (mut w, mut eps) = precondition(rhs, f_eps)?;
+    let mut r = vec![0.0; rhs.len()];
+    let (mut rho, rn) = residual(&w, eps, &mut r);
+    let mut res = rel(rn);
+    let (mut steps, mut attempts) = (0, 0);
+    let mut rt = vec![0.0; rhs.len()];
+    while res > opts.tol && attempts < opts.max_steps {
+        attempts += 1;
+        let (d, delta) = precondition(&r, rho)?;
+        let wt: Vec<f64> = w.iter().zip(&d).map(|(x, y)| x + y).collect();
+        let et = eps + delta;
+        let (rho_t, rn) = residual(&wt, et, &mut rt);
+        let new = rel(rn);
+        if new.is_nan() || new >= res {
+            break;
+        }
+        let ratio = new / res;
+        (w, eps, rho, res) = (wt, et, rho_t, new);
+        std::mem::swap(&mut r, &mut rt);
+        steps += 1;
+        if ratio >= 0.5 {
+            break;
+        }
+    }
+    if res.is_nan() || res > opts.accept {
+        return Err(StokesError::Solve(SolveError::NotConverged {
+            column: 0,
+            residual: res,
+            steps,
+        }));
+    }
+    Ok((w, eps, res))
 }
 
 /// The local matrices of element `t` into `loc` (every entry overwritten).
@@ -1211,6 +1337,10 @@ mod tests {
         let mut sys = StokesSystem::new(&a);
         sys.solve(&a, &PARAMS, &input).unwrap();
         assert_eq!(sys.factor_counts(), (1, 0));
+        assert!(
+            sys.dofs.expansion && sys.border.is_some(),
+            "the bordered refinement is tested"
+        );
         // A small move: the old factor preconditions refinement to the fresh answer.
         let small = moved(2e-3);
         let fresh = StokesSystem::new(&small).solve(&small, &PARAMS, &input).unwrap();
