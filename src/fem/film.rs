@@ -149,14 +149,7 @@ impl FilmThickness {
                 if g == 0 {
                     samples.extend(pts.iter().map(|&(p, s)| (p, *k, s, wall)));
                 }
-                for w in mapped.windows(2) {
-                    let (a, b) = (w[0], w[1]);
-                    let out = (0..2).any(|d| a[d].max(b[d]) < glo[d] || a[d].min(b[d]) > ghi[d]);
-                    if !out {
-                        pieces.push([a, b]);
-                        piece_wall.push(wall);
-                    }
-                }
+                push_pieces(&mapped, wall, (glo, ghi), &mut pieces, &mut piece_wall);
             }
         }
 
@@ -208,14 +201,7 @@ impl FilmThickness {
                 for j in -rings..=rings {
                     let w = wall_of(k, i, j);
                     let mapped: Vec<Point> = pts.iter().map(|&(p, _)| lattice.shifted(p, [i, j])).collect();
-                    for seg in mapped.windows(2) {
-                        let (a, b) = (seg[0], seg[1]);
-                        let out = (0..2).any(|d| a[d].max(b[d]) < glo[d] || a[d].min(b[d]) > ghi[d]);
-                        if !out {
-                            pieces.push([a, b]);
-                            piece_wall.push(w);
-                        }
-                    }
+                    push_pieces(&mapped, w, (glo, ghi), &mut pieces, &mut piece_wall);
                 }
             }
         }
@@ -360,6 +346,25 @@ impl FilmThickness {
                 return best.map(|(d, w)| (d.sqrt(), w));
             }
             r += 1;
+        }
+    }
+}
+
+/// The segments of the polyline `points` that reach into the box `(glo, ghi)`, as pieces
+/// of `wall`.
+fn push_pieces(
+    points: &[Point],
+    wall: u32,
+    (glo, ghi): (Point, Point),
+    pieces: &mut Vec<[Point; 2]>,
+    piece_wall: &mut Vec<u32>,
+) {
+    for w in points.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let out = (0..2).any(|d| a[d].max(b[d]) < glo[d] || a[d].min(b[d]) > ghi[d]);
+        if !out {
+            pieces.push([a, b]);
+            piece_wall.push(wall);
         }
     }
 }

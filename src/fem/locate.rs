@@ -203,6 +203,17 @@ pub struct Location {
     pub distance: f64,
 }
 
+impl Location {
+    /// A point found inside `element` at reference coordinates `xi`.
+    pub fn inside(element: usize, xi: [f64; 2]) -> Self {
+        Self {
+            element,
+            xi,
+            distance: 0.0,
+        }
+    }
+}
+
 /// Point location in a six-node mesh: a uniform bucket grid over element bounding boxes and
 /// Newton inversion of the isoparametric map. The locator copies the element coordinates, so
 /// it does not borrow the mesh.
@@ -279,11 +290,7 @@ impl Locator {
     /// fields are evaluated, never extrapolated), with the distance reported.
     pub fn locate_nearest(&self, p: Point) -> Location {
         if let Some((element, xi)) = self.locate(p) {
-            return Location {
-                element,
-                xi,
-                distance: 0.0,
-            };
+            return Location::inside(element, xi);
         }
         // A NaN point cannot be measured: give it element 0's centroid rather than fail.
         if !(p[0].is_finite() && p[1].is_finite()) {
@@ -374,15 +381,11 @@ impl TorusLocator {
     /// Like [`TorusLocator::locate`], but never fails: the nearest point of the nearest
     /// element over the images ([`Locator::locate_nearest`]).
     pub fn locate_nearest(&self, p: Point) -> Location {
-        if let Some((element, xi)) = self.locate(p) {
-            return Location {
-                element,
-                xi,
-                distance: 0.0,
-            };
-        }
         if !(p[0].is_finite() && p[1].is_finite()) {
             return self.locator.locate_nearest(p);
+        }
+        if let Some((element, xi)) = self.locate(p) {
+            return Location::inside(element, xi);
         }
         let q = self.lattice.reduce(p).0;
         IMAGES

@@ -1,8 +1,14 @@
 //! Sealed checkpoint files: a JSON body and the SHA-256 of its exact text, written last.
 //!
 //! ```text
-//! {"format":"foamgrowth-checkpoint/5","body":{ ... },"sha256":"9f86d0…"}
+//! {"format":"foamgrowth-checkpoint/5","numerics_revision":"…","body":{ ... },"sha256":"9f86d0…"}
 //! ```
+//!
+//! The numerics revision ([`crate::model::NUMERICS_REVISION`]) is recorded and sealed with
+//! the body (the digest covers both): a checkpoint written by other numerics — or by a
+//! version that did not record them — is refused, naming both revisions, so a resumed run
+//! (and `foamgrowth paper`, which continues its runs from their checkpoints) never finishes
+//! with one program's numbers under another's name.
 //!
 //! A checkpoint is the one file a run reads back and trusts, so it must not be taken
 //! as read: a file cut short by a crash, damaged on disk or edited by hand has to be
@@ -63,12 +69,23 @@ fn hex_digest(bytes: &[u8]) -> String {
     Sha256::digest(bytes).iter().map(|b| format!("{b:02x}")).collect()
 }
 
-/// The sealed text of `body`.
+/// The digest that seals `body` written by numerics `revision`: both are covered.
+fn seal_digest(revision: &str, body: &str) -> String {
+    hex_digest(format!("{revision}\n{body}").as_bytes())
+}
+
+/// The sealed text of `body`, recording this program's numerics revision
+/// ([`crate::model::NUMERICS_REVISION`]).
 pub fn seal<T: Serialize>(body: &T) -> serde_json::Result<String> {
+    seal_with_revision(body, crate::model::NUMERICS_REVISION)
+}
+
+fn seal_with_revision<T: Serialize>(body: &T, revision: &str) -> serde_json::Result<String> {
     let text = serde_json::to_string(body)?;
-    let digest = hex_digest(text.as_bytes());
+    let digest = seal_digest(revision, &text);
+    let revision = serde_json::to_string(revision)?;
     Ok(format!(
-        "{{\"format\":\"{FORMAT}\",\"body\":{text},\"sha256\":\"{digest}\"}}\n"
+        "{{\"format\":\"{FORMAT}\",\"numerics_revision\":{revision},\"body\":{text},\"sha256\":\"{digest}\"}}\n"
     ))
 }
 
@@ -84,6 +101,7 @@ pub fn unseal<T: DeserializeOwned>(path: &Path, text: &[u8]) -> Result<T, Checkp
     #[derive(serde::Deserialize)]
     struct Envelope<'a> {
         format: String,
+        numerics_revision: Option<String>,
         #[serde(borrow)]
         body: &'a serde_json::value::RawValue,
         sha256: String,
@@ -96,15 +114,34 @@ pub fn unseal<T: DeserializeOwned>(path: &Path, text: &[u8]) -> Result<T, Checkp
     if envelope.format != FORMAT {
         return Err(malformed(format!("format `{}`, expected `{FORMAT}`", envelope.format)));
     }
-    if hex_digest(envelope.body.get().as_bytes()) != envelope.sha256 {
+    let body_error = |why: String| CheckpointError::Body {
+        path: path.to_path_buf(),
+        why,
+    };
+    // A run is continued only by the numerics that began it: a checkpoint of other numerics
+    // would finish a run whose records say one thing and whose numbers are another's.
+    let Some(revision) = envelope.numerics_revision else {
+        return Err(body_error(format!(
+            "written by a version that did not record its numerics revision; this program's is {:?}, \
+             and a run is only continued by the numerics that began it (remove it, run without --resume, \
+             or use --force to start again)",
+            crate::model::NUMERICS_REVISION
+        )));
+    };
+    if seal_digest(&revision, envelope.body.get()) != envelope.sha256 {
         return Err(CheckpointError::Checksum {
             path: path.to_path_buf(),
         });
     }
-    serde_json::from_str(envelope.body.get()).map_err(|e| CheckpointError::Body {
-        path: path.to_path_buf(),
-        why: e.to_string(),
-    })
+    if revision != crate::model::NUMERICS_REVISION {
+        return Err(body_error(format!(
+            "written by numerics revision {revision:?}; this program's is {:?}, and a run is only \
+             continued by the numerics that began it (remove it, run without --resume, or use --force \
+             to start again)",
+            crate::model::NUMERICS_REVISION
+        )));
+    }
+    serde_json::from_str(envelope.body.get()).map_err(|e| body_error(e.to_string()))
 }
 
 /// Read and unseal the checkpoint at `path`.
@@ -179,5 +216,35 @@ mod tests {
         let other = seal(&serde_json::json!({"x": 1})).unwrap();
         let r: Result<Body, _> = unseal(Path::new("cp.json"), other.as_bytes());
         assert!(matches!(r, Err(CheckpointError::Body { .. })), "{r:?}");
+    }
+
+    #[test]
+    fn a_checkpoint_of_other_numerics_is_refused_naming_both_revisions() {
+        let text = seal_with_revision(&body(), "1999-01-01 other numerics").unwrap();
+        let r: Result<Body, _> = unseal(Path::new("cp.json"), text.as_bytes());
+        let Err(CheckpointError::Body { why, .. }) = r else {
+            panic!("{r:?}")
+        };
+        assert!(
+            why.contains("1999-01-01 other numerics") && why.contains(crate::model::NUMERICS_REVISION),
+            "{why}"
+        );
+        // This program's own revision reads back.
+        let ok: Body = unseal(Path::new("cp.json"), seal(&body()).unwrap().as_bytes()).unwrap();
+        assert_eq!(ok, body());
+        // A file without a revision (earlier versions) is refused too, and says why.
+        let text = seal(&body()).unwrap();
+        let start = text.find(",\"numerics_revision\"").unwrap();
+        let end = text.find(",\"body\"").unwrap();
+        let old = format!("{}{}", &text[..start], &text[end..]);
+        let r: Result<Body, _> = unseal(Path::new("cp.json"), old.as_bytes());
+        let Err(CheckpointError::Body { why, .. }) = r else {
+            panic!("{r:?}")
+        };
+        assert!(why.contains("did not record its numerics revision"), "{why}");
+        // The revision is sealed: editing it fails the checksum.
+        let edited = text.replace(crate::model::NUMERICS_REVISION, "2026-12-18 edited by hand");
+        let r: Result<Body, _> = unseal(Path::new("cp.json"), edited.as_bytes());
+        assert!(matches!(r, Err(CheckpointError::Checksum { .. })), "{r:?}");
     }
 }
