@@ -189,7 +189,7 @@ pub enum Factor {
     /// against the new matrix (same mesh connectivity, nodes moved a little: the stages of a
     /// time step); factorise afresh if that does not reach [`REUSE_REFINE`]'s `accept`.
     /// With the expansion unknown the whole bordered system is refined, one right-hand
-    /// side per step ([`Border`]).
+    /// side per step (preconditioned by the last factor's block factorisation of the border).
     Reuse,
 }
 
