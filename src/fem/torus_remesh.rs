@@ -83,13 +83,10 @@ fn restore_bubble_areas(mesh: &mut PeriodicMesh, areas: &[f64]) {
             let moved = [p[0] - lambda * d[1] / l, p[1] + lambda * d[0] / l];
             let (reduced, shift) = mesh.lattice.reduce(moved);
             mesh.nodes[m] = reduced;
-            for (tri, sh) in mesh.triangles.iter().zip(mesh.shifts.iter_mut()) {
-                for k in 3..6 {
-                    if tri[k] == m {
-                        sh[k] = [sh[k][0] + shift[0], sh[k][1] + shift[1]];
-                    }
-                }
-            }
+            // A bubble edge's midpoint belongs to its one triangle: only that slot's shift
+            // follows the reduction.
+            let sh = &mut mesh.shifts[e.triangle][3 + e.local_edge];
+            *sh = [sh[0] + shift[0], sh[1] + shift[1]];
         }
     }
 }
