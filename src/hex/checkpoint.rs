@@ -28,7 +28,7 @@
 
 use super::case::HexCase;
 use super::run::{Target, initial_mesh, targets};
-use super::state::{HexState, diagnostics};
+use super::state::{CellState, diagnostics};
 use super::step::{GasRates, History};
 use crate::fem::mesh::Mesh;
 use crate::fem::quality::signed_area;
@@ -62,7 +62,7 @@ impl MeshRecord {
     }
 
     /// The mesh, with the nodes and geometry of `state` and the sides and bubbles of `template`.
-    pub fn mesh(&self, template: &Mesh, state: &HexState) -> Mesh {
+    pub fn mesh(&self, template: &Mesh, state: &CellState) -> Mesh {
         let mut m = Mesh {
             nodes: state.nodes.clone(),
             n_vertices: self.n_vertices,
@@ -147,7 +147,7 @@ pub struct Checkpoint {
     /// The input (case and numerics) as JSON: a checkpoint is only used for the same input.
     pub input: serde_json::Value,
     /// The state.
-    pub state: HexState,
+    pub state: CellState,
     /// The mesh connectivity.
     pub mesh: MeshRecord,
     /// The BDF2 history.
@@ -213,7 +213,7 @@ fn verify(case: &HexCase, numerics: &Numerics, cp: &Checkpoint) -> Result<(), St
     expect("A_zz", s.zz.len(), if polymer.carries_zz() { entries } else { 0 })?;
     expect("π", s.pi.len(), nb)?;
     expect("the bubble centres", s.centres.len(), nb)?;
-    expect("the side offsets", s.offsets.len(), template.sides.len())?;
+    expect("the side offsets", s.frame.len(), template.sides.len())?;
     if case.fluid.n.is_finite() {
         expect("c", s.c.len(), s.nodes.len())?;
     } else {
@@ -224,7 +224,7 @@ fn verify(case: &HexCase, numerics: &Numerics, cp: &Checkpoint) -> Result<(), St
         && all_finite(s.zz.iter())
         && all_finite(s.c.iter())
         && all_finite(s.pi.iter())
-        && all_finite(s.offsets.iter())
+        && all_finite(s.frame.iter())
         && all_finite(s.centres.iter().flatten())
         && all_finite([s.t, s.scale, p.dt, p.min_eig, p.remesh_peak_loss, p.peak_eig_diff].iter())
         && cp
@@ -302,7 +302,7 @@ fn verify(case: &HexCase, numerics: &Numerics, cp: &Checkpoint) -> Result<(), St
     if let Some(t) = (0..mesh.triangles.len()).find(|&t| !(signed_area(mesh.corner_points(t)) > 0.0)) {
         return Err(format!("triangle {t} is inverted or degenerate"));
     }
-    let initial = HexState::initial(&template, &gas, case.fluid.n.is_infinite());
+    let initial = CellState::initial(&template, &gas, case.fluid.n.is_infinite());
     let d0 = diagnostics(&template, &initial, &gas);
     let d = diagnostics(&mesh, s, &gas);
     let gas_defect = ((d.gas - d0.gas) / d0.gas).abs();

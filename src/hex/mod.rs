@@ -12,6 +12,7 @@
 //!   pressure–volume coupling and the relaxation of A implicit).
 //! * [`transfer`] — moving fields between meshes on a remesh (A kept SPD and its peaks, gas conserved).
 pub mod case;
+pub mod cell;
 pub mod checkpoint;
 pub mod early;
 pub mod polymer;

@@ -22,7 +22,7 @@
 pub use super::case::{CellChoice, HexCase, HexMesh};
 use super::checkpoint::{Checkpoint, MeshRecord, Progress, input_json};
 use super::polymer::Polymer;
-use super::state::{Diagnostics, HexState, Sym2, diagnostics, eigenvalues};
+use super::state::{CellState, Diagnostics, Sym2, diagnostics, eigenvalues};
 use super::step::{StepReport, Stepper};
 use super::transfer::nodal_peak;
 use crate::fem::mesh::Mesh;
@@ -150,7 +150,7 @@ pub fn initial_mesh(case: &HexCase) -> Result<Mesh, ModelError> {
 }
 
 /// The field snapshot of `state` on `mesh` (geometry applied) with its flow.
-pub fn snapshot(mesh: &Mesh, state: &HexState, flow: Option<&crate::fem::stokes::StokesSolution>) -> UnstructuredGrid {
+pub fn snapshot(mesh: &Mesh, state: &CellState, flow: Option<&super::cell::Flow>) -> UnstructuredGrid {
     let mut g = mesh_grid(mesh);
     let nq = crate::fem::stokes::StokesSystem::stress_rule().len();
     let mut diff = Vec::with_capacity(mesh.triangles.len());
@@ -173,7 +173,7 @@ pub fn snapshot(mesh: &Mesh, state: &HexState, flow: Option<&crate::fem::stokes:
     // on the line, the bubble centres, and the lattice scale L/L0.
     g.field_data.push(("TimeValue".into(), vec![state.t]));
     let mirrors = mesh.sides.iter().enumerate().filter_map(|(k, side)| match side {
-        crate::fem::domain::SideKind::Mirror { normal, .. } => Some([normal[0], normal[1], state.offsets[k]]),
+        crate::fem::domain::SideKind::Mirror { normal, .. } => Some([normal[0], normal[1], state.frame[k]]),
         _ => None,
     });
     g.field_data.push(("mirror_lines".into(), mirrors.flatten().collect()));
@@ -189,7 +189,7 @@ pub fn snapshot(mesh: &Mesh, state: &HexState, flow: Option<&crate::fem::stokes:
         g.point_data.push(("c".into(), state.c.clone()));
     }
     if let Some(f) = flow {
-        g.field_data.push(("expansion_rate".into(), vec![f.expansion_rate])); // ε = L̇/L (io::foam)
+        g.field_data.push(("expansion_rate".into(), vec![f.expansion_rate()])); // ε = L̇/L (io::foam)
         g.point_vectors.push((
             "velocity".into(),
             f.velocity.iter().map(|u| [u[0], u[1], 0.0]).collect(),
@@ -214,11 +214,11 @@ pub fn snapshot(mesh: &Mesh, state: &HexState, flow: Option<&crate::fem::stokes:
 /// `elements_across` elements however thin they become (down to `h/20`).
 fn remesh_state(
     mesh: &Mesh,
-    state: &HexState,
+    state: &CellState,
     case: &HexCase,
     gas: &GasLaw,
     total_gas: f64,
-) -> Result<(Mesh, HexState, String), String> {
+) -> Result<(Mesh, CellState, String), String> {
     use crate::fem::remesh::{RemeshOptions, remesh};
     let opts = RemeshOptions {
         elements_across: case.mesh.elements_across,
@@ -326,7 +326,7 @@ fn step_factor(err: f64, tol: f64, order: u32) -> f64 {
 }
 
 /// The remesh triggers.
-fn remesh_check(case: &HexCase, _state: &HexState) -> crate::fem::remesh::RemeshOptions {
+fn remesh_check(case: &HexCase, _state: &CellState) -> crate::fem::remesh::RemeshOptions {
     crate::fem::remesh::RemeshOptions {
         elements_across: case.mesh.elements_across,
         ..crate::fem::remesh::RemeshOptions::with_h(case.mesh.h)
@@ -400,7 +400,7 @@ struct Run<'a> {
     reference: (f64, f64, [f64; 2]),
     spec: Option<CheckpointSpec>,
     input: serde_json::Value,
-    state: HexState,
+    state: CellState,
     stepper: Stepper,
     progress: Progress,
     /// Seconds in Stokes, diffusion, the rest of the steps, remeshing (this session of the run).
@@ -440,7 +440,7 @@ impl<'a> Run<'a> {
         let gas = GasLaw::new(case.fluid.pa_over_pg0, case.fluid.phi);
         let template = initial_mesh(case)?;
         let polymer = Polymer::new(case.rheology.as_ref(), case.fluid.beta);
-        let initial = HexState::initial_for(&template, &gas, case.fluid.n.is_infinite(), &polymer);
+        let initial = CellState::initial_for(&template, &gas, case.fluid.n.is_infinite(), &polymer);
         let d0 = diagnostics(&template, &initial, &gas);
         let reference = {
             let mut s = Stepper::new(template.clone(), case.fluid, polymer.clone(), &initial);
@@ -470,7 +470,7 @@ impl<'a> Run<'a> {
                 let eps0 = stepper
                     .flow(&initial)
                     .map_err(|e| ModelError::Mesh(format!("the flow at t = 0 cannot be solved: {e}")))?
-                    .expansion_rate;
+                    .expansion_rate();
                 let last_row = row(&Row {
                     diag: &d0,
                     initial_areas: &d0.areas,
@@ -561,7 +561,7 @@ impl<'a> Run<'a> {
                         self.progress.stats.rejected += 1;
                         self.progress.dt = step * factor;
                     } else {
-                        let state = if landing { HexState { t: target.t, ..new } } else { new };
+                        let state = if landing { CellState { t: target.t, ..new } } else { new };
                         // Grow dt from the step actually taken, unless it was cut short to land.
                         if !landing || factor < 1.0 {
                             self.progress.dt = step * factor;
@@ -597,7 +597,7 @@ impl<'a> Run<'a> {
     /// on, a remesh if the mesh asks for one. `Some(status)` ends the run.
     fn accept(
         &mut self,
-        state: HexState,
+        state: CellState,
         report: &StepReport,
         step: f64,
         landed: Option<Target>,
@@ -609,7 +609,7 @@ impl<'a> Run<'a> {
         for (e, de) in p.time_error.iter_mut().zip(&report.area_error) {
             *e += de;
         }
-        let d = diagnostics(&self.stepper.mesh, &self.state, &self.gas);
+        let d = diagnostics(self.stepper.mesh(), &self.state, &self.gas);
         let gas_defect = ((d.gas - self.gas0) / self.gas0).abs();
         p.invariants[0] = p.invariants[0].max(gas_defect);
         p.invariants[1] = p.invariants[1].max(report.identity_defect);
@@ -622,7 +622,7 @@ impl<'a> Run<'a> {
             scale: self.state.scale,
             gas0: self.gas0,
             defect: report.identity_defect,
-            triangles: self.stepper.mesh.triangles.len(),
+            triangles: self.stepper.mesh().triangles.len(),
             dt: step,
         });
         // Invariants first: a row that breaks them is not written as a result.
@@ -678,7 +678,7 @@ impl<'a> Run<'a> {
         if self.case.mesh.remesh
             && self.progress.stats.steps.is_multiple_of(10)
             && let Some(reason) =
-                crate::fem::remesh::needs_remesh(&self.stepper.mesh, &remesh_check(self.case, &self.state))
+                crate::fem::remesh::needs_remesh(self.stepper.mesh(), &remesh_check(self.case, &self.state))
         {
             return Ok(self.remesh(&reason).err());
         }
@@ -708,7 +708,7 @@ impl<'a> Run<'a> {
     /// A run whose step size collapsed: a dissolving bubble if one is shrinking towards
     /// zero (the end of Ostwald ripening at small Γ), a failure otherwise.
     fn stalled(&mut self, why: String) -> RunStatus {
-        let d = diagnostics(&self.stepper.mesh, &self.state, &self.gas);
+        let d = diagnostics(self.stepper.mesh(), &self.state, &self.gas);
         let shrinking = (0..d.areas.len()).find(|&b| d.areas[b] < 0.5 * self.initial_areas[b] && d.pg[b] < 0.0);
         match shrinking {
             Some(b) => {
@@ -742,7 +742,7 @@ impl<'a> Run<'a> {
     /// Replace the mesh; `Err(status)` if that fails.
     fn remesh(&mut self, reason: &str) -> Result<(), RunStatus> {
         let clock = std::time::Instant::now();
-        let remeshed = remesh_state(&self.stepper.mesh, &self.state, self.case, &self.gas, self.reference.0);
+        let remeshed = remesh_state(self.stepper.mesh(), &self.state, self.case, &self.gas, self.reference.0);
         self.cost[3] += clock.elapsed().as_secs_f64();
         let (mesh, next_state, note) =
             remeshed.map_err(|e| self.failed(format!("remeshing failed ({reason}): {e}")))?;
@@ -779,7 +779,7 @@ impl<'a> Run<'a> {
 
     fn write_snapshot(&mut self) -> Result<(), ModelError> {
         let flow = self.stepper.flow(&self.state).ok();
-        let grid = snapshot(&self.stepper.mesh, &self.state, flow.as_ref());
+        let grid = snapshot(self.stepper.mesh(), &self.state, flow.as_ref());
         self.observer.fields(self.progress.snapshots, self.state.t, &grid)?;
         self.progress.snapshots += 1;
         Ok(())
@@ -793,7 +793,7 @@ impl<'a> Run<'a> {
             &Checkpoint {
                 input: self.input.clone(),
                 state: self.state.clone(),
-                mesh: MeshRecord::of(&self.stepper.mesh),
+                mesh: MeshRecord::of(self.stepper.mesh()),
                 history: self.stepper.history().cloned(),
                 gas_rates: self.stepper.gas_rates().clone(),
                 progress: self.progress.clone(),

@@ -1,17 +1,20 @@
-//! The state of a hex run at one instant, and the quantities derived from it.
+//! The state of a 2-D run at one instant, in either cell ([`super::cell`]), and the
+//! quantities derived from it.
 //!
 //! Material points move with the mesh, so the state is: node positions (the mesh), the
 //! configuration tensor A at the quadrature points of every element (the points of
 //! [`StokesSystem::stress_rule`], fixed in reference coordinates, hence material), the
 //! gas concentration at the nodes (P2; absent when N = ∞), and each bubble's absolute
-//! gas pressure ratio π_i = p_g,i/p_g0 (eq 17: P_g = (π − r_a)/(1 − r_a)). The lattice
-//! scale L/L0 is carried by the mirror offsets and the bubble centres, which the step
-//! updates from the moved nodes.
+//! gas pressure ratio π_i = p_g,i/p_g0 (eq 17: P_g = (π − r_a)/(1 − r_a)). The cell's
+//! own frame — the hex cell's mirror offsets, or the periodic cell's lattice vectors — is
+//! `frame`, with the bubble centres and the lattice scale L/L0 that the step updates from
+//! it.
 
+use super::cell::{Cell, SymmetryCell};
 use crate::fem::domain::{Point, SideKind};
-use crate::fem::measures;
 use crate::fem::mesh::Mesh;
 use crate::fem::stokes::StokesSystem;
+use crate::fem::torus_mesh::PeriodicMesh;
 use crate::physics::gas::GasLaw;
 use serde::{Deserialize, Serialize};
 
@@ -19,13 +22,16 @@ pub use crate::geom::sym2::{IDENTITY, Sym2, eigenvalues, unpack};
 
 /// Everything that evolves.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct HexState {
+pub struct CellState {
     /// Time.
     pub t: f64,
     /// Node positions.
     pub nodes: Vec<Point>,
-    /// Mirror offsets (`normal·x` of each mirror side), per side (0 for non-mirrors).
-    pub offsets: Vec<f64>,
+    /// The cell's frame, every value linear in the positions (a dilation about the origin
+    /// scales it): the hex cell's mirror offsets (`normal·x` of each mirror side, per side,
+    /// 0 for non-mirrors), or the periodic cell's lattice vectors `[L1x, L1y, L2x, L2y]`.
+    #[serde(alias = "offsets")]
+    pub frame: Vec<f64>,
     /// Bubble centres.
     pub centres: Vec<Point>,
     /// A at each quadrature point of each element (element-major), mode after mode
@@ -42,30 +48,67 @@ pub struct HexState {
     pub scale: f64,
 }
 
-impl HexState {
-    /// The initial state on `mesh` (paper §3.1): P_g = 1, c = Φ, A = I.
+impl CellState {
+    /// The initial state on the hex cell's `mesh` (paper §3.1): P_g = 1, c = Φ, A = I.
     pub fn initial(mesh: &Mesh, gas: &GasLaw, instantaneous: bool) -> Self {
+        let frame = mesh
+            .sides
+            .iter()
+            .map(|s| match s {
+                SideKind::Mirror { offset, .. } => *offset,
+                _ => 0.0,
+            })
+            .collect();
+        let centres = mesh.bubbles.iter().map(|b| b.centre).collect();
+        Self::at_rest(
+            mesh.nodes.clone(),
+            frame,
+            centres,
+            mesh.triangles.len(),
+            gas,
+            instantaneous,
+        )
+    }
+
+    /// The initial state on the periodic cell's `mesh`: P_g = 1, c = Φ, A = I, the frame
+    /// the lattice vectors.
+    pub fn initial_periodic(mesh: &PeriodicMesh, gas: &GasLaw, instantaneous: bool) -> Self {
+        let (l1, l2) = (mesh.lattice.l1, mesh.lattice.l2);
+        let centres = mesh.bubbles.iter().map(|b| b.centre).collect();
+        Self::at_rest(
+            mesh.nodes.clone(),
+            vec![l1[0], l1[1], l2[0], l2[1]],
+            centres,
+            mesh.triangles.len(),
+            gas,
+            instantaneous,
+        )
+    }
+
+    fn at_rest(
+        nodes: Vec<Point>,
+        frame: Vec<f64>,
+        centres: Vec<Point>,
+        elements: usize,
+        gas: &GasLaw,
+        instantaneous: bool,
+    ) -> Self {
         let nq = StokesSystem::stress_rule().len();
+        let n_nodes = nodes.len();
+        let nb = centres.len();
         Self {
             t: 0.0,
-            nodes: mesh.nodes.clone(),
-            offsets: mesh
-                .sides
-                .iter()
-                .map(|s| match s {
-                    SideKind::Mirror { offset, .. } => *offset,
-                    _ => 0.0,
-                })
-                .collect(),
-            centres: mesh.bubbles.iter().map(|b| b.centre).collect(),
-            a: vec![IDENTITY; mesh.triangles.len() * nq],
+            nodes,
+            frame,
+            centres,
+            a: vec![IDENTITY; elements * nq],
             zz: Vec::new(),
             c: if instantaneous {
                 Vec::new()
             } else {
-                vec![gas.henry_concentration(1.0); mesh.n_nodes()]
+                vec![gas.henry_concentration(1.0); n_nodes]
             },
-            pi: vec![1.0; mesh.bubbles.len()],
+            pi: vec![1.0; nb],
             scale: 1.0,
         }
     }
@@ -82,14 +125,15 @@ impl HexState {
         s
     }
 
-    /// Scale the geometry (nodes, mirror offsets, bubble centres, lattice scale) by
-    /// `factor` about the origin, the lattice point the cell's mirrors are offset from.
+    /// Scale the geometry (nodes, frame, bubble centres, lattice scale) by `factor` about
+    /// the origin (for the hex cell the lattice point its mirrors are offset from; on the
+    /// torus any point, the lattice vectors scaling with the nodes).
     pub fn dilate(&mut self, factor: f64) {
         for x in &mut self.nodes {
             x[0] *= factor;
             x[1] *= factor;
         }
-        for o in &mut self.offsets {
+        for o in &mut self.frame {
             *o *= factor;
         }
         for c in &mut self.centres {
@@ -99,18 +143,10 @@ impl HexState {
         self.scale *= factor;
     }
 
-    /// Put this state's geometry (nodes, mirror offsets, centres) into `mesh`, which must
-    /// have the same connectivity.
+    /// Put this state's geometry into the hex cell's `mesh`, which must have the same
+    /// connectivity ([`Cell::apply`] of [`SymmetryCell`]).
     pub fn apply_geometry(&self, mesh: &mut Mesh) {
-        mesh.nodes.clone_from(&self.nodes);
-        for (side, off) in mesh.sides.iter_mut().zip(&self.offsets) {
-            if let SideKind::Mirror { offset, .. } = side {
-                *offset = *off;
-            }
-        }
-        for (b, c) in mesh.bubbles.iter_mut().zip(&self.centres) {
-            b.centre = *c;
-        }
+        SymmetryCell::apply(self, mesh);
     }
 }
 
@@ -133,16 +169,21 @@ pub struct Diagnostics {
     pub max_eig_diff: f64,
 }
 
-/// Compute the diagnostics of `state` on `mesh` (whose geometry is the state's).
-pub fn diagnostics(mesh: &Mesh, state: &HexState, gas: &GasLaw) -> Diagnostics {
-    let nb = mesh.bubbles.len();
-    let areas: Vec<f64> = (0..nb).map(|b| measures::bubble_area(mesh, b)).collect();
-    let fluid_area = measures::fluid_area(mesh);
-    let in_bubbles: f64 = (0..nb).map(|b| mesh.bubbles[b].weight * areas[b] * state.pi[b]).sum();
+/// Compute the diagnostics of `state` on the hex cell's `mesh` (whose geometry is the state's).
+pub fn diagnostics(mesh: &Mesh, state: &CellState, gas: &GasLaw) -> Diagnostics {
+    diagnostics_of::<SymmetryCell>(mesh, state, gas)
+}
+
+/// Compute the diagnostics of `state` on `mesh` of cell `C` (whose geometry is the state's).
+pub fn diagnostics_of<C: Cell>(mesh: &C::Mesh, state: &CellState, gas: &GasLaw) -> Diagnostics {
+    let nb = state.pi.len();
+    let areas: Vec<f64> = (0..nb).map(|b| C::bubble_area(mesh, b)).collect();
+    let fluid_area = C::fluid_area(mesh);
+    let in_bubbles: f64 = (0..nb).map(|b| C::weight(mesh, b) * areas[b] * state.pi[b]).sum();
     let dissolved = if state.c.is_empty() {
         gas.phi * state.pi[0] * fluid_area
     } else {
-        measures::integrate_p2(mesh, &state.c)
+        C::integrate_p2(mesh, &state.c)
     };
     let (mut lo, mut diff) = (f64::INFINITY, 0.0f64);
     for a in &state.a {
@@ -150,7 +191,7 @@ pub fn diagnostics(mesh: &Mesh, state: &HexState, gas: &GasLaw) -> Diagnostics {
         lo = lo.min(l1);
         diff = diff.max(l2 - l1);
     }
-    let gas_area = (0..nb).map(|b| mesh.bubbles[b].weight * areas[b]).sum();
+    let gas_area = (0..nb).map(|b| C::weight(mesh, b) * areas[b]).sum();
     Diagnostics {
         areas,
         pg: state.pi.iter().map(|&p| gas.excess(p)).collect(),

@@ -28,7 +28,7 @@
 //! rest at about `2.5/λ`, whatever the tolerance (docs/hex.md, "The bubbles'
 //! pressure–volume coupling"). Its Jacobian is small and known: with `R_k` the flow of a unit
 //! gas pressure on bubble k ([`StokesSystem::pressure_responses`]), `Q = ∂P_g/∂a` and `B`
-//! the bubbles' area rates of a flow ([`measures::bubble_area_rate`]),
+//! the bubbles' area rates of a flow ([`Cell::area_rate`]),
 //!
 //! ```text
 //! J = R Q B          (rank = number of bubbles; in area space Λ = B R Q, nb × nb).
@@ -112,25 +112,18 @@
 //! node positions (relative to the cell size), A (relative to 1 + |A|), and π. It is
 //! O(h³), so the run loop scales the step by (tol/err)^{1/3} ([`StepReport::order`]).
 
+use super::cell::{self, Cell, Flow, Grad, SymmetryCell};
 use super::polymer::Polymer;
-use super::state::{HexState, Sym2};
-use crate::fem::basis::ElementValues;
+use super::state::{CellState, Sym2};
 use crate::fem::diffusion::{
     ArcCondition, DiffusionError, DiffusionForcing, DiffusionStep, DiffusionSystem, mass_action,
 };
-use crate::fem::domain::Point;
-use crate::fem::measures;
 use crate::fem::mesh::Mesh;
-use crate::fem::stokes::{
-    Factor, Forcing, Identities, StokesError, StokesInput, StokesParams, StokesSolution, StokesSystem, identities,
-};
+use crate::fem::stokes::{Factor, StokesError, StokesParams};
 use crate::ode::linalg::DenseLu;
 use crate::ode::rosenbrock as ros;
 use crate::physics::gas::GasLaw;
 use crate::physics::params::Dimensionless;
-
-/// A velocity gradient `L[i][j] = ∂u_i/∂x_j`.
-type Grad = [[f64; 2]; 2];
 
 /// Stages of the W-method (ROS34PW2).
 const STAGES: usize = 4;
@@ -271,16 +264,15 @@ pub struct StepReport {
     pub seconds: [f64; 3],
 }
 
-/// The time stepper: the operators of one mesh connectivity.
-pub struct Stepper {
-    /// The mesh (its geometry is overwritten from the state at each stage).
-    pub mesh: Mesh,
-    stokes: StokesSystem,
+/// The time stepper of a cell `C`: the operators of one mesh connectivity.
+pub struct Stepper<C: Cell = SymmetryCell> {
+    /// The cell: its mesh (whose geometry is overwritten from the state at each stage) and
+    /// Stokes operator.
+    cell: C,
     diffusion: Option<DiffusionSystem>,
     history: Option<History>,
     rates: GasRates,
     pending: Option<(Option<History>, Option<Vec<f64>>)>,
-    params: StokesParams,
     fluid: Dimensionless,
     gas: GasLaw,
     /// Total gas at the start (N = ∞ mode keeps it exactly).
@@ -301,8 +293,8 @@ pub struct Stepper {
 /// One stage of the W-method: the Stokes solution at the stage, `f(Yᵢ)`, and the stage
 /// slope `Kᵢ` of the geometry it gives (module docs).
 struct Stage {
-    /// The flow at the stage state (velocity, pressure, ε): `f(Yᵢ)`.
-    solution: StokesSolution,
+    /// The flow at the stage state (velocity, pressure, G): `f(Yᵢ)`.
+    solution: Flow,
     /// Velocity gradients of that flow at the material points.
     grads: Vec<Grad>,
     /// `L A + A Lᵀ − R(A)/λ` at the stage's A and those gradients, per mode and point
@@ -312,16 +304,16 @@ struct Stage {
     zz_rates: Vec<f64>,
     /// The slope `Kᵢ` of the nodes: the flow plus the pressure responses `Σ cₖ Rₖ`.
     velocity: Vec<[f64; 2]>,
-    /// The offsets' rates `ε·offset` of the slope.
-    offset_rates: Vec<f64>,
+    /// The frame's rates of the slope (hex: the mirror offsets' `ε·offset`).
+    frame_rates: Vec<f64>,
     /// `ζᵢ = B Kᵢ`: the bubbles' area rates of the slope (at the start geometry).
     area_rates: Vec<f64>,
 }
 
 /// The frozen Jacobian of the pressure–volume coupling over one step (module docs).
-struct Coupling {
+struct Coupling<C: Cell> {
     /// `Rₖ`: the flow of a unit gas pressure on bubble k at the start geometry.
-    responses: Vec<StokesSolution>,
+    responses: Vec<Flow>,
     /// `Q = ∂P_g/∂a` (row-major, nb × nb).
     q: Vec<f64>,
     /// `Λ = B R Q` (row-major, nb × nb).
@@ -331,17 +323,16 @@ struct Coupling {
     /// The A rows' Jacobian `−s/λ` of each entry (point and mode) at the start of the
     /// step, as `s/λ` ([`Polymer::stiffness`]).
     stiffness: Vec<f64>,
-    /// The start geometry, on which `B` (the area rates) is evaluated, and its mirror
-    /// offsets.
-    mesh: Mesh,
-    mesh_offsets: Vec<f64>,
+    /// The start geometry, on which `B` (the area rates) is evaluated, and its frame.
+    mesh: C::Mesh,
+    start_frame: Vec<f64>,
 }
 
-impl Coupling {
-    /// `B` of the flow `(u, ε)`: the bubbles' whole-area rates at the start geometry.
-    fn area_rates(&self, u: &[[f64; 2]], eps: f64) -> Vec<f64> {
+impl<C: Cell> Coupling<C> {
+    /// `B` of the flow `(u, G)`: the bubbles' whole-area rates at the start geometry.
+    fn area_rates(&self, u: &[[f64; 2]], g: &Grad) -> Vec<f64> {
         (0..self.responses.len())
-            .map(|b| measures::bubble_area_rate(&self.mesh, b, u, eps))
+            .map(|b| C::area_rate(&self.mesh, b, u, g))
             .collect()
     }
 }
@@ -352,54 +343,31 @@ fn mat_vec(m: &[f64], v: &[f64]) -> Vec<f64> {
     (0..n).map(|i| (0..n).map(|j| m[i * n + j] * v[j]).sum()).collect()
 }
 
-fn velocity_gradients(mesh: &Mesh, u: &[[f64; 2]]) -> Vec<Grad> {
-    let rule = StokesSystem::stress_rule();
-    let mut out = Vec::with_capacity(mesh.triangles.len() * rule.len());
-    for tri in &mesh.triangles {
-        let nodes: [Point; 6] = std::array::from_fn(|k| mesh.nodes[tri[k]]);
-        let ev = ElementValues::new(&nodes, &rule);
-        for q in 0..rule.len() {
-            let mut l = [[0.0; 2]; 2];
-            for k in 0..6 {
-                for i in 0..2 {
-                    for j in 0..2 {
-                        l[i][j] += u[tri[k]][i] * ev.grad[q][k][j];
-                    }
-                }
-            }
-            out.push(l);
-        }
+impl Stepper<SymmetryCell> {
+    /// The stepper of the hex cell on `mesh` ([`Stepper::on`]).
+    pub fn new(mesh: Mesh, fluid: Dimensionless, polymer: Polymer, state: &CellState) -> Self {
+        Self::on(mesh, fluid, polymer, state)
     }
-    out
 }
 
-fn min_det(mesh: &Mesh) -> Option<(usize, f64)> {
-    let rule = crate::fem::quadrature::triangle(4);
-    mesh.triangles.iter().enumerate().find_map(|(t, tri)| {
-        let nodes: [Point; 6] = std::array::from_fn(|k| mesh.nodes[tri[k]]);
-        let ev = ElementValues::new(&nodes, &rule);
-        (ev.min_det <= 0.0).then_some((t, ev.min_det))
-    })
-}
-
-impl Stepper {
-    /// Operators for `mesh`, fluid `fluid`, at `state`. The total gas to conserve and the
-    /// length scale of the error estimate are taken from `state` (call
+impl<C: Cell> Stepper<C> {
+    /// Operators for `mesh` of cell `C`, fluid `fluid`, at `state`. The total gas to
+    /// conserve and the length scale of the error estimate are taken from `state` (call
     /// [`Stepper::set_reference`] to carry a run's values across a remesh or a resume).
-    pub fn new(mesh: Mesh, fluid: Dimensionless, polymer: Polymer, state: &HexState) -> Self {
+    pub fn on(mesh: C::Mesh, fluid: Dimensionless, polymer: Polymer, state: &CellState) -> Self {
         let gas = GasLaw::new(fluid.pa_over_pg0, fluid.phi);
         let diffusion = (!state.c.is_empty()).then(|| DiffusionSystem::new(&mesh));
+        let params = StokesParams {
+            de: fluid.de,
+            beta: fluid.beta,
+            inv_capillary: fluid.inv_capillary(),
+        };
         let mut s = Self {
-            stokes: StokesSystem::new(&mesh),
+            cell: C::new(mesh, params),
             diffusion,
             history: None,
             rates: GasRates::default(),
             pending: None,
-            params: StokesParams {
-                de: fluid.de,
-                beta: fluid.beta,
-                inv_capillary: fluid.inv_capillary(),
-            },
             fluid,
             gas,
             total_gas: 0.0,
@@ -408,19 +376,21 @@ impl Stepper {
             solves: 0,
             spd_fallbacks: 0,
             polymer,
-            mesh,
         };
-        state.apply_geometry(&mut s.mesh);
-        s.total_gas = super::state::diagnostics(&s.mesh, state, &gas).gas;
-        let (lo, hi) = s
-            .mesh
-            .nodes
+        C::apply(state, s.cell.mesh_mut());
+        s.total_gas = super::state::diagnostics_of::<C>(s.cell.mesh(), state, &gas).gas;
+        let (lo, hi) = C::nodes(s.cell.mesh())
             .iter()
             .fold(([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]), |(lo, hi), p| {
                 ([lo[0].min(p[0]), lo[1].min(p[1])], [hi[0].max(p[0]), hi[1].max(p[1])])
             });
         s.mesh_size = ((hi[0] - lo[0]).hypot(hi[1] - lo[1]) / state.scale).max(1e-300);
         s
+    }
+
+    /// The mesh, with the geometry of the last state the stepper looked at.
+    pub fn mesh(&self) -> &C::Mesh {
+        self.cell.mesh()
     }
 
     /// Total gas the run conserves.
@@ -444,8 +414,8 @@ impl Stepper {
     /// The size of the terms of the trace identity and of eq (22) for the flow at `state`
     /// ([`Identities::scales`]): taken at the initial state, they scale the run's identity
     /// defects once the terms themselves fade (at rest, [`IDENTITY_FLOOR`]).
-    pub fn identity_scales(&mut self, state: &HexState) -> Result<[f64; 2], StepError> {
-        Ok(self.stokes(state, Factor::Fresh)?.2.scales())
+    pub fn identity_scales(&mut self, state: &CellState) -> Result<[f64; 2], StepError> {
+        Ok(self.stokes(state, Factor::Fresh)?.2)
     }
 
     /// The fluid parameters.
@@ -458,35 +428,33 @@ impl Stepper {
         self.history = None;
     }
 
-    fn stokes(&mut self, state: &HexState, factor: Factor) -> Result<(StokesSolution, f64, Identities), StepError> {
-        state.apply_geometry(&mut self.mesh);
-        if let Some((element, det)) = min_det(&self.mesh) {
+    /// The flow at `state`, the defect of the cell's identities, and the size of their terms.
+    fn stokes(&mut self, state: &CellState, factor: Factor) -> Result<(Flow, f64, [f64; 2]), StepError> {
+        C::apply(state, self.cell.mesh_mut());
+        if let Some((element, det)) = cell::min_det(self.cell.mesh()) {
             return Err(StepError::Inverted { element, det });
         }
         let pg: Vec<f64> = state.pi.iter().map(|&p| self.gas.excess(p)).collect();
         let tau = self.polymer.stress(&state.a, &state.zz);
-        let input = StokesInput {
-            gas_pressure: &pg,
-            polymer_stress: Some(&tau),
-            forcing: Forcing::default(),
-        };
         self.solves += 1;
-        let sol = self.stokes.solve_with(&self.mesh, &self.params, &input, factor)?;
-        let ids = identities(&self.mesh, &self.params, &input, &sol);
         let floor = self.identity_scales.map(|s| IDENTITY_FLOOR * s);
-        Ok((sol, ids.defect_above(floor), ids))
+        Ok(self.cell.solve(&pg, &tau, factor, floor)?)
     }
 
     /// The flow at the stage state `state`: a stage whose slope is that flow until
     /// [`Stepper::couple`] adds the pressure responses.
-    fn solve_stage(&mut self, state: &HexState, factor: Factor) -> Result<(Stage, f64), StepError> {
+    fn solve_stage(&mut self, state: &CellState, factor: Factor) -> Result<(Stage, f64), StepError> {
         let (solution, defect, _) = self.stokes(state, factor)?;
-        let grads = velocity_gradients(&self.mesh, &solution.velocity);
+        let grads = cell::gradients::<C>(
+            self.cell.mesh(),
+            &solution.velocity,
+            C::velocity_jump(&solution.gradient).as_ref(),
+        );
         let n = grads.len();
         let (a_rates, zz_rates) = self.rates(state, &grads);
         debug_assert_eq!(state.a.len(), n * self.polymer.n_modes());
         let velocity = solution.velocity.clone();
-        let offset_rates = state.offsets.iter().map(|o| solution.expansion_rate * o).collect();
+        let frame_rates = C::frame_rates(&solution.gradient, &state.frame);
         Ok((
             Stage {
                 solution,
@@ -494,7 +462,7 @@ impl Stepper {
                 a_rates,
                 zz_rates,
                 velocity,
-                offset_rates,
+                frame_rates,
                 area_rates: Vec::new(),
             },
             defect,
@@ -504,7 +472,7 @@ impl Stepper {
     /// Complete stage `i` (0-based; `stages` are the earlier ones): solve the area-space
     /// stage equation `(I − γhΛ) ζᵢ = B f(Yᵢ) + hΛ Σⱼ γᵢⱼ ζⱼ` and add the pressure responses
     /// `Σₖ cₖ Rₖ`, `c = h Q (γ ζᵢ + Σⱼ γᵢⱼ ζⱼ)`, to the slope (module docs).
-    fn couple(stage: &mut Stage, stages: &[Stage], coupling: &Coupling, h: f64) {
+    fn couple(stage: &mut Stage, stages: &[Stage], coupling: &Coupling<C>, h: f64) {
         let stiffness = &coupling.stiffness;
         let i = stages.len();
         let nb = coupling.responses.len();
@@ -520,7 +488,7 @@ impl Stepper {
             .collect();
         let lp = mat_vec(&coupling.lambda, &past);
         let mut zeta: Vec<f64> = coupling
-            .area_rates(&stage.solution.velocity, stage.solution.expansion_rate)
+            .area_rates(&stage.solution.velocity, &stage.solution.gradient)
             .iter()
             .zip(&lp)
             .map(|(z, l)| z + h * l)
@@ -528,18 +496,26 @@ impl Stepper {
         coupling.stage_matrix.solve(&mut zeta);
         let increments: Vec<f64> = (0..nb).map(|b| h * (gamma * zeta[b] + past[b])).collect();
         let dp = mat_vec(&coupling.q, &increments);
-        let mut eps = 0.0;
+        let mut g = [[0.0; 2]; 2];
         for (r, p) in coupling.responses.iter().zip(&dp) {
             for (v, rv) in stage.velocity.iter_mut().zip(&r.velocity) {
                 v[0] += p * rv[0];
                 v[1] += p * rv[1];
             }
-            eps += p * r.expansion_rate;
+            for (gi, ri) in g.iter_mut().zip(&r.gradient) {
+                gi[0] += p * ri[0];
+                gi[1] += p * ri[1];
+            }
         }
-        // The responses move the mirrors as they were at the start (their boundary
-        // condition is u·n = ε d on the start geometry), so the nodes stay on the mirrors.
-        for (rate, d) in stage.offset_rates.iter_mut().zip(&coupling.mesh_offsets) {
-            *rate += eps * d;
+        // The responses move the frame as it was at the start (the hex cell's boundary
+        // condition is u·n = ε d on the start geometry, so the nodes stay on the mirrors;
+        // the torus's jump is G L with the start L).
+        for (rate, d) in stage
+            .frame_rates
+            .iter_mut()
+            .zip(C::frame_rates(&g, &coupling.start_frame))
+        {
+            *rate += d;
         }
         stage.area_rates = zeta;
         // The relaxation of A is the A rows' part of J, `−(s/λ) I` per point and mode
@@ -570,7 +546,7 @@ impl Stepper {
 
     /// The rates of every mode at every material point of `state` in the gradients `grads`
     /// (one per point): `(A rates, A_zz rates)`, the second empty unless A_zz is stored.
-    fn rates(&self, state: &HexState, grads: &[Grad]) -> (Vec<Sym2>, Vec<f64>) {
+    fn rates(&self, state: &CellState, grads: &[Grad]) -> (Vec<Sym2>, Vec<f64>) {
         let n = grads.len();
         let p = &self.polymer;
         let mut a_rates = Vec::with_capacity(state.a.len());
@@ -590,19 +566,19 @@ impl Stepper {
     /// The frozen Jacobian of the pressure–volume coupling at `state` (whose flow was just
     /// solved with a fresh factorisation, so the responses reuse it exactly), and the stage
     /// matrix `I − γhΛ` of a step of `h`.
-    fn coupling(&mut self, state: &HexState, h: f64) -> Result<Coupling, StepError> {
-        state.apply_geometry(&mut self.mesh);
-        let responses = self.stokes.pressure_responses(&self.mesh, &self.params)?;
+    fn coupling(&mut self, state: &CellState, h: f64) -> Result<Coupling<C>, StepError> {
+        C::apply(state, self.cell.mesh_mut());
+        let responses = self.cell.responses()?;
         let nb = responses.len();
-        let areas: Vec<f64> = (0..nb).map(|b| measures::bubble_area(&self.mesh, b)).collect();
+        let mesh = self.cell.mesh();
+        let areas: Vec<f64> = (0..nb).map(|b| C::bubble_area(mesh, b)).collect();
         // dP_g/dπ of the gas law (P_g is affine in the absolute pressure π).
         let slope = self.gas.excess(1.0) - self.gas.excess(0.0);
         let mut q = vec![0.0; nb * nb];
         if self.diffusion.is_none() {
             // π = G / (Σ w_j a_j + Φ A_f) for every bubble.
-            let weights: Vec<f64> = (0..nb).map(|b| self.mesh.bubbles[b].weight).collect();
-            let d: f64 =
-                (0..nb).map(|b| weights[b] * areas[b]).sum::<f64>() + self.gas.phi * measures::fluid_area(&self.mesh);
+            let weights: Vec<f64> = (0..nb).map(|b| C::weight(mesh, b)).collect();
+            let d: f64 = (0..nb).map(|b| weights[b] * areas[b]).sum::<f64>() + self.gas.phi * C::fluid_area(mesh);
             for i in 0..nb {
                 for j in 0..nb {
                     q[i * nb + j] = -slope * state.pi[i] * weights[j] / d;
@@ -626,18 +602,14 @@ impl Stepper {
             lambda: Vec::new(),
             stage_matrix: DenseLu::default(),
             stiffness,
-            mesh: self.mesh.clone(),
-            mesh_offsets: state.offsets.clone(),
+            mesh: mesh.clone(),
+            start_frame: state.frame.clone(),
             responses,
         };
         // Λ = (B R) Q.
         let mut br = vec![0.0; nb * nb];
         for (k, r) in coupling.responses.iter().enumerate() {
-            for (j, z) in coupling
-                .area_rates(&r.velocity, r.expansion_rate)
-                .into_iter()
-                .enumerate()
-            {
+            for (j, z) in coupling.area_rates(&r.velocity, &r.gradient).into_iter().enumerate() {
                 br[j * nb + k] = z;
             }
         }
@@ -661,9 +633,9 @@ impl Stepper {
         })
     }
 
-    /// The geometry `xⁿ + h Σ w_k K_k` (nodes, offsets, and with them the lattice scale and
-    /// the bubble centres); A and the gas as in `start`.
-    fn moved(&self, start: &HexState, stages: &[Stage], w: &[f64], h: f64) -> HexState {
+    /// The geometry `xⁿ + h Σ w_k K_k` (nodes, frame, and with them the lattice scale and
+    /// the bubble centres, [`Cell::follow_frame`]); A and the gas as in `start`.
+    fn moved(&self, start: &CellState, stages: &[Stage], w: &[f64], h: f64) -> CellState {
         let mut s = start.clone();
         for (k, x) in s.nodes.iter_mut().enumerate() {
             for (sl, wk) in stages.iter().zip(w) {
@@ -672,29 +644,16 @@ impl Stepper {
                 x[1] += h * wk * v[1];
             }
         }
-        let mut factor = 1.0;
-        for (k, off) in s.offsets.iter_mut().enumerate() {
-            if *off != 0.0 {
-                let new = *off
-                    + h * stages
-                        .iter()
-                        .zip(w)
-                        .map(|(sl, wk)| wk * sl.offset_rates[k])
-                        .sum::<f64>();
-                factor = new / *off;
-                *off = new;
-            }
+        for (k, f) in s.frame.iter_mut().enumerate() {
+            // (A hex side that is not a mirror has the value 0 and the rates 0: it stays 0.)
+            *f += h * stages.iter().zip(w).map(|(sl, wk)| wk * sl.frame_rates[k]).sum::<f64>();
         }
-        for c in &mut s.centres {
-            c[0] *= factor;
-            c[1] *= factor;
-        }
-        s.scale *= factor;
+        C::follow_frame(&mut s, &start.frame);
         s
     }
 
     /// `Aⁿ + h Σ w_k (rate of A)_k` at every material point (the stage and embedded A).
-    fn combined_a(start: &HexState, stages: &[Stage], w: &[f64], h: f64) -> Vec<Sym2> {
+    fn combined_a(start: &CellState, stages: &[Stage], w: &[f64], h: f64) -> Vec<Sym2> {
         let mut a = start.a.clone();
         for (q, a) in a.iter_mut().enumerate() {
             for (sl, wk) in stages.iter().zip(w) {
@@ -708,7 +667,7 @@ impl Stepper {
     }
 
     /// The same combination of A_zz (empty when it is not stored).
-    fn combined_zz(start: &HexState, stages: &[Stage], w: &[f64], h: f64) -> Vec<f64> {
+    fn combined_zz(start: &CellState, stages: &[Stage], w: &[f64], h: f64) -> Vec<f64> {
         let mut zz = start.zz.clone();
         for (q, z) in zz.iter_mut().enumerate() {
             for (sl, wk) in stages.iter().zip(w) {
@@ -720,7 +679,7 @@ impl Stepper {
 
     /// Stage state `Yᵢ = yⁿ + h Σ aᵢⱼ Kⱼ` in the geometry and in A, with the gas pressures
     /// the stage's Stokes solve needs (module docs).
-    fn stage(&mut self, start: &HexState, gas0: &[f64], stages: &[Stage], h: f64) -> Result<HexState, StepError> {
+    fn stage(&mut self, start: &CellState, gas0: &[f64], stages: &[Stage], h: f64) -> Result<CellState, StepError> {
         let i = stages.len();
         let c = stage_time(i);
         let w = &ros::A[i][..i];
@@ -734,16 +693,18 @@ impl Stepper {
             // A stage beyond the FENE bound has no finite stress: a shorter step.
             return Err(StepError::Inadmissible { point });
         }
-        s.apply_geometry(&mut self.mesh);
+        C::apply(&s, self.cell.mesh_mut());
         let nb = s.pi.len();
-        let areas: Vec<f64> = (0..nb).map(|b| measures::bubble_area(&self.mesh, b)).collect();
+        let areas: Vec<f64> = (0..nb).map(|b| C::bubble_area(self.cell.mesh(), b)).collect();
         if self.diffusion.is_none() {
-            let bubbles: f64 = (0..nb).map(|b| self.mesh.bubbles[b].weight * areas[b]).sum();
-            let pi = self.total_gas / (bubbles + self.gas.phi * measures::fluid_area(&self.mesh));
+            let bubbles: f64 = (0..nb).map(|b| C::weight(self.cell.mesh(), b) * areas[b]).sum();
+            let pi = self.total_gas / (bubbles + self.gas.phi * C::fluid_area(self.cell.mesh()));
             s.pi = vec![pi; nb];
         } else {
             s.pi = (0..nb)
-                .map(|b| self.rates.extrapolate(b, gas0[b], start.t, c * h) / (self.mesh.bubbles[b].weight * areas[b]))
+                .map(|b| {
+                    self.rates.extrapolate(b, gas0[b], start.t, c * h) / (C::weight(self.cell.mesh(), b) * areas[b])
+                })
                 .collect();
         }
         Ok(s)
@@ -751,14 +712,14 @@ impl Stepper {
 
     /// What the gas step needs from the start of the step, on its mesh: `M c` and the
     /// bubble gas contents (computed once per step).
-    fn start_of_step(&mut self, state: &HexState) -> (Vec<f64>, Vec<f64>) {
-        state.apply_geometry(&mut self.mesh);
+    fn start_of_step(&mut self, state: &CellState) -> (Vec<f64>, Vec<f64>) {
+        C::apply(state, self.cell.mesh_mut());
         let nb = state.pi.len();
         let gas = (0..nb)
-            .map(|b| self.mesh.bubbles[b].weight * measures::bubble_area(&self.mesh, b) * state.pi[b])
+            .map(|b| C::weight(self.cell.mesh(), b) * C::bubble_area(self.cell.mesh(), b) * state.pi[b])
             .collect();
         let mc = if self.diffusion.is_some() {
-            mass_action(&self.mesh, &state.c)
+            mass_action(self.cell.mesh(), &state.c)
         } else {
             Vec::new()
         };
@@ -773,16 +734,16 @@ impl Stepper {
     fn gas_step(
         &mut self,
         (mc_old, g_old): &(Vec<f64>, Vec<f64>),
-        new: &mut HexState,
+        new: &mut CellState,
         dt: f64,
     ) -> Result<(Option<History>, Option<Vec<f64>>), StepError> {
         let nb = new.pi.len();
-        new.apply_geometry(&mut self.mesh);
-        let areas: Vec<f64> = (0..nb).map(|b| measures::bubble_area(&self.mesh, b)).collect();
+        C::apply(new, self.cell.mesh_mut());
+        let areas: Vec<f64> = (0..nb).map(|b| C::bubble_area(self.cell.mesh(), b)).collect();
         let Some(diffusion) = self.diffusion.as_mut() else {
             // N = ∞: one uniform π with c = Φπ, fixed by the total gas.
-            let bubbles: f64 = (0..nb).map(|b| self.mesh.bubbles[b].weight * areas[b]).sum();
-            let pi = self.total_gas / (bubbles + self.gas.phi * measures::fluid_area(&self.mesh));
+            let bubbles: f64 = (0..nb).map(|b| C::weight(self.cell.mesh(), b) * areas[b]).sum();
+            let pi = self.total_gas / (bubbles + self.gas.phi * C::fluid_area(self.cell.mesh()));
             new.pi = vec![pi; nb];
             return Ok((None, None));
         };
@@ -815,7 +776,7 @@ impl Stepper {
             ),
         };
         let res = diffusion.step(
-            &self.mesh,
+            self.cell.mesh(),
             &DiffusionStep {
                 a0,
                 dt,
@@ -832,7 +793,7 @@ impl Stepper {
         new.c = res.concentration;
         new.pi = res.absolute_pressure;
         let rates = (0..nb)
-            .map(|b| (a0 * self.mesh.bubbles[b].weight * areas[b] * new.pi[b] + hist_g[b]) / dt)
+            .map(|b| (a0 * C::weight(self.cell.mesh(), b) * areas[b] * new.pi[b] + hist_g[b]) / dt)
             .collect();
         Ok((
             Some(History {
@@ -846,7 +807,7 @@ impl Stepper {
 
     /// Take one step of `h` from `state`. The result is a candidate: call
     /// [`Stepper::accept`] if the run loop keeps it.
-    pub fn step(&mut self, state: &HexState, h: f64) -> Result<(HexState, StepReport), StepError> {
+    pub fn step(&mut self, state: &CellState, h: f64) -> Result<(CellState, StepReport), StepError> {
         let clock = std::time::Instant::now();
         let mut seconds = [0.0; 3];
         let start = self.start_of_step(state);
@@ -872,19 +833,19 @@ impl Stepper {
         let mut next = self.moved(state, &stages, &ros::B, h);
         next.t = state.t + h;
         let unprojected = next.nodes.clone();
-        next.apply_geometry(&mut self.mesh);
-        if let Some((element, det)) = min_det(&self.mesh) {
+        C::apply(&next, self.cell.mesh_mut());
+        if let Some((element, det)) = cell::min_det(self.cell.mesh()) {
             return Err(StepError::Inverted { element, det });
         }
         // The fluid area is an invariant of the semi-discrete flow (the pressure space holds
         // the constants, so ∫ div u = 0 exactly); the step keeps it by a dilation of the
         // cell about the origin (its lattice centre), an O(h⁴) projection (docs/hex.md).
-        let dilation = (measures::fluid_area(&coupling.mesh) / measures::fluid_area(&self.mesh)).sqrt();
+        let dilation = (C::fluid_area(&coupling.mesh) / C::fluid_area(self.cell.mesh())).sqrt();
         if !dilation.is_finite() || (dilation - 1.0).abs() > 0.1 {
             return Err(StepError::FluidArea { dilation });
         }
         next.dilate(dilation);
-        next.apply_geometry(&mut self.mesh);
+        C::apply(&next, self.cell.mesh_mut());
         // A: the W-method's third-order value where it is SPD; where it is not (a step
         // too long for a polynomial to follow an exponential stretch), the update from
         // the deformation of the mesh, SPD for any step.
@@ -896,7 +857,10 @@ impl Stepper {
             let zz = Polymer::zz(&next.zz, k);
             if !self.polymer.admissible(a, zz) {
                 let point = k % n;
-                let f = deformation.get_or_insert_with(|| velocity_gradients(&coupling.mesh, &next.nodes));
+                let f = deformation.get_or_insert_with(|| {
+                    let jump = C::deformation_jump(&state.frame, &next.frame);
+                    cell::gradients::<C>(&coupling.mesh, &next.nodes, jump.as_ref())
+                });
                 let (v, vz) = self
                     .polymer
                     .fallback(
@@ -951,12 +915,12 @@ impl Stepper {
             err = err.max((x[0] - e[0]).hypot(x[1] - e[1]) / size);
         }
         let nb = next.pi.len();
-        let areas: Vec<f64> = (0..nb).map(|b| measures::bubble_area(&self.mesh, b)).collect();
-        embedded.apply_geometry(&mut self.mesh);
+        let areas: Vec<f64> = (0..nb).map(|b| C::bubble_area(self.cell.mesh(), b)).collect();
+        C::apply(&embedded, self.cell.mesh_mut());
         let area_error = (0..nb)
-            .map(|b| ((areas[b] - measures::bubble_area(&self.mesh, b)) / areas[b]).abs())
+            .map(|b| ((areas[b] - C::bubble_area(self.cell.mesh(), b)) / areas[b]).abs())
             .collect();
-        next.apply_geometry(&mut self.mesh);
+        C::apply(&next, self.cell.mesh_mut());
         for (a, e) in next.a.iter().zip(Self::combined_a(state, &stages, &ros::BHAT, h)) {
             let d = (a[0] - e[0]).abs().max((a[1] - e[1]).abs()).max((a[2] - e[2]).abs());
             err = err.max(d / (1.0 + a[0].abs().max(a[2].abs())));
@@ -967,7 +931,7 @@ impl Stepper {
         if self.diffusion.is_some() {
             // Milne's device: the implicit π against the one extrapolated from the rates.
             for (b, area) in areas.iter().enumerate() {
-                let area = area * self.mesh.bubbles[b].weight;
+                let area = area * C::weight(self.cell.mesh(), b);
                 let predicted = self.rates.extrapolate(b, start.1[b], state.t, h) / area;
                 err = err.max((next.pi[b] - predicted).abs());
             }
@@ -980,7 +944,7 @@ impl Stepper {
             StepReport {
                 error: err,
                 order: ORDER,
-                expansion_rate: solution.expansion_rate,
+                expansion_rate: solution.expansion_rate(),
                 velocity: solution.velocity,
                 pressure: solution.pressure,
                 identity_defect: defect,
@@ -999,7 +963,7 @@ impl Stepper {
     /// Numeric factorisations of the Stokes matrix by this stepper, and Stokes solves that
     /// reused the step's first factorisation ([`Factor::Reuse`]).
     pub fn factor_counts(&self) -> (usize, usize) {
-        self.stokes.factor_counts()
+        self.cell.factor_counts()
     }
 
     /// Material points whose A was taken from [`advance_deformed`](crate::physics::oldroyd_b::advance_deformed) because the method's
@@ -1028,8 +992,8 @@ impl Stepper {
         self.rates = rates;
     }
 
-    /// The flow of `state` (velocity, pressure, ε), for output.
-    pub fn flow(&mut self, state: &HexState) -> Result<StokesSolution, StepError> {
+    /// The flow of `state` (velocity, pressure, G), for output.
+    pub fn flow(&mut self, state: &CellState) -> Result<Flow, StepError> {
         Ok(self.stokes(state, Factor::Fresh)?.0)
     }
 

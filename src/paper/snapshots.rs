@@ -261,7 +261,7 @@ mod tests {
         use crate::physics::geometry::{Configuration, HexCell};
         let cell = HexCell::paper(Configuration::TwoLargeOneSmall, 3.0);
         let mesh = mesh_domain(&Domain::hex_cell(&cell), &MeshOptions::with_h(0.2), None).unwrap();
-        let state = crate::hex::state::HexState::initial(&mesh, &crate::physics::gas::GasLaw::new(0.1, 0.32), false);
+        let state = crate::hex::state::CellState::initial(&mesh, &crate::physics::gas::GasLaw::new(0.1, 0.32), false);
         let grid = crate::hex::run::snapshot(&mesh, &state, None);
         let frame = FieldFrame::from_grid(&grid, fieldmap::DEFAULT_FIELD).unwrap();
         let m = measure(&frame).unwrap();
