@@ -15,6 +15,7 @@ pub mod case;
 pub mod cell;
 pub mod checkpoint;
 pub mod early;
+pub mod periodic_cell;
 pub mod polymer;
 pub mod run;
 pub mod state;
