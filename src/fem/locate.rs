@@ -10,7 +10,11 @@
 //!
 //! On the torus ([`TorusLocator`]) the elements are bucketed in their unwrapped frames,
 //! which lie within one cell of the fundamental one; a point is reduced to the cell and its
-//! 3 × 3 images are tried, the nearest-element search likewise over the images.
+//! 3 × 3 images are tried, the nearest-element search likewise over the images. The image
+//! found is returned with the location ([`TorusLocator::locate_image`]): the point in the
+//! frame of its element, which a computation mixing the point's position with the
+//! element's node positions needs (the convex transfer of `fem::transfer`). Both locators
+//! implement [`PointLocator`], what the field transfer is written against.
 
 use super::basis::{edge_derivatives, edge_values, p2_gradients, p2_values};
 use super::domain::Point;
@@ -366,36 +370,115 @@ impl TorusLocator {
         }
     }
 
+    /// Number of elements of the mesh located in.
+    pub fn n_elements(&self) -> usize {
+        self.locator.n_elements()
+    }
+
     /// The element holding `p` (any point of the plane: its images are tried) and the
     /// reference coordinates there; `None` if no image lies in an element (in a bubble).
     pub fn locate(&self, p: Point) -> Option<(usize, [f64; 2])> {
+        self.locate_image(p).map(|(e, xi, _)| (e, xi))
+    }
+
+    /// As [`TorusLocator::locate`], with the image of `p` that was found: `p` moved by a
+    /// lattice vector into the frame of the element (where `x_e(ξ)` is that image).
+    pub fn locate_image(&self, p: Point) -> Option<(usize, [f64; 2], Point)> {
         if !(p[0].is_finite() && p[1].is_finite()) {
             return None;
         }
         let q = self.lattice.reduce(p).0;
-        IMAGES
-            .iter()
-            .find_map(|&s| self.locator.locate(self.lattice.shifted(q, s)))
+        IMAGES.iter().find_map(|&s| {
+            let x = self.lattice.shifted(q, s);
+            self.locator.locate(x).map(|(e, xi)| (e, xi, x))
+        })
     }
 
     /// Like [`TorusLocator::locate`], but never fails: the nearest point of the nearest
     /// element over the images ([`Locator::locate_nearest`]).
     pub fn locate_nearest(&self, p: Point) -> Location {
+        self.locate_nearest_image(p).0
+    }
+
+    /// As [`TorusLocator::locate_nearest`], with the image of `p` in the frame of the element
+    /// found (the image whose distance is reported).
+    pub fn locate_nearest_image(&self, p: Point) -> (Location, Point) {
         if !(p[0].is_finite() && p[1].is_finite()) {
-            return self.locator.locate_nearest(p);
+            return (self.locator.locate_nearest(p), p);
         }
-        if let Some((element, xi)) = self.locate(p) {
-            return Location::inside(element, xi);
+        if let Some((element, xi, x)) = self.locate_image(p) {
+            return (Location::inside(element, xi), x);
         }
         let q = self.lattice.reduce(p).0;
         IMAGES
             .iter()
-            .map(|&s| self.locator.locate_nearest(self.lattice.shifted(q, s)))
-            .fold(None, |best: Option<Location>, l| match best {
-                Some(b) if b.distance <= l.distance => Some(b),
+            .map(|&s| {
+                let x = self.lattice.shifted(q, s);
+                (self.locator.locate_nearest(x), x)
+            })
+            .fold(None, |best: Option<(Location, Point)>, l| match best {
+                Some(b) if b.0.distance <= l.0.distance => Some(b),
                 _ => Some(l),
             })
             .expect("nine images")
+    }
+}
+
+/// What the field transfer asks of a point locator, on the plane ([`Locator`]) or on the
+/// torus ([`TorusLocator`]).
+///
+/// A location is an element and reference coordinates ξ in it: a finite-element field is
+/// evaluated from these alone, whatever the frame. What depends on the frame is the point
+/// itself, so [`PointLocator::locate_nearest_in_frame`] also returns the point as it sits in
+/// the element's frame: `x_e(ξ)` (to the Newton tolerance) when the point is inside, the
+/// image whose distance is reported otherwise. On the plane that is the point given; on the
+/// torus it is the point moved by the lattice vector through which it was found.
+pub trait PointLocator: Sync {
+    /// Number of elements of the mesh located in.
+    fn n_elements(&self) -> usize;
+    /// The element holding `p` and the reference coordinates there, `None` outside the mesh.
+    fn locate(&self, p: Point) -> Option<(usize, [f64; 2])>;
+    /// The location of `p`, or of its nearest point of the mesh (never fails).
+    fn locate_nearest(&self, p: Point) -> Location {
+        self.locate_nearest_in_frame(p).0
+    }
+    /// [`PointLocator::locate_nearest`], with `p` in the frame of the element found.
+    fn locate_nearest_in_frame(&self, p: Point) -> (Location, Point);
+}
+
+impl PointLocator for Locator {
+    fn n_elements(&self) -> usize {
+        Locator::n_elements(self)
+    }
+
+    fn locate(&self, p: Point) -> Option<(usize, [f64; 2])> {
+        Locator::locate(self, p)
+    }
+
+    fn locate_nearest(&self, p: Point) -> Location {
+        Locator::locate_nearest(self, p)
+    }
+
+    fn locate_nearest_in_frame(&self, p: Point) -> (Location, Point) {
+        (Locator::locate_nearest(self, p), p)
+    }
+}
+
+impl PointLocator for TorusLocator {
+    fn n_elements(&self) -> usize {
+        TorusLocator::n_elements(self)
+    }
+
+    fn locate(&self, p: Point) -> Option<(usize, [f64; 2])> {
+        TorusLocator::locate(self, p)
+    }
+
+    fn locate_nearest(&self, p: Point) -> Location {
+        TorusLocator::locate_nearest(self, p)
+    }
+
+    fn locate_nearest_in_frame(&self, p: Point) -> (Location, Point) {
+        self.locate_nearest_image(p)
     }
 }
 

@@ -10,8 +10,13 @@
 //! * Sector area rate (docs/model.md §5.6): `w_i ȧ_i = −∫_arc u·n ds + ε·h·|segment|` for a
 //!   bubble whose sector has a side on a mirror at offset h (bubble 2 on O2A).
 //! * Arc length rate: `Ċ = ∫ t·∂_s u ds` (the arc is a material curve).
+//!
+//! The integrals of fields ([`integrate`], [`integrate_p1`], [`integrate_p2`]) need only the
+//! elements, so they take any [`DiffusionMesh`]: the symmetry cell's [`Mesh`] or the
+//! torus's, whose elements are integrated in their unwrapped frames.
 
 use super::basis::{ReferenceValues, edge_point};
+use super::diffusion::DiffusionMesh;
 use super::domain::{Point, SideKind};
 use super::mesh::Mesh;
 use super::quadrature;
@@ -109,18 +114,20 @@ pub fn arc_length_rate(mesh: &Mesh, bubble: usize, u: &[[f64; 2]]) -> f64 {
     s
 }
 
-/// Fluid area of the discrete domain.
-pub fn fluid_area(mesh: &Mesh) -> f64 {
+/// Fluid area of the discrete domain (on the torus, `PeriodicMesh::fluid_area` computes the
+/// same with a rule of its own).
+pub fn fluid_area<M: DiffusionMesh + ?Sized>(mesh: &M) -> f64 {
     integrate(mesh, 2, |_, _, _| 1.0)
 }
 
 /// `∫ f dA` where `f(element, point index, x)` is evaluated at the points of the
-/// triangle rule of degree `degree`.
-pub fn integrate(mesh: &Mesh, degree: usize, f: impl Fn(usize, usize, Point) -> f64) -> f64 {
+/// triangle rule of degree `degree`, `x` in the element's frame (its unwrapped frame on the
+/// torus, so the integral is over the fluid of one cell).
+pub fn integrate<M: DiffusionMesh + ?Sized>(mesh: &M, degree: usize, f: impl Fn(usize, usize, Point) -> f64) -> f64 {
     let rv = ReferenceValues::new(&quadrature::triangle(degree));
     let mut s = 0.0;
-    for (t, tri) in mesh.triangles.iter().enumerate() {
-        let nodes: [Point; 6] = std::array::from_fn(|k| mesh.nodes[tri[k]]);
+    for t in 0..mesh.triangles().len() {
+        let nodes = mesh.element_nodes(t);
         for q in 0..rv.len() {
             let (m, dx) = rv.point(&nodes, q);
             s += dx * f(t, q, m.x);
@@ -130,21 +137,22 @@ pub fn integrate(mesh: &Mesh, degree: usize, f: impl Fn(usize, usize, Point) -> 
 }
 
 /// `∫ u_h dA` of a P1 field given at the vertices.
-pub fn integrate_p1(mesh: &Mesh, values: &[f64]) -> f64 {
+pub fn integrate_p1<M: DiffusionMesh + ?Sized>(mesh: &M, values: &[f64]) -> f64 {
     let rule = quadrature::triangle(4);
     let p1: Vec<[f64; 3]> = rule.points.iter().map(|x| super::basis::p1_values(*x)).collect();
     integrate(mesh, 4, |t, q, _| {
-        let tri = &mesh.triangles[t];
+        let tri = &mesh.triangles()[t];
         (0..3).map(|i| p1[q][i] * values[tri[i]]).sum()
     })
 }
 
-/// `∫ u_h dA` of a P2 field given at the nodes.
-pub fn integrate_p2(mesh: &Mesh, values: &[f64]) -> f64 {
+/// `∫ u_h dA` of a P2 field given at the nodes (on the symmetry cell's [`Mesh`] or the
+/// torus's mesh: any [`DiffusionMesh`]), exact on the isoparametric geometry.
+pub fn integrate_p2<M: DiffusionMesh + ?Sized>(mesh: &M, values: &[f64]) -> f64 {
     let rule = quadrature::triangle(4);
     let p2: Vec<[f64; 6]> = rule.points.iter().map(|x| super::basis::p2_values(*x)).collect();
     integrate(mesh, 4, |t, q, _| {
-        let tri = &mesh.triangles[t];
+        let tri = &mesh.triangles()[t];
         (0..6).map(|k| p2[q][k] * values[tri[k]]).sum()
     })
 }

@@ -19,6 +19,7 @@
 //! * [`stokes`] — Taylor–Hood Stokes flow with slip, traction and the expansion unknown (eqs 12, 16, 22).
 //! * [`periodic_stokes`] — Taylor–Hood Stokes in a periodic cell, velocity periodic up to a macroscopic gradient G (prescribed or free expansion), surface tension, a kept factorisation and pressure responses.
 //! * [`diffusion`] — implicit, conservative gas diffusion coupled to the bubbles (eqs 14, 17–19), on the symmetry cell or the torus.
+//! * [`transfer`] — fields from an old mesh to a new one on a remesh (gas kept exactly, A SPD with its peaks), on the symmetry cell or the torus.
 //! * [`crosscheck`] — problems exported for an independent solution with scikit-fem.
 pub mod basis;
 pub mod crosscheck;
@@ -40,3 +41,4 @@ pub mod sparse;
 pub mod stokes;
 pub mod torus_mesh;
 pub mod torus_remesh;
+pub mod transfer;
