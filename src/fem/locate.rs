@@ -8,9 +8,11 @@
 //! parabola than the old one, after a remesh) gets the nearest point of the nearest
 //! element ([`Locator::locate_nearest`]), so fields are evaluated there, never extrapolated.
 //!
-//! On the torus ([`TorusLocator`]) the elements are bucketed in their unwrapped frames,
-//! which lie within one cell of the fundamental one; a point is reduced to the cell and its
-//! 3 × 3 images are tried, the nearest-element search likewise over the images. The image
+//! On the torus ([`TorusLocator`]) the elements are bucketed in their unwrapped frames, each
+//! moved by the lattice vector that brings its first vertex into the fundamental cell (so
+//! all lie within one cell of it, wherever the mesh's frames have gone); a point is reduced
+//! to the cell and its 3 × 3 images are tried, the nearest-element search likewise over the
+//! images. The image
 //! found is returned with the location ([`TorusLocator::locate_image`]): the point in the
 //! frame of its element, which a computation mixing the point's position with the
 //! element's node positions needs (the convex transfer of `fem::transfer`). Both locators
@@ -342,10 +344,19 @@ impl Locator {
 
 /// Point location on a mesh of the torus: a [`Locator`] of the elements in their unwrapped
 /// frames, asked at the images of a point.
+///
+/// An element's frame may lie anywhere in the plane (a mesh translated or carried along by a
+/// flow keeps its frames wherever the material went), so each element is bucketed in its
+/// frame moved by the lattice vector `−s₀ L` that brings its first vertex into the
+/// fundamental cell (`s₀` the shift of that vertex): then every bucketed element lies within
+/// one cell of the fundamental one and the 3 × 3 images of a reduced point are enough. An
+/// image found is moved back by `+s₀ L`, into the element's own frame.
 #[derive(Debug, Clone)]
 pub struct TorusLocator {
     locator: Locator,
     lattice: crate::geom::lattice::Lattice,
+    /// Per element, the shift `s₀` of its first vertex.
+    frames: Vec<[i32; 2]>,
 }
 
 /// The images tried, nearest first: the point in the cell, then its 8 neighbours.
@@ -364,10 +375,27 @@ const IMAGES: [[i32; 2]; 9] = [
 impl TorusLocator {
     /// The locator of `mesh` (at least one triangle).
     pub fn new(mesh: &PeriodicMesh) -> Self {
+        let frames: Vec<[i32; 2]> = mesh.shifts.iter().map(|s| s[0]).collect();
+        let elements = (0..mesh.triangles.len())
+            .map(|t| {
+                let (tri, sh, s0) = (&mesh.triangles[t], &mesh.shifts[t], frames[t]);
+                std::array::from_fn(|k| {
+                    mesh.lattice
+                        .shifted(mesh.nodes[tri[k]], [sh[k][0] - s0[0], sh[k][1] - s0[1]])
+                })
+            })
+            .collect();
         Self {
-            locator: Locator::from_elements((0..mesh.triangles.len()).map(|t| mesh.element_nodes(t)).collect()),
+            locator: Locator::from_elements(elements),
             lattice: mesh.lattice,
+            frames,
         }
+    }
+
+    /// `x`, an image of a point in the bucketed frame of element `e`, in `e`'s own frame.
+    fn to_frame(&self, e: usize, x: Point) -> Point {
+        let s = self.frames[e];
+        if s == [0, 0] { x } else { self.lattice.shifted(x, s) }
     }
 
     /// Number of elements of the mesh located in.
@@ -390,7 +418,7 @@ impl TorusLocator {
         let q = self.lattice.reduce(p).0;
         IMAGES.iter().find_map(|&s| {
             let x = self.lattice.shifted(q, s);
-            self.locator.locate(x).map(|(e, xi)| (e, xi, x))
+            self.locator.locate(x).map(|(e, xi)| (e, xi, self.to_frame(e, x)))
         })
     }
 
@@ -414,7 +442,8 @@ impl TorusLocator {
             .iter()
             .map(|&s| {
                 let x = self.lattice.shifted(q, s);
-                (self.locator.locate_nearest(x), x)
+                let l = self.locator.locate_nearest(x);
+                (l, self.to_frame(l.element, x))
             })
             .fold(None, |best: Option<(Location, Point)>, l| match best {
                 Some(b) if b.0.distance <= l.0.distance => Some(b),

@@ -119,18 +119,18 @@ pub fn thinnest_film(mesh: &PeriodicMesh) -> Result<Option<(f64, Point)>, MeshEr
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::fem::mesher::MeshOptions;
     use crate::fem::torus_mesh::{PeriodicBubble, mesh_torus};
     use crate::geom::lattice::Lattice;
     use std::f64::consts::PI;
 
-    fn skewed() -> Lattice {
+    pub(crate) fn skewed() -> Lattice {
         Lattice::new([1.0, 0.0], [0.35, 0.95]).unwrap()
     }
 
-    fn foam() -> Vec<PeriodicBubble> {
+    pub(crate) fn foam() -> Vec<PeriodicBubble> {
         vec![
             PeriodicBubble {
                 centre: [0.02, 0.5],
@@ -155,7 +155,7 @@ mod tests {
     /// map `A = I + g` of the cell (the bubbles deform, the cell shears and stretches, as in a
     /// foam run). `φ(x + L) = φ(x) + A L`, so a node's frame position `p + s L` goes to
     /// `φ(p) + s A L`: reduce `φ(p)` in the new lattice and add its shift to every slot.
-    fn deformed(m: &PeriodicMesh, strength: f64, g: [[f64; 2]; 2]) -> PeriodicMesh {
+    pub(crate) fn deformed(m: &PeriodicMesh, strength: f64, g: [[f64; 2]; 2]) -> PeriodicMesh {
         let l = m.lattice;
         let affine = |p: Point| {
             [

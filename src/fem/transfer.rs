@@ -1729,3 +1729,435 @@ mod tests {
         );
     }
 }
+
+/// The transfer on the torus: a deformed foam remeshed by `remesh_torus`.
+#[cfg(test)]
+mod torus_tests {
+    use super::*;
+    use crate::fem::remesh::RemeshOptions;
+    use crate::fem::torus_mesh::mesh_torus;
+    use crate::fem::torus_remesh::remesh_torus;
+    use crate::fem::torus_remesh::tests::{deformed, foam, skewed};
+    use crate::geom::lattice::Lattice;
+    use std::f64::consts::PI;
+
+    const PHI: f64 = 0.8;
+    const PI_OLD: [f64; 3] = [1.3, 0.9, 1.1];
+
+    /// The fresh mesh of the skewed three-bubble foam at `h`, moved by a smooth periodic
+    /// displacement and an affine stretch and shear of the cell (as in `fem::torus_remesh`),
+    /// and its remesh: (old, new).
+    fn remeshed(h: f64, elements_across: f64, preserve_areas: bool) -> (PeriodicMesh, PeriodicMesh) {
+        let o = RemeshOptions {
+            elements_across,
+            preserve_side_areas: preserve_areas,
+            ..RemeshOptions::with_h(h)
+        };
+        let m0 = mesh_torus(&skewed(), &foam(), &o.mesh_options(), None).unwrap();
+        let old = deformed(&m0, 0.025, [[0.2, 0.08], [0.08, 0.05]]);
+        let new = remesh_torus(&old, &o).unwrap();
+        (old, new)
+    }
+
+    /// The phases `2π (s, t)` of the lattice coordinates: periodic functions of them are
+    /// periodic fields of the foam.
+    fn phases(l: &Lattice, p: Point) -> [f64; 2] {
+        let c = l.coordinates(p);
+        [2.0 * PI * c[0], 2.0 * PI * c[1]]
+    }
+
+    /// A smooth periodic concentration, Henry's values `Φ π_b` at the nodes of bubble b.
+    fn concentration(mesh: &PeriodicMesh, pi: &[f64]) -> Vec<f64> {
+        let bubble = bubble_of_node(mesh);
+        mesh.nodes
+            .iter()
+            .zip(&bubble)
+            .map(|(&p, b)| match b {
+                Some(i) => PHI * pi[*i],
+                None => {
+                    let [a, c] = phases(&mesh.lattice, p);
+                    PHI * (1.0 + 0.3 * a.sin() * c.cos() + 0.2 * (a + 2.0 * c).cos())
+                }
+            })
+            .collect()
+    }
+
+    /// A smooth periodic log A.
+    fn log_a(l: &Lattice, p: Point) -> [f64; 3] {
+        let [a, b] = phases(l, p);
+        [
+            0.5 * a.sin() + 0.2 * b.cos(),
+            0.3 * (a + b).sin(),
+            -0.4 * a.cos() + 0.25 * (2.0 * b).sin(),
+        ]
+    }
+
+    /// A periodic stress peak: λ_max = 1 + 19 g, g a Gaussian of width `sigma` about the
+    /// nearest image of `x0`, λ_min = 1/(1 + 0.3(λ_max − 1)), the direction turning with the
+    /// phases.
+    fn peak(l: Lattice, x0: Point, sigma: f64) -> impl Fn(Point) -> [f64; 3] {
+        move |p: Point| {
+            let d = l.nearest_image([p[0] - x0[0], p[1] - x0[1]]).0;
+            let g = (-(d[0] * d[0] + d[1] * d[1]) / (2.0 * sigma * sigma)).exp();
+            let l1 = 1.0 + 19.0 * g;
+            let l2 = 1.0 / (1.0 + 0.3 * (l1 - 1.0));
+            let [a, b] = phases(&l, p);
+            let th = 0.7 + a.sin() - 0.5 * b.cos();
+            let (c, s) = (th.cos(), th.sin());
+            [l1 * c * c + l2 * s * s, (l1 - l2) * c * s, l1 * s * s + l2 * c * c]
+        }
+    }
+
+    /// A tensor field at the points of the tensor rule of every element of `mesh` (in the
+    /// element's frame; the field is periodic).
+    fn sample(mesh: &PeriodicMesh, f: impl Fn(Point) -> [f64; 3]) -> Vec<[f64; 3]> {
+        QuadratureCloud::new(mesh).points.iter().map(|&p| f(p)).collect()
+    }
+
+    fn max_difference(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (0..3).map(|c| (x[c] - y[c]).abs()).fold(0.0, f64::max))
+            .fold(0.0, f64::max)
+    }
+
+    /// `(∫ |a − b|² dA)^½` (Frobenius norm of the difference of the tensors) over the points
+    /// of the tensor rule of `mesh`.
+    fn l2_difference(mesh: &PeriodicMesh, a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
+        let rule = quadrature::triangle(TENSOR_RULE_DEGREE);
+        let mut s = 0.0;
+        for t in 0..mesh.triangles.len() {
+            let nodes = mesh.element_nodes(t);
+            for (q, (xi, w)) in rule.points.iter().zip(&rule.weights).enumerate() {
+                let j = map_and_jacobian(&nodes, *xi).1;
+                let (x, y) = (a[6 * t + q], b[6 * t + q]);
+                let d2 = (x[0] - y[0]).powi(2) + 2.0 * (x[1] - y[1]).powi(2) + (x[2] - y[2]).powi(2);
+                s += w * (j[0][0] * j[1][1] - j[0][1] * j[1][0]) * d2;
+            }
+        }
+        s.sqrt()
+    }
+
+    fn total_gas(mesh: &PeriodicMesh, c: &[f64], pi: &[f64]) -> f64 {
+        measures::integrate_p2(mesh, c) + bubble_gas(mesh, pi).iter().sum::<f64>()
+    }
+
+    #[test]
+    fn torus_transfer_conserves_the_total_gas_and_scales_pi_by_the_area_ratio() {
+        for preserve in [true, false] {
+            let (old, new) = remeshed(0.05, 4.0, preserve);
+            let fields = Fields {
+                c: concentration(&old, &PI_OLD),
+                a: sample(&old, |p| sym2::exp(&log_a(&old.lattice, p))),
+                pi: PI_OLD.to_vec(),
+            };
+            let (out, rep) = transfer_fields(&old, &fields, &new, PHI);
+            assert_eq!(out.c.len(), new.n_nodes());
+            assert_eq!(out.a.len(), 6 * new.triangles.len());
+            let g = [total_gas(&old, &fields.c, &fields.pi), total_gas(&new, &out.c, &out.pi)];
+            let rel = (g[1] - g[0]).abs() / g[0];
+            let rel_c = (rep.c_integral[1] - rep.c_integral[0]).abs() / rep.c_integral[0];
+            // π changes by the ratio of the discrete areas only, and each bubble keeps its gas.
+            let mut worst_ratio: f64 = 0.0;
+            let mut area_change: f64 = 0.0;
+            for b in 0..3 {
+                let (a0, a1) = (old.bubble_area(b), new.bubble_area(b));
+                let expected = PI_OLD[b] * a0 / a1;
+                worst_ratio = worst_ratio.max((out.pi[b] / expected - 1.0).abs());
+                area_change = area_change.max((a1 / a0 - 1.0).abs());
+                let gb = [rep.bubble_gas_old[b], rep.bubble_gas_new[b]];
+                assert!((gb[1] - gb[0]).abs() <= 4e-16 * gb[0], "bubble {b}: {gb:?}");
+            }
+            // Henry's law with the new π at the new bubble nodes, exactly.
+            for (n, b) in bubble_of_node(&new).iter().enumerate() {
+                if let Some(i) = b {
+                    assert_eq!(out.c[n], PHI * out.pi[*i], "node {n}");
+                }
+            }
+            eprintln!(
+                "torus, areas restored {preserve}: total gas {:.15} -> {:.15} (relative {rel:.2e}), ∫c relative {rel_c:.2e}; \
+                 π/(π_old a_old/a_new) − 1 at most {worst_ratio:.1e} (areas changed by up to {area_change:.2e}); \
+                 λ {:.2e}, defect {:.2e}, henry adjustment {:.2e}, fallback points {} (max distance {:.1e}), negative nodes {}",
+                g[0],
+                g[1],
+                rep.lambda,
+                rep.interpolation_defect,
+                rep.henry_adjustment,
+                rep.fallback_points,
+                rep.max_outside_distance,
+                rep.negative_nodes
+            );
+            assert!(rel < 1e-13 && rel_c < 1e-13, "total gas {rel:e}, ∫c {rel_c:e}");
+            assert!((rep.gas[1] - rep.gas[0]).abs() < 1e-13 * rep.gas[0]);
+            assert!(worst_ratio < 1e-15, "{worst_ratio:e}");
+            if preserve {
+                assert!(area_change < 1e-13, "{area_change:e}");
+            } else {
+                // The new boundary is another P2 interpolant of the old curve: areas move by
+                // O(h⁴), and π with them.
+                assert!(area_change > 1e-9 && area_change < 1e-4, "{area_change:e}");
+            }
+            assert_eq!(rep.negative_nodes, 0);
+            assert!(rep.lambda.abs() < 1e-3 && rep.max_outside_distance < 1e-4, "{rep:?}");
+            assert!(out.a.iter().all(|a| min_eigenvalue(a) > 0.0));
+        }
+    }
+
+    #[test]
+    fn torus_p2_log_transfer_converges_at_third_order() {
+        // elements_across = 1: the film term of the size field is inactive, so the old and
+        // new meshes are (nearly) uniform of size h and halving h halves the elements.
+        let hs = [0.08, 0.04, 0.02];
+        let mut errors = Vec::new();
+        let mut c_errors = Vec::new();
+        for &h in &hs {
+            let (old, new) = remeshed(h, 1.0, true);
+            let l = old.lattice;
+            let f = |p: Point| sym2::exp(&log_a(&l, p));
+            let r = transfer_tensor_with(
+                &old.locator(),
+                &QuadratureCloud::new(&old),
+                &sample(&old, f),
+                &new,
+                TensorScheme::P2Log,
+            );
+            let exact = sample(&new, f);
+            let err = l2_difference(&new, &r.values, &exact);
+            let err_max = max_difference(&r.values, &exact);
+            assert!(r.values.iter().all(|a| min_eigenvalue(a) > 0.0));
+            // The concentration: the old P2 field of a smooth periodic function at the new
+            // nodes (no Henry's values here: the nodal interpolation error itself).
+            let g = |p: Point| {
+                let [a, b] = phases(&l, p);
+                1.0 + 0.3 * a.sin() * b.cos() + 0.2 * (a + 2.0 * b).cos()
+            };
+            let c_old: Vec<f64> = old.nodes.iter().map(|&p| g(p)).collect();
+            let loc = old.locator();
+            let c_err = new
+                .nodes
+                .iter()
+                .map(|&p| {
+                    let at = loc.locate_nearest(p);
+                    let tri = &old.triangles[at.element];
+                    let v = p2_values(at.xi);
+                    ((0..6).map(|k| v[k] * c_old[tri[k]]).sum::<f64>() - g(p)).abs()
+                })
+                .fold(0.0, f64::max);
+            eprintln!(
+                "h = {h}: {} → {} triangles, A error L2 {err:.3e} max {err_max:.3e} ({} convex fallbacks), c error max {c_err:.3e}",
+                old.triangles.len(),
+                new.triangles.len(),
+                r.convex_fallbacks
+            );
+            errors.push(err);
+            c_errors.push(c_err);
+        }
+        let orders: Vec<f64> = errors.windows(2).map(|e| (e[0] / e[1]).log2()).collect();
+        let c_orders: Vec<f64> = c_errors.windows(2).map(|e| (e[0] / e[1]).log2()).collect();
+        eprintln!(
+            "observed orders of the P2 log transfer (L2): {orders:.2?}; of the concentration (max): {c_orders:.2?}"
+        );
+        for o in orders.iter().chain(&c_orders) {
+            assert!(*o >= 2.5, "order {o}");
+        }
+    }
+
+    /// Old-mesh positions (in the fluid) for the peaks: inside the cell, next to a side and
+    /// across a corner, so that the peak straddles the frames of the elements there.
+    fn peak_centres(l: &Lattice) -> [Point; 3] {
+        [l.at([0.45, 0.75]), l.at([0.2, 0.01]), l.at([0.995, 0.985])]
+    }
+
+    #[test]
+    fn torus_transfer_keeps_a_gaussian_peak_and_spd() {
+        let (old, new) = remeshed(0.05, 4.0, true);
+        let l = old.lattice;
+        let (loc, cloud) = (old.locator(), QuadratureCloud::new(&old));
+        for x0 in peak_centres(&l) {
+            assert!(loc.locate(x0).is_some(), "{x0:?} is not in the fluid");
+            for sigma in [0.06, 0.08] {
+                let f = peak(l, x0, sigma);
+                let a_old = sample(&old, &f);
+                let exact = sym2::peak_eigenvalue_difference(&sample(&new, &f));
+                let mut losses = Vec::new();
+                for scheme in [TensorScheme::P2Log, TensorScheme::Convex] {
+                    let r = transfer_tensor_with(&loc, &cloud, &a_old, &new, scheme);
+                    assert!(r.values.iter().all(|a| min_eigenvalue(a) > 0.0), "{scheme:?}: not SPD");
+                    losses.push((1.0 - r.peak[1] / exact, r.convex_fallbacks));
+                }
+                eprintln!(
+                    "peak σ = {sigma} at {x0:.3?}: exact new {exact:.4}, loss P2 log {:.3} % ({} fallbacks), convex {:.3} %",
+                    100.0 * losses[0].0,
+                    losses[0].1,
+                    100.0 * losses[1].0
+                );
+                assert!(losses[0].0.abs() < 0.01, "P2 log loses {:.3} %", 100.0 * losses[0].0);
+                assert!(losses[1].0 > losses[0].0.abs(), "convex {:?}", losses);
+            }
+        }
+        // Extreme anisotropy (eigenvalues 1e3 and 1e-3, direction turning periodically): SPD
+        // by both schemes, the convex one with λ_min never below the old smallest one.
+        let aniso = |p: Point| {
+            let [a, b] = phases(&l, p);
+            let th = a + 2.0 * b;
+            let (c, s) = (th.cos(), th.sin());
+            let (l1, l2) = (1e3, 1e-3);
+            [l1 * c * c + l2 * s * s, (l1 - l2) * c * s, l1 * s * s + l2 * c * c]
+        };
+        let a_old = sample(&old, aniso);
+        for scheme in [TensorScheme::P2Log, TensorScheme::Convex] {
+            let r = transfer_tensor_with(&loc, &cloud, &a_old, &new, scheme);
+            // det/λ_max: the accurate smallest eigenvalue at condition 1e6.
+            let lmin = |a: &[f64; 3]| {
+                let m = 0.5 * (a[0] + a[2]);
+                let d = (0.25 * (a[0] - a[2]).powi(2) + a[1] * a[1]).sqrt();
+                (a[0] * a[2] - a[1] * a[1]) / (m + d)
+            };
+            let min_new = r.values.iter().map(lmin).fold(f64::INFINITY, f64::min);
+            eprintln!(
+                "anisotropic, {scheme:?}: smallest eigenvalue {min_new:.4e}, {} convex fallbacks",
+                r.convex_fallbacks
+            );
+            assert!(min_new > 0.0);
+            assert!(min_new >= 1e-3 / (1.0 + PEAK_OVERSHOOT) * (1.0 - 1e-6), "{min_new:e}");
+        }
+    }
+
+    #[test]
+    fn torus_transfer_onto_the_same_mesh_reproduces_the_fields() {
+        let (old, _) = remeshed(0.05, 4.0, true);
+        let l = old.lattice;
+        let fields = Fields {
+            c: concentration(&old, &PI_OLD),
+            a: sample(&old, |p| sym2::exp(&log_a(&l, p))),
+            pi: PI_OLD.to_vec(),
+        };
+        let (out, rep) = transfer_fields(&old, &fields, &old, PHI);
+        assert_eq!(out.pi, fields.pi);
+        let c_err = out
+            .c
+            .iter()
+            .zip(&fields.c)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        let a_err = max_difference(&out.a, &fields.a);
+        let (_, convex) = transfer_fields_with(&old, &fields, &old, PHI, TensorScheme::Convex);
+        let convex_out = transfer_tensor_with(
+            &old.locator(),
+            &QuadratureCloud::new(&old),
+            &fields.a,
+            &old,
+            TensorScheme::Convex,
+        );
+        let convex_err = max_difference(&convex_out.values, &fields.a);
+        eprintln!(
+            "identity on the torus: c {c_err:.2e} (λ {:.1e}), A by P2 log {a_err:.2e} ({} fallbacks), by convex weights \
+             {convex_err:.2e}; fallback points {}",
+            rep.lambda, rep.tensor_convex_fallbacks, rep.fallback_points
+        );
+        assert!(c_err < 1e-13, "{c_err:e}");
+        assert!(a_err < 1e-12, "{a_err:e}");
+        assert_eq!(rep.tensor_convex_fallbacks, 0);
+        assert!((convex.gas[1] - convex.gas[0]).abs() < 1e-14 * convex.gas[0]);
+        // Finite locality: the convex weights smooth a little even onto the same points.
+        assert!(convex_err < 1e-3, "{convex_err:e}");
+    }
+
+    /// The same mesh of the torus with the frames of its elements moved: element t by
+    /// `L1` if t ≡ 0, by `−L2` if t ≡ 1 (mod 3), the others kept. So nearly every vertex
+    /// star mixes frames.
+    fn reframed(m: &PeriodicMesh) -> PeriodicMesh {
+        let mut out = m.clone();
+        let moved = |t: usize| match t % 3 {
+            0 => [1, 0],
+            1 => [0, -1],
+            _ => [0, 0],
+        };
+        for (t, sh) in out.shifts.iter_mut().enumerate() {
+            let d = moved(t);
+            for s in sh.iter_mut() {
+                *s = [s[0] + d[0], s[1] + d[1]];
+            }
+        }
+        for e in &mut out.boundary_edges {
+            let d = moved(e.triangle);
+            e.centre_shift = [e.centre_shift[0] + d[0], e.centre_shift[1] + d[1]];
+        }
+        out.validate().unwrap();
+        out
+    }
+
+    #[test]
+    fn torus_transfer_does_not_depend_on_the_frames_of_the_elements() {
+        // Moving an element's frame by a lattice vector changes no field on the torus, so the
+        // transfer must give the same values: the convex weights see each star in one frame.
+        let (old, new) = remeshed(0.05, 4.0, true);
+        let l = old.lattice;
+        let fields = Fields {
+            c: concentration(&old, &PI_OLD),
+            a: sample(&old, peak(l, peak_centres(&l)[0], 0.08)),
+            pi: PI_OLD.to_vec(),
+        };
+        let (old_f, new_f) = (reframed(&old), reframed(&new));
+        assert!((old_f.fluid_area() - old.fluid_area()).abs() < 1e-12);
+        let mut worst = [0.0f64; 2];
+        for scheme in [TensorScheme::P2Log, TensorScheme::Convex] {
+            let (a, ra) = transfer_fields_with(&old, &fields, &new, PHI, scheme);
+            let (b, rb) = transfer_fields_with(&old_f, &fields, &new_f, PHI, scheme);
+            let k = usize::from(scheme == TensorScheme::Convex);
+            worst[k] = max_difference(&a.a, &b.a);
+            let c_diff = a.c.iter().zip(&b.c).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+            assert!(c_diff < 1e-12, "{c_diff:e}");
+            assert_eq!(ra.tensor_outside_hull, rb.tensor_outside_hull, "{scheme:?}");
+            assert_eq!(ra.fallback_points, rb.fallback_points);
+            eprintln!(
+                "reframed, {scheme:?}: {} points outside the hulls",
+                ra.tensor_outside_hull
+            );
+        }
+        eprintln!(
+            "reframed meshes: A differs by {:.2e} (P2 log), {:.2e} (convex)",
+            worst[0], worst[1]
+        );
+        assert!(worst[0] < 1e-11 && worst[1] < 1e-11, "{worst:?}");
+    }
+
+    #[test]
+    fn torus_transfer_is_the_same_on_translated_meshes() {
+        let (old, new) = remeshed(0.05, 4.0, true);
+        let l = old.lattice;
+        let fields = Fields {
+            c: concentration(&old, &PI_OLD),
+            a: sample(&old, peak(l, peak_centres(&l)[1], 0.08)),
+            pi: PI_OLD.to_vec(),
+        };
+        let mut worst = [0.0f64; 4];
+        for d in [[0.37, -0.21], l.at([0.5, 0.5]), [-1.3, 2.05]] {
+            let (old_d, new_d) = (old.translated(d), new.translated(d));
+            for scheme in [TensorScheme::P2Log, TensorScheme::Convex] {
+                let (a, ra) = transfer_fields_with(&old, &fields, &new, PHI, scheme);
+                let (b, rb) = transfer_fields_with(&old_d, &fields, &new_d, PHI, scheme);
+                let c_diff = a.c.iter().zip(&b.c).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+                let pi_diff =
+                    a.pi.iter()
+                        .zip(&b.pi)
+                        .map(|(x, y)| (x / y - 1.0).abs())
+                        .fold(0.0, f64::max);
+                let a_diff = max_difference(&a.a, &b.a);
+                let k = usize::from(scheme == TensorScheme::Convex);
+                worst[k] = worst[k].max(a_diff);
+                worst[2] = worst[2].max(c_diff);
+                worst[3] = worst[3].max(pi_diff);
+                assert_eq!(ra.tensor_convex_fallbacks, rb.tensor_convex_fallbacks);
+                assert_eq!(ra.tensor_outside_hull, rb.tensor_outside_hull);
+            }
+        }
+        eprintln!(
+            "translated meshes: A differs by {:.2e} (P2 log), {:.2e} (convex), c by {:.2e}, π by {:.2e} relative",
+            worst[0], worst[1], worst[2], worst[3]
+        );
+        // The peak is 20: differences of rounding only.
+        assert!(worst[0] < 1e-11 && worst[1] < 1e-11, "{worst:?}");
+        assert!(worst[2] < 1e-12 && worst[3] < 1e-13, "{worst:?}");
+    }
+}
