@@ -8,9 +8,15 @@
 //! parabola than the old one, after a remesh) gets the nearest point of the nearest
 //! element ([`Locator::locate_nearest`]), so fields are evaluated there, never extrapolated.
 //!
-//! On the torus ([`TorusLocator`]) the elements are bucketed in their unwrapped frames,
-//! which lie within one cell of the fundamental one; a point is reduced to the cell and its
-//! 3 × 3 images are tried, the nearest-element search likewise over the images.
+//! On the torus ([`TorusLocator`]) the elements are bucketed in their unwrapped frames, each
+//! moved by the lattice vector that brings its first vertex into the fundamental cell (so
+//! all lie within one cell of it, wherever the mesh's frames have gone); a point is reduced
+//! to the cell and its 3 × 3 images are tried, the nearest-element search likewise over the
+//! images. The image
+//! found is returned with the location ([`TorusLocator::locate_image`]): the point in the
+//! frame of its element, which a computation mixing the point's position with the
+//! element's node positions needs (the convex transfer of `fem::transfer`). Both locators
+//! implement [`PointLocator`], what the field transfer is written against.
 
 use super::basis::{edge_derivatives, edge_values, p2_gradients, p2_values};
 use super::domain::Point;
@@ -338,10 +344,19 @@ impl Locator {
 
 /// Point location on a mesh of the torus: a [`Locator`] of the elements in their unwrapped
 /// frames, asked at the images of a point.
+///
+/// An element's frame may lie anywhere in the plane (a mesh translated or carried along by a
+/// flow keeps its frames wherever the material went), so each element is bucketed in its
+/// frame moved by the lattice vector `−s₀ L` that brings its first vertex into the
+/// fundamental cell (`s₀` the shift of that vertex): then every bucketed element lies within
+/// one cell of the fundamental one and the 3 × 3 images of a reduced point are enough. An
+/// image found is moved back by `+s₀ L`, into the element's own frame.
 #[derive(Debug, Clone)]
 pub struct TorusLocator {
     locator: Locator,
     lattice: crate::geom::lattice::Lattice,
+    /// Per element, the shift `s₀` of its first vertex.
+    frames: Vec<[i32; 2]>,
 }
 
 /// The images tried, nearest first: the point in the cell, then its 8 neighbours.
@@ -360,42 +375,139 @@ const IMAGES: [[i32; 2]; 9] = [
 impl TorusLocator {
     /// The locator of `mesh` (at least one triangle).
     pub fn new(mesh: &PeriodicMesh) -> Self {
+        let frames: Vec<[i32; 2]> = mesh.shifts.iter().map(|s| s[0]).collect();
+        let elements = (0..mesh.triangles.len())
+            .map(|t| {
+                let (tri, sh, s0) = (&mesh.triangles[t], &mesh.shifts[t], frames[t]);
+                std::array::from_fn(|k| {
+                    mesh.lattice
+                        .shifted(mesh.nodes[tri[k]], [sh[k][0] - s0[0], sh[k][1] - s0[1]])
+                })
+            })
+            .collect();
         Self {
-            locator: Locator::from_elements((0..mesh.triangles.len()).map(|t| mesh.element_nodes(t)).collect()),
+            locator: Locator::from_elements(elements),
             lattice: mesh.lattice,
+            frames,
         }
+    }
+
+    /// `x`, an image of a point in the bucketed frame of element `e`, in `e`'s own frame.
+    fn to_frame(&self, e: usize, x: Point) -> Point {
+        let s = self.frames[e];
+        if s == [0, 0] { x } else { self.lattice.shifted(x, s) }
+    }
+
+    /// Number of elements of the mesh located in.
+    pub fn n_elements(&self) -> usize {
+        self.locator.n_elements()
     }
 
     /// The element holding `p` (any point of the plane: its images are tried) and the
     /// reference coordinates there; `None` if no image lies in an element (in a bubble).
     pub fn locate(&self, p: Point) -> Option<(usize, [f64; 2])> {
+        self.locate_image(p).map(|(e, xi, _)| (e, xi))
+    }
+
+    /// As [`TorusLocator::locate`], with the image of `p` that was found: `p` moved by a
+    /// lattice vector into the frame of the element (where `x_e(ξ)` is that image).
+    pub fn locate_image(&self, p: Point) -> Option<(usize, [f64; 2], Point)> {
         if !(p[0].is_finite() && p[1].is_finite()) {
             return None;
         }
         let q = self.lattice.reduce(p).0;
-        IMAGES
-            .iter()
-            .find_map(|&s| self.locator.locate(self.lattice.shifted(q, s)))
+        IMAGES.iter().find_map(|&s| {
+            let x = self.lattice.shifted(q, s);
+            self.locator.locate(x).map(|(e, xi)| (e, xi, self.to_frame(e, x)))
+        })
     }
 
     /// Like [`TorusLocator::locate`], but never fails: the nearest point of the nearest
     /// element over the images ([`Locator::locate_nearest`]).
     pub fn locate_nearest(&self, p: Point) -> Location {
+        self.locate_nearest_image(p).0
+    }
+
+    /// As [`TorusLocator::locate_nearest`], with the image of `p` in the frame of the element
+    /// found (the image whose distance is reported).
+    pub fn locate_nearest_image(&self, p: Point) -> (Location, Point) {
         if !(p[0].is_finite() && p[1].is_finite()) {
-            return self.locator.locate_nearest(p);
+            return (self.locator.locate_nearest(p), p);
         }
-        if let Some((element, xi)) = self.locate(p) {
-            return Location::inside(element, xi);
+        if let Some((element, xi, x)) = self.locate_image(p) {
+            return (Location::inside(element, xi), x);
         }
         let q = self.lattice.reduce(p).0;
         IMAGES
             .iter()
-            .map(|&s| self.locator.locate_nearest(self.lattice.shifted(q, s)))
-            .fold(None, |best: Option<Location>, l| match best {
-                Some(b) if b.distance <= l.distance => Some(b),
+            .map(|&s| {
+                let x = self.lattice.shifted(q, s);
+                let l = self.locator.locate_nearest(x);
+                (l, self.to_frame(l.element, x))
+            })
+            .fold(None, |best: Option<(Location, Point)>, l| match best {
+                Some(b) if b.0.distance <= l.0.distance => Some(b),
                 _ => Some(l),
             })
             .expect("nine images")
+    }
+}
+
+/// What the field transfer asks of a point locator, on the plane ([`Locator`]) or on the
+/// torus ([`TorusLocator`]).
+///
+/// A location is an element and reference coordinates ξ in it: a finite-element field is
+/// evaluated from these alone, whatever the frame. What depends on the frame is the point
+/// itself, so [`PointLocator::locate_nearest_in_frame`] also returns the point as it sits in
+/// the element's frame: `x_e(ξ)` (to the Newton tolerance) when the point is inside, the
+/// image whose distance is reported otherwise. On the plane that is the point given; on the
+/// torus it is the point moved by the lattice vector through which it was found.
+pub trait PointLocator: Sync {
+    /// Number of elements of the mesh located in.
+    fn n_elements(&self) -> usize;
+    /// The element holding `p` and the reference coordinates there, `None` outside the mesh.
+    fn locate(&self, p: Point) -> Option<(usize, [f64; 2])>;
+    /// The location of `p`, or of its nearest point of the mesh (never fails).
+    fn locate_nearest(&self, p: Point) -> Location {
+        self.locate_nearest_in_frame(p).0
+    }
+    /// [`PointLocator::locate_nearest`], with `p` in the frame of the element found.
+    fn locate_nearest_in_frame(&self, p: Point) -> (Location, Point);
+}
+
+impl PointLocator for Locator {
+    fn n_elements(&self) -> usize {
+        Locator::n_elements(self)
+    }
+
+    fn locate(&self, p: Point) -> Option<(usize, [f64; 2])> {
+        Locator::locate(self, p)
+    }
+
+    fn locate_nearest(&self, p: Point) -> Location {
+        Locator::locate_nearest(self, p)
+    }
+
+    fn locate_nearest_in_frame(&self, p: Point) -> (Location, Point) {
+        (Locator::locate_nearest(self, p), p)
+    }
+}
+
+impl PointLocator for TorusLocator {
+    fn n_elements(&self) -> usize {
+        TorusLocator::n_elements(self)
+    }
+
+    fn locate(&self, p: Point) -> Option<(usize, [f64; 2])> {
+        TorusLocator::locate(self, p)
+    }
+
+    fn locate_nearest(&self, p: Point) -> Location {
+        TorusLocator::locate_nearest(self, p)
+    }
+
+    fn locate_nearest_in_frame(&self, p: Point) -> (Location, Point) {
+        self.locate_nearest_image(p)
     }
 }
 
