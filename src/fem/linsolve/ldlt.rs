@@ -39,14 +39,16 @@ pub struct SymmetricIndefiniteSolver {
 struct LdltAnalysis {
     /// The structure of A the analysis belongs to (copy).
     structure: SymbolicSparseColMat<usize>,
-    /// Lower triangle of A plus the full diagonal (sorted, no duplicates).
-    reg_structure: SymbolicSparseColMat<usize>,
+    /// Lower triangle of A plus the full diagonal (sorted, no duplicates), with 32-bit
+    /// indices, as the factor: the factorisation and the triangular solves read a quarter
+    /// less memory than with 64-bit ones (the same operations, the same numbers).
+    reg_structure: SymbolicSparseColMat<u32>,
     /// For the k-th stored entry of A, counting column by column: its slot in the values
     /// of `reg_structure`, or NONE for an entry above the diagonal.
     reg_map: Vec<usize>,
     /// Slot of (i, i) in the values of `reg_structure`.
     diag_slot: Vec<usize>,
-    symbolic: SymbolicCholesky<usize>,
+    symbolic: SymbolicCholesky<u32>,
 }
 
 impl LdltAnalysis {
@@ -88,7 +90,26 @@ impl LdltAnalysis {
             }
             col_ptr.push(row_idx.len());
         }
-        let reg_structure = SymbolicSparseColMat::new_checked(n, n, col_ptr, None, row_idx);
+        let narrow = |v: Vec<usize>| -> Result<Vec<u32>, SolveError> {
+            v.into_iter()
+                .map(|i| {
+                    u32::try_from(i).map_err(|_| {
+                        SolveError::InvalidArgument(format!(
+                            "{n} unknowns with {} entries: too many for the LDLᵀ's 32-bit indices",
+                            pattern.compute_nnz()
+                        ))
+                    })
+                })
+                .collect()
+        };
+        // Half the 32-bit range, so that faer's own index arithmetic on the factor stays in it.
+        if row_idx.len() > (u32::MAX / 2) as usize {
+            return Err(SolveError::InvalidArgument(format!(
+                "{} entries are too many for the LDLᵀ's 32-bit indices",
+                row_idx.len()
+            )));
+        }
+        let reg_structure = SymbolicSparseColMat::new_checked(n, n, narrow(col_ptr)?, None, narrow(row_idx)?);
         let symbolic = symbolic_cholesky(reg_structure.as_ref(), threshold)?;
         Ok(Self {
             structure: pattern.to_owned().map_err(|e| faer_err("copying the pattern", e))?,
@@ -360,12 +381,12 @@ impl SymmetricIndefiniteSolver {
         let par = par();
         let symbolic = &self.analysis.symbolic;
         let ldlt = LdltRef::new(symbolic, &self.l_values);
-        let mut apply = |rhs: MatMut<'_, f64>| -> Result<(), SolveError> {
+        let apply = |rhs: MatMut<'_, f64>| -> Result<(), SolveError> {
             let mut buf = mem(symbolic.solve_in_place_scratch::<f64>(rhs.ncols(), par))?;
             ldlt.solve_in_place_with_conj(Conj::No, rhs, par, MemStack::new(&mut buf));
             Ok(())
         };
-        refined_solve(a, Product::Symmetric, b, refine, &mut apply)
+        refined_solve(a, Product::Symmetric, b, refine, &apply)
     }
 
     /// `x ← F⁻¹ x` with the last factorisation F, no refinement (the preconditioner of a

@@ -140,12 +140,12 @@ impl SpdSolver {
         let par = par();
         let llt = LltRef::new(&self.symbolic, &self.l_values);
         let symbolic = &self.symbolic;
-        let mut apply = |rhs: MatMut<'_, f64>| -> Result<(), SolveError> {
+        let apply = |rhs: MatMut<'_, f64>| -> Result<(), SolveError> {
             let mut buf = mem(symbolic.solve_in_place_scratch::<f64>(rhs.ncols(), par))?;
             llt.solve_in_place_with_conj(Conj::No, rhs, par, MemStack::new(&mut buf));
             Ok(())
         };
-        refined_solve(a, Product::Symmetric, b, &self.options, &mut apply)
+        refined_solve(a, Product::Symmetric, b, &self.options, &apply)
     }
 
     /// Number of unknowns.

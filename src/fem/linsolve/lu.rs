@@ -155,8 +155,8 @@ impl LuSolver {
         let a = a.as_ref();
         check_solve_matrix(a, &self.structure)?;
         check_rhs(b, self.n)?;
-        let mut apply = |rhs: MatMut<'_, f64>| self.apply(rhs);
-        refined_solve(a, Product::Columns, b, &self.options, &mut apply)
+        let apply = |rhs: MatMut<'_, f64>| self.apply(rhs);
+        refined_solve(a, Product::Columns, b, &self.options, &apply)
     }
 
     /// Number of unknowns.

@@ -71,6 +71,15 @@
 //! (`faer::get_global_parallelism()`); inside a rayon sweep set it to `Par::Seq` (faer and
 //! rayon share the global pool; on 2 cores sequential faer inside a parallel sweep was never
 //! slower).
+//!
+//! Under the same setting (faer's global parallelism with two or more threads) the solves
+//! split their own work over rayon's threads where that cannot change a bit: the columns
+//! of a solve with several right-hand sides are refined in two groups on two threads (each
+//! column's refinement is independent of the others', and faer's triangular solves treat
+//! the columns of a block one by one with the same operations), and the residual products
+//! (`fem::sparse`, each entry its own dot product) run in blocks of rows. The LDLᵀ keeps
+//! its factor with 32-bit indices (the factorisation and the triangular solves read less
+//! memory; the operations, hence the numbers, are those of 64-bit indices).
 
 use super::sparse::{mul_acc, mul_acc_transpose, same_structure};
 use faer::dyn_stack::{MemBuffer, MemStack};
@@ -379,15 +388,81 @@ fn residual(a: SparseColMatRef<'_, usize, f64>, product: Product, x: &[f64], b: 
     norm2(r)
 }
 
-/// Solve with a factorisation (`apply` overwrites its argument with F⁻¹·rhs, all columns),
-/// then refine every column against `a` until [`RefineOptions`] says stop.
+/// The factor applications of [`refined_solve`]: `apply` overwrites its argument with
+/// F⁻¹·rhs (all columns). `Sync`, so that column groups can be solved on their own threads.
+type Apply<'a> = dyn Fn(MatMut<'_, f64>) -> Result<(), SolveError> + Sync + 'a;
+
+/// Below this many unknowns the columns of a solve stay on one thread.
+const PARALLEL_COLUMNS_MIN_N: usize = 1000;
+
+/// Whether the solves may split their work over rayon's threads: faer's global parallelism
+/// (`Par::Seq` inside a sweep, see the module docs) with at least two threads.
+pub(crate) fn parallel() -> bool {
+    matches!(par(), Par::Rayon(n) if n.get() >= 2)
+}
+
+/// Solve with a factorisation (`apply`), then refine every column against `a` until
+/// [`RefineOptions`] says stop.
+///
+/// Every column's refinement is independent of the others' (its own residual, steps and
+/// stopping), and the factor's triangular solves treat the columns of a block one by one
+/// with the same operations, so a block of k columns gives the same numbers to the bit as k
+/// solves of one column. With two or more columns (and [`parallel`]) the columns are
+/// therefore split into two groups refined on two threads (`rayon::join`).
 fn refined_solve(
     a: SparseColMatRef<'_, usize, f64>,
     product: Product,
     b: MatRef<'_, f64>,
     opts: &RefineOptions,
-    apply: &mut dyn FnMut(MatMut<'_, f64>) -> Result<(), SolveError>,
+    apply: &Apply<'_>,
 ) -> Result<(Mat<f64>, Vec<SolveInfo>), SolveError> {
+    let n = a.nrows();
+    let k = b.ncols();
+    let (x, res, steps) = if k >= 2 && n >= PARALLEL_COLUMNS_MIN_N && parallel() {
+        let h = k / 2;
+        let (first, second) = rayon::join(
+            || refine_columns(a, product, b.subcols(0, h), opts, apply),
+            || refine_columns(a, product, b.subcols(h, k - h), opts, apply),
+        );
+        let (x0, mut r0, mut s0) = first?;
+        let (x1, r1, s1) = second?;
+        let x = Mat::from_fn(n, k, |i, j| if j < h { x0[(i, j)] } else { x1[(i, j - h)] });
+        r0.extend(r1);
+        s0.extend(s1);
+        (x, r0, s0)
+    } else {
+        refine_columns(a, product, b, opts, apply)?
+    };
+    let mut infos = Vec::with_capacity(k);
+    for c in 0..k {
+        if res[c].is_nan() || res[c] > opts.accept {
+            return Err(SolveError::NotConverged {
+                column: c,
+                residual: res[c],
+                steps: steps[c],
+            });
+        }
+        infos.push(SolveInfo {
+            residual: res[c],
+            refinement_steps: steps[c],
+            converged: res[c] <= opts.tol,
+        });
+    }
+    Ok((x, infos))
+}
+
+/// The solutions of [`refine_columns`] as columns, and each column's relative residual
+/// and refinement steps.
+type Refined = (Mat<f64>, Vec<f64>, Vec<usize>);
+
+/// The columns of [`refined_solve`] on this thread.
+fn refine_columns(
+    a: SparseColMatRef<'_, usize, f64>,
+    product: Product,
+    b: MatRef<'_, f64>,
+    opts: &RefineOptions,
+    apply: &Apply<'_>,
+) -> Result<Refined, SolveError> {
     let n = a.nrows();
     let k = b.ncols();
     let bm = Mat::from_fn(n, k, |i, j| b[(i, j)]);
@@ -439,22 +514,7 @@ fn refined_solve(
         }
         active = still;
     }
-    let mut infos = Vec::with_capacity(k);
-    for c in 0..k {
-        if res[c].is_nan() || res[c] > opts.accept {
-            return Err(SolveError::NotConverged {
-                column: c,
-                residual: res[c],
-                steps: steps[c],
-            });
-        }
-        infos.push(SolveInfo {
-            residual: res[c],
-            refinement_steps: steps[c],
-            converged: res[c] <= opts.tol,
-        });
-    }
-    Ok((x, infos))
+    Ok((x, res, steps))
 }
 
 fn rhs_matrix(b: &[&[f64]], n: usize) -> Result<Mat<f64>, SolveError> {
@@ -500,10 +560,10 @@ fn symbolic_params(threshold: SupernodalThreshold) -> CholeskySymbolicParams<'st
     }
 }
 
-fn symbolic_cholesky(
-    pattern: SymbolicSparseColMatRef<'_, usize>,
+fn symbolic_cholesky<I: faer::Index>(
+    pattern: SymbolicSparseColMatRef<'_, I>,
     threshold: SupernodalThreshold,
-) -> Result<SymbolicCholesky<usize>, SolveError> {
+) -> Result<SymbolicCholesky<I>, SolveError> {
     match catch_unwind(AssertUnwindSafe(|| {
         factorize_symbolic_cholesky(pattern, Side::Lower, SymmetricOrdering::Amd, symbolic_params(threshold))
     })) {
