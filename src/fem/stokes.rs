@@ -139,13 +139,11 @@ pub enum StokesError {
 ///
 /// Everything a solve needs besides the numbers is built on the first solve and kept
 /// (`Layout`): each element's reduced unknowns, the CSC structure of the matrix and,
-/// for every CSC value, the list of element entries added into it (the scatter map of
-/// [`SparsePattern::slots`], inverted). A solve computes, in parallel over the elements,
-/// the element matrices and their entries in the reduced unknowns into reused buffers, then
-/// sums every CSC value over its list, in parallel over the values: no triplet list, no
-/// sort, no allocation per element. Each value is summed from 0 in element order, the
-/// order of a triplet assembly (and of a sequential scatter), so the matrix is the same to
-/// the bit.
+/// for every entry an element adds, its position in the CSC value array (the scatter
+/// map of [`SparsePattern::slots`]). A solve then computes the element matrices into a
+/// reused buffer and adds them straight into the kept matrix: no triplet list, no sort,
+/// no allocation per element. The sums are taken in the same order as a triplet
+/// assembly would, so the matrix is the same to the bit.
 pub struct StokesSystem {
     /// Velocity unknowns.
     pub dofs: VelocityDofs,
@@ -155,7 +153,6 @@ pub struct StokesSystem {
     edge_rule: Rule<1>,
     layout: Option<Layout>,
     locals: Vec<Local>,
-    reduced: Vec<Reduced>,
     solver: Option<SymmetricIndefiniteSolver>,
     factorization: SupernodalThreshold,
     /// Numeric factorisations and solves that reused the last one, so far.
@@ -236,83 +233,15 @@ struct ElementDofs {
     global: [usize; 12],
 }
 
-/// Matrix entries one element adds, at most: the 12 × 12 velocity block, the coupling and
-/// its transpose (2 × 12 × 3) and the three pressure diagonal entries.
-const ENTRIES: usize = 12 * 12 + 2 * 12 * 3 + 3;
-
-/// What one element adds to the system, in its reduced unknowns ([`reduce`]).
-#[derive(Clone, Copy)]
-struct Reduced {
-    /// The matrix entries, in the order in which [`Layout::new`] lists the element's index pairs.
-    entries: [f64; ENTRIES],
-    /// The load and `K x` projected on each reduced velocity unknown of the element.
-    f: [f64; 12],
-    kx: [f64; 12],
-    /// `B x` of each pressure vertex.
-    bx: [f64; 3],
-    /// The element's `xᵀ K x` and `xᵀ f`.
-    k_ee: f64,
-    f_eps: f64,
-}
-
-impl Reduced {
-    const ZERO: Self = Self {
-        entries: [0.0; ENTRIES],
-        f: [0.0; 12],
-        kx: [0.0; 12],
-        bx: [0.0; 3],
-        k_ee: 0.0,
-        f_eps: 0.0,
-    };
-}
-
-/// The element matrices `loc` of element `tri` in its reduced unknowns `e`, into `out`: the
-/// numbers a scatter into the global system adds, each computed as that scatter did, so
-/// that summing them ([`Layout::assemble`]) gives the same matrix to the bit.
-fn reduce(mesh: &Mesh, tri: &[usize; 6], e: &ElementDofs, loc: &Local, out: &mut Reduced) {
-    // x at the element's nodes, in slots.
-    let xs: [f64; 12] = std::array::from_fn(|s| mesh.nodes[tri[s / 2]][s % 2]);
-    let kx: [f64; 12] = std::array::from_fn(|r| (0..12).map(|s| loc.k[r][s] * xs[s]).sum());
-    let proj = |v: &[f64; 12], k: usize, d: [f64; 2]| v[2 * k] * d[0] + v[2 * k + 1] * d[1];
-    let mut p = 0;
-    for a in 0..e.len {
-        let (k, dk) = (e.slot[a], e.dir[a]);
-        for b in 0..e.len {
-            let (l, dl) = (e.slot[b], e.dir[b]);
-            out.entries[p] = dk[0] * (loc.k[2 * k][2 * l] * dl[0] + loc.k[2 * k][2 * l + 1] * dl[1])
-                + dk[1] * (loc.k[2 * k + 1][2 * l] * dl[0] + loc.k[2 * k + 1][2 * l + 1] * dl[1]);
-            p += 1;
-        }
-        for i in 0..3 {
-            let v = loc.b[i][2 * k] * dk[0] + loc.b[i][2 * k + 1] * dk[1];
-            out.entries[p] = v;
-            out.entries[p + 1] = v;
-            p += 2;
-        }
-        out.f[a] = proj(&loc.f, k, dk);
-        out.kx[a] = proj(&kx, k, dk);
-    }
-    for i in 0..3 {
-        out.bx[i] = (0..12).map(|s| loc.b[i][s] * xs[s]).sum::<f64>();
-        out.entries[p] = 0.0;
-        p += 1;
-    }
-    out.k_ee = (0..12).map(|s| xs[s] * kx[s]).sum::<f64>();
-    out.f_eps = (0..12).map(|s| xs[s] * loc.f[s]).sum::<f64>();
-}
-
 /// What depends only on the connectivity of the mesh (see [`StokesSystem`]).
 struct Layout {
     /// The connectivity the layout was built for (to detect a different mesh).
     connectivity: Connectivity,
     elements: Vec<ElementDofs>,
-    /// Where the entries of the element matrices go (the scatter map of
-    /// [`SparsePattern::slots`], entries of element t in the order of [`reduce`]), inverted:
-    /// the entries added into CSC value `s` are
-    /// `gather[gather_start[s]..gather_start[s + 1]]`, each `t·ENTRIES + i` (entry i of
-    /// element t in [`Reduced::entries`]), in the order the element loop adds them.
-    gather_start: Vec<usize>,
-    gather: Vec<u32>,
+    /// Entries of element t are `slots[slot_start[t]..slot_start[t + 1]]`, in the order
+    /// the assembly loop adds them.
+    slot_start: Vec<usize>,
+    slots: Vec<usize>,
     /// Boundary nodes with the sides they lie on, in node order.
     boundary_nodes: Vec<(usize, Vec<usize>)>,
     /// The matrix, refilled in place every solve.
@@ -371,31 +300,6 @@ impl Layout {
         slot_start.push(pairs.len());
         let pattern = SparsePattern::new(n, n, &pairs)?;
         let matrix = pattern.matrix(&vec![0.0; pairs.len()])?;
-        let slots = pattern.slots().to_vec();
-        if mesh.triangles.len().saturating_mul(ENTRIES) > u32::MAX as usize {
-            return Err(StokesError::Input(format!(
-                "{} elements are too many for the assembly's 32-bit entry indices",
-                mesh.triangles.len()
-            )));
-        }
-        // Counting sort of the entries by their CSC slot, stable: within a slot the entries
-        // stay in element order, the order in which a sequential scatter adds them.
-        let nnz = matrix.val().len();
-        let mut gather_start = vec![0usize; nnz + 1];
-        for &slot in &slots {
-            gather_start[slot + 1] += 1;
-        }
-        for s in 0..nnz {
-            gather_start[s + 1] += gather_start[s];
-        }
-        let mut next = gather_start.clone();
-        let mut gather = vec![0u32; slots.len()];
-        for t in 0..mesh.triangles.len() {
-            for (i, &slot) in slots[slot_start[t]..slot_start[t + 1]].iter().enumerate() {
-                gather[next[slot]] = (t * ENTRIES + i) as u32;
-                next[slot] += 1;
-            }
-        }
         let boundary_nodes = mesh
             .node_sides()
             .into_iter()
@@ -405,8 +309,8 @@ impl Layout {
         Ok(Self {
             connectivity: Connectivity::of(mesh),
             elements,
-            gather_start,
-            gather,
+            slot_start,
+            slots: pattern.slots().to_vec(),
             boundary_nodes,
             matrix,
             rhs: vec![0.0; n],
@@ -415,51 +319,53 @@ impl Layout {
         })
     }
 
-    /// Sum the element entries `reduced` (see [`reduce`]) into the kept matrix, each CSC value
-    /// over its list of `gather` (in parallel over the values: each value is its own sum, taken
-    /// from 0 in element order, as a sequential scatter `val[slot] += v` takes it), and the
-    /// element parts of the right-hand sides into `rhs` and `k_eps` (the expansion column
-    /// `K x`, `B x`); returns `k_εε = xᵀKx` and the element part of `f_ε = xᵀf`.
-    fn assemble(&mut self, mesh: &Mesh, locals: &[Local], reduced: &[Reduced], nu: usize) -> (f64, f64) {
-        let (gather_start, gather) = (&self.gather_start, &self.gather);
-        let sum = |s: usize| {
-            let mut v = 0.0;
-            for &q in &gather[gather_start[s]..gather_start[s + 1]] {
-                let q = q as usize;
-                v += reduced[q / ENTRIES].entries[q % ENTRIES];
-            }
-            v
-        };
+    /// Add the element matrices `locals` into the kept matrix through the scatter map, and
+    /// the element parts of the right-hand sides into `rhs` and `k_eps` (the expansion
+    /// column `K x`, `B x`); returns `k_εε = xᵀKx` and the element part of `f_ε = xᵀf`.
+    fn assemble(&mut self, mesh: &Mesh, locals: &[Local], nu: usize) -> (f64, f64) {
         let val = self.matrix.val_mut();
-        if super::linsolve::parallel() {
-            val.par_iter_mut()
-                .enumerate()
-                .with_min_len(1024)
-                .for_each(|(s, v)| *v = sum(s));
-        } else {
-            for (s, v) in val.iter_mut().enumerate() {
-                *v = sum(s);
-            }
-        }
+        val.fill(0.0);
         self.rhs.fill(0.0);
         self.k_eps.fill(0.0);
         let (rhs, k_eps) = (&mut self.rhs, &mut self.k_eps);
         let mut k_ee = 0.0;
         let mut f_eps = 0.0;
-        for (t, (loc, red)) in locals.iter().zip(reduced).enumerate() {
+        for (t, loc) in locals.iter().enumerate() {
             let tri = &mesh.triangles[t];
             let e = &self.elements[t];
+            let mut slots = self.slots[self.slot_start[t]..self.slot_start[t + 1]].iter();
+            let mut add = |v: f64| {
+                if let Some(&s) = slots.next() {
+                    val[s] += v;
+                }
+            };
+            // x at the element's nodes, in slots.
+            let xs: [f64; 12] = std::array::from_fn(|s| mesh.nodes[tri[s / 2]][s % 2]);
+            let kx: [f64; 12] = std::array::from_fn(|r| (0..12).map(|s| loc.k[r][s] * xs[s]).sum());
+            let proj = |v: &[f64; 12], k: usize, d: [f64; 2]| v[2 * k] * d[0] + v[2 * k + 1] * d[1];
             for a in 0..e.len {
-                let gk = e.global[a];
-                rhs[gk] += red.f[a];
-                k_eps[gk] += red.kx[a];
+                let (k, dk, gk) = (e.slot[a], e.dir[a], e.global[a]);
+                for b in 0..e.len {
+                    let (l, dl) = (e.slot[b], e.dir[b]);
+                    let v = dk[0] * (loc.k[2 * k][2 * l] * dl[0] + loc.k[2 * k][2 * l + 1] * dl[1])
+                        + dk[1] * (loc.k[2 * k + 1][2 * l] * dl[0] + loc.k[2 * k + 1][2 * l + 1] * dl[1]);
+                    add(v);
+                }
+                for i in 0..3 {
+                    let v = loc.b[i][2 * k] * dk[0] + loc.b[i][2 * k + 1] * dk[1];
+                    add(v);
+                    add(v);
+                }
+                rhs[gk] += proj(&loc.f, k, dk);
+                k_eps[gk] += proj(&kx, k, dk);
             }
             for i in 0..3 {
                 rhs[nu + tri[i]] += loc.g[i];
-                k_eps[nu + tri[i]] += red.bx[i];
+                k_eps[nu + tri[i]] += (0..12).map(|s| loc.b[i][s] * xs[s]).sum::<f64>();
+                add(0.0);
             }
-            k_ee += red.k_ee;
-            f_eps += red.f_eps;
+            k_ee += (0..12).map(|s| xs[s] * kx[s]).sum::<f64>();
+            f_eps += (0..12).map(|s| xs[s] * loc.f[s]).sum::<f64>();
         }
         (k_ee, f_eps)
     }
@@ -492,7 +398,6 @@ impl StokesSystem {
             edge_rule: quadrature::interval(Self::EDGE_POINTS),
             layout: None,
             locals: Vec::new(),
-            reduced: Vec::new(),
             solver: None,
             factorization: threshold,
             factorizations: 0,
@@ -682,23 +587,17 @@ impl StokesSystem {
         // Element matrices, in parallel into the reused buffer.
         let rv = &self.reference;
         self.locals.resize(mesh.triangles.len(), Local::ZERO);
-        self.reduced.resize(mesh.triangles.len(), Reduced::ZERO);
-        let elements = &layout.elements;
         self.locals
             .par_iter_mut()
-            .zip(self.reduced.par_iter_mut())
             .enumerate()
-            .for_each(|(t, (loc, red))| {
-                local(rv, mesh, t, params, input, loc);
-                reduce(mesh, &mesh.triangles[t], &elements[t], loc, red);
-            });
+            .for_each(|(t, loc)| local(rv, mesh, t, params, input, loc));
         if let Some((element, loc)) = self.locals.iter().enumerate().find(|(_, l)| l.min_det <= 0.0) {
             return Err(StokesError::Inverted {
                 element,
                 det: loc.min_det,
             });
         }
-        let (k_ee, mut f_eps) = layout.assemble(mesh, &self.locals, &self.reduced, nu);
+        let (k_ee, mut f_eps) = layout.assemble(mesh, &self.locals, nu);
         layout.k_ee = k_ee;
         boundary_loads(
             &self.dofs,
