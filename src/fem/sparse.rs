@@ -25,7 +25,6 @@
 
 use super::linsolve::SolveError;
 use faer::sparse::{Pair, SparseColMat, SparseColMatRef, SymbolicSparseColMat, SymbolicSparseColMatRef};
-use rayon::prelude::*;
 
 /// The CSC structure of an `nrows × ncols` sparse matrix, built once from a list of
 /// `(row, col)` index pairs (duplicates allowed: their values are summed).
@@ -367,35 +366,17 @@ pub fn spmv(a: SparseColMatRef<'_, usize, f64>, x: &[f64]) -> Result<Vec<f64>, S
 /// `y += alpha · Aᵀ x` (lengths must already be checked): a dot product per column of
 /// the CSC storage, i.e. reads scattered and writes in order, about twice as fast as
 /// [`mul_acc`]'s scattered writes. For a symmetric matrix it is `A x`.
-///
-/// Every entry of y is its own dot product, so with [`PARALLEL_PRODUCT_MIN_NNZ`] entries or
-/// more (and faer's global parallelism on two threads or more) the columns are split into
-/// blocks over rayon's threads, with the same numbers to the bit.
 pub(crate) fn mul_acc_transpose(a: SparseColMatRef<'_, usize, f64>, x: &[f64], y: &mut [f64], alpha: f64) {
-    let block = |j0: usize, y: &mut [f64]| {
-        for (j, yj) in (j0..).zip(y.iter_mut()) {
-            let s: f64 = a
-                .row_idx_of_col_raw(j)
-                .iter()
-                .zip(a.val_of_col(j))
-                .map(|(&i, &v)| v * x[i])
-                .sum();
-            *yj += alpha * s;
-        }
-    };
-    let n = y.len();
-    if n >= 2 && a.compute_nnz() >= PARALLEL_PRODUCT_MIN_NNZ && super::linsolve::parallel() {
-        let chunk = n.div_ceil(rayon::current_num_threads().max(2));
-        y.par_chunks_mut(chunk)
-            .enumerate()
-            .for_each(|(c, y)| block(c * chunk, y));
-    } else {
-        block(0, y);
+    for (j, yj) in y.iter_mut().enumerate() {
+        let s: f64 = a
+            .row_idx_of_col_raw(j)
+            .iter()
+            .zip(a.val_of_col(j))
+            .map(|(&i, &v)| v * x[i])
+            .sum();
+        *yj += alpha * s;
     }
 }
-
-/// Stored entries from which [`mul_acc_transpose`] runs on several threads.
-pub(crate) const PARALLEL_PRODUCT_MIN_NNZ: usize = 20_000;
 
 /// `y += alpha · A x` (lengths must already be checked).
 pub(crate) fn mul_acc(a: SparseColMatRef<'_, usize, f64>, x: &[f64], y: &mut [f64], alpha: f64) {

@@ -72,14 +72,12 @@
 //! rayon share the global pool; on 2 cores sequential faer inside a parallel sweep was never
 //! slower).
 //!
-//! Under the same setting (faer's global parallelism with two or more threads) the solves
-//! split their own work over rayon's threads where that cannot change a bit: the columns
-//! of a solve with several right-hand sides are refined in two groups on two threads (each
-//! column's refinement is independent of the others', and faer's triangular solves treat
-//! the columns of a block one by one with the same operations), and the residual products
-//! (`fem::sparse`, each entry its own dot product) run in blocks of rows. The LDLᵀ keeps
-//! its factor with 32-bit indices (the factorisation and the triangular solves read less
-//! memory; the operations, hence the numbers, are those of 64-bit indices).
+//! Under the same setting (faer's global parallelism with two or more threads) a solve with
+//! several right-hand sides refines its columns in two groups on two threads, which cannot
+//! change a bit: each column's refinement is independent of the others', and faer's
+//! triangular solves treat the columns of a block one by one with the same operations. The
+//! LDLᵀ keeps its factor with 32-bit indices (the factorisation and the triangular solves
+//! read less memory; the operations, hence the numbers, are those of 64-bit indices).
 
 use super::sparse::{mul_acc, mul_acc_transpose, same_structure};
 use faer::dyn_stack::{MemBuffer, MemStack};
