@@ -22,7 +22,11 @@
 //! `s·L`: there the velocity is `u(x + s·L) = u(x) + G s·L`, so a nodal field and the
 //! *jump matrix* J of its affine part (G for a velocity; `L_new L_old⁻¹` for the new
 //! positions of a deformation) give the value in any element's frame,
-//! `u_frame = u_node + J (x_frame − x_node)` ([`Cell::gradients`], [`Cell::area_rate`]).
+//! `u_frame = u_node + J (x_frame − x_node)` ([`gradients`], [`Cell::area_rate`]).
+//! A flow remembers the frame it was solved in ([`Flow::frame`]): a stage's flow evaluated
+//! on the step's start mesh (the W-method's `B f(Yᵢ)`) must jump by its own `G s·L`, not
+//! by G times the start mesh's shifts — otherwise the result depends, at the order of the
+//! step's truncation error, on which image each node is stored through (docs/foam.md).
 //! In the hex cell every element's frame is the stored positions, and J plays no part.
 //!
 //! # The frame
@@ -54,6 +58,9 @@ pub struct Flow {
     pub pressure: Vec<f64>,
     /// The macroscopic velocity gradient: εI in the hex cell, G on the torus.
     pub gradient: Grad,
+    /// The frame of the geometry the flow was solved on (on the torus the lattice the jumps
+    /// `G s·L` of the velocity refer to; empty in the hex cell, where nothing wraps).
+    pub frame: Vec<f64>,
 }
 
 impl Flow {
@@ -69,6 +76,7 @@ impl Flow {
             velocity: sol.velocity,
             pressure: sol.pressure,
             gradient: [[e, 0.0], [0.0, e]],
+            frame: Vec::new(),
         }
     }
 }
@@ -101,9 +109,11 @@ pub trait Cell {
     fn fluid_area(mesh: &Self::Mesh) -> f64;
     /// `∫ c` of a P2 field over the fluid.
     fn integrate_p2(mesh: &Self::Mesh, values: &[f64]) -> f64;
-    /// The whole-area rate `ȧ_b` of bubble `b` under the nodal velocity `u` with
-    /// macroscopic gradient `g` (the jump of u across the lattice; module docs).
-    fn area_rate(mesh: &Self::Mesh, b: usize, u: &[[f64; 2]], g: &Grad) -> f64;
+    /// The whole-area rate `ȧ_b` of bubble `b` on `mesh` under `flow`, which may have been
+    /// solved on another geometry of the same connectivity (a stage's flow on the step's
+    /// start mesh: the W-method's `B f(Yᵢ)`): its velocity jumps are those of its own frame
+    /// (module docs).
+    fn area_rate(mesh: &Self::Mesh, b: usize, flow: &Flow) -> f64;
     /// The rates of the frame values `frame` under the macroscopic gradient `g`.
     fn frame_rates(g: &Grad, frame: &[f64]) -> Vec<f64>;
     /// After the frame of `state` moved from `old` (the nodes moved with it): update what
@@ -233,8 +243,8 @@ impl Cell for SymmetryCell {
         measures::integrate_p2(mesh, values)
     }
 
-    fn area_rate(mesh: &Mesh, b: usize, u: &[[f64; 2]], g: &Grad) -> f64 {
-        measures::bubble_area_rate(mesh, b, u, g[0][0])
+    fn area_rate(mesh: &Mesh, b: usize, flow: &Flow) -> f64 {
+        measures::bubble_area_rate(mesh, b, &flow.velocity, flow.gradient[0][0])
     }
 
     fn frame_rates(g: &Grad, frame: &[f64]) -> Vec<f64> {

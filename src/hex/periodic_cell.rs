@@ -71,10 +71,12 @@ impl PeriodicCell {
                 [scale * (a[0] + u[0]), scale * (a[1] + u[1])]
             })
             .collect();
+        let l = &self.mesh.lattice;
         Flow {
             velocity,
             pressure: f.pressure.iter().map(|p| p / self.params.de).collect(),
             gradient: g.map(|r| r.map(|v| scale * v)),
+            frame: vec![l.l1[0], l.l1[1], l.l2[0], l.l2[1]],
         }
     }
 }
@@ -124,22 +126,28 @@ impl Cell for PeriodicCell {
         mass_action(mesh, values).iter().sum()
     }
 
-    fn area_rate(mesh: &PeriodicMesh, b: usize, u: &[[f64; 2]], g: &Grad) -> f64 {
+    fn area_rate(mesh: &PeriodicMesh, b: usize, flow: &Flow) -> f64 {
         let rule = quadrature::interval(StokesSystem::EDGE_POINTS);
-        let mut rate = 0.0;
+        let (u, g) = (&flow.velocity, &flow.gradient);
+        // Shifts s·L of this mesh, as the flow's own lattice vectors: M = L_flow L_mesh⁻¹.
+        let l = &mesh.lattice;
+        let m = lattice_map(&[l.l1[0], l.l1[1], l.l2[0], l.l2[1]], &flow.frame);
         let c = mesh.bubbles[b].centre;
+        let mut rate = 0.0;
         for e in mesh.boundary_edges.iter().filter(|e| e.bubble == b) {
             let (x, ce) = (mesh.edge_nodes(e), mesh.edge_centre(e));
             // The velocity on the image of the bubble around its stored centre c: the edge's
             // point x (in its triangle's frame, around the image ce of the centre) is
             // y = x − ce + c there, and u(y) = u_node + G (y − x_node) (module docs of
-            // `super::cell`). The edges of one bubble lie in different frames, so the
-            // velocity must be taken in one image for the flux of the constant part to
-            // cancel around the curve.
+            // `super::cell`), the offset y − x_node a lattice shift, taken in the flow's
+            // lattice. The edges of one bubble lie in different frames, so the velocity must
+            // be taken in one image for the flux of the constant part to cancel around the
+            // curve.
             let v: [[f64; 2]; 3] = std::array::from_fn(|k| {
                 let node = e.nodes[k];
                 let s = mesh.nodes[node];
-                let d = apply_grad(g, [x[k][0] - ce[0] + c[0] - s[0], x[k][1] - ce[1] + c[1] - s[1]]);
+                let shift = apply_grad(&m, [x[k][0] - ce[0] + c[0] - s[0], x[k][1] - ce[1] + c[1] - s[1]]);
+                let d = apply_grad(g, shift);
                 [u[node][0] + d[0], u[node][1] + d[1]]
             });
             for (s, w) in rule.points.iter().zip(&rule.weights) {
@@ -201,9 +209,7 @@ impl Cell for PeriodicCell {
         let flow = self.flow(raw, 1.0);
         let mesh = &self.mesh;
         let cell_area = mesh.cell_area();
-        let gas_rate: f64 = (0..pg.len())
-            .map(|b| Self::area_rate(mesh, b, &flow.velocity, &flow.gradient))
-            .sum();
+        let gas_rate: f64 = (0..pg.len()).map(|b| Self::area_rate(mesh, b, &flow)).sum();
         let cell_rate = (flow.gradient[0][0] + flow.gradient[1][1]) * cell_area;
         let gas_stress: f64 = pressure
             .iter()
@@ -368,11 +374,11 @@ mod tests {
             .collect()
     }
 
-    /// Renumbering the bubbles, or moving every bubble by a lattice vector, gives the same
-    /// sizes to round-off; the gas is conserved to round-off at every step (finite N, with
-    /// tension). A translation by any other vector moves nodes across the cell's sides, so
-    /// they are stored through other lattice images: the sizes then agree to the step's
-    /// truncation error (measured O(Δt⁴) per step; docs/foam.md), which the test bounds.
+    /// Renumbering the bubbles, or moving every bubble by any vector, gives the same sizes
+    /// to round-off; the gas is conserved to round-off at every step (finite N, with
+    /// tension). A translation by a vector that is not a lattice vector moves nodes across
+    /// the cell's sides, so that they are stored through other lattice images: the test of
+    /// the step's frame bookkeeping (docs/foam.md, "Area rates across frames").
     #[test]
     fn translation_relabelling_and_gas() {
         let cell = HexCell::paper(Configuration::OneLargeTwoSmall, 3.0);
@@ -408,8 +414,7 @@ mod tests {
             "lattice translation {dl:e}, other translation {dt:e}, relabelling {dr:e}, gas defect {gas:e}; areas {:?}",
             base.last().unwrap().0
         );
-        assert!(dl < 1e-12 && dr < 1e-12, "{dl} {dr}");
-        assert!(dt < 1e-4, "{dt}");
+        assert!(dl < 1e-12 && dt < 1e-12 && dr < 1e-12, "{dl} {dt} {dr}");
         assert!(gas < 1e-12, "{gas}");
         assert!(base.last().unwrap().0[0] > 1.2 * base[0].0[0].min(std::f64::consts::PI));
     }
@@ -442,7 +447,7 @@ mod tests {
             let m = cell.mesh();
             let a = m.bubble_area(0);
             let x = m.fluid_area();
-            let rate = PeriodicCell::area_rate(m, 0, &flow.velocity, &flow.gradient) / a;
+            let rate = PeriodicCell::area_rate(m, 0, &flow) / a;
             let annulus = f.de * (1.0 + a / x) / (1.0 - f.beta);
             errors.push((x, (rate - annulus).abs() / annulus));
         }

@@ -329,10 +329,10 @@ struct Coupling<C: Cell> {
 }
 
 impl<C: Cell> Coupling<C> {
-    /// `B` of the flow `(u, G)`: the bubbles' whole-area rates at the start geometry.
-    fn area_rates(&self, u: &[[f64; 2]], g: &Grad) -> Vec<f64> {
+    /// `B` of `flow`: the bubbles' whole-area rates at the start geometry.
+    fn area_rates(&self, flow: &Flow) -> Vec<f64> {
         (0..self.responses.len())
-            .map(|b| C::area_rate(&self.mesh, b, u, g))
+            .map(|b| C::area_rate(&self.mesh, b, flow))
             .collect()
     }
 }
@@ -488,7 +488,7 @@ impl<C: Cell> Stepper<C> {
             .collect();
         let lp = mat_vec(&coupling.lambda, &past);
         let mut zeta: Vec<f64> = coupling
-            .area_rates(&stage.solution.velocity, &stage.solution.gradient)
+            .area_rates(&stage.solution)
             .iter()
             .zip(&lp)
             .map(|(z, l)| z + h * l)
@@ -609,7 +609,7 @@ impl<C: Cell> Stepper<C> {
         // Λ = (B R) Q.
         let mut br = vec![0.0; nb * nb];
         for (k, r) in coupling.responses.iter().enumerate() {
-            for (j, z) in coupling.area_rates(&r.velocity, &r.gradient).into_iter().enumerate() {
+            for (j, z) in coupling.area_rates(r).into_iter().enumerate() {
                 br[j * nb + k] = z;
             }
         }
