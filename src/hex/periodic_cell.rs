@@ -272,6 +272,18 @@ mod tests {
         mesh_torus(&lattice, &bubbles, &MeshOptions::with_h(h), None).unwrap()
     }
 
+    /// One accepted foam step of `dt`, its identities checked.
+    fn foam_step(foam: &mut Stepper<PeriodicCell>, state: &mut CellState, dt: f64) {
+        let (next, report) = foam.step(state, dt).unwrap();
+        assert!(
+            report.identity_defect < 1e-9,
+            "identity defect {}",
+            report.identity_defect
+        );
+        foam.accept(next.t);
+        *state = next;
+    }
+
     /// Fixed steps of `dt` to `steps · dt` on both cells; the bubble areas at every step
     /// (hex: bubble 1, bubble 2; foam: the patch's mean area of each size).
     fn run_both(cell: &HexCell, fluid: Dimensionless, h: f64, dt: f64, steps: usize) -> Vec<([f64; 2], [f64; 2])> {
@@ -303,14 +315,7 @@ mod tests {
             let (next, _) = hex.step(&hs, dt).unwrap();
             hex.accept(next.t);
             hs = next;
-            let (next, report) = foam.step(&fs, dt).unwrap();
-            assert!(
-                report.identity_defect < 1e-9,
-                "identity defect {}",
-                report.identity_defect
-            );
-            foam.accept(next.t);
-            fs = next;
+            foam_step(&mut foam, &mut fs, dt);
             let dh = diagnostics_of::<SymmetryCell>(hex.mesh(), &hs, &gas);
             let df = diagnostics_of::<PeriodicCell>(foam.mesh(), &fs, &gas);
             let mean = |one: bool| {
@@ -359,14 +364,7 @@ mod tests {
         let g0 = foam.total_gas();
         (0..steps)
             .map(|_| {
-                let (next, report) = foam.step(&s, dt).unwrap();
-                assert!(
-                    report.identity_defect < 1e-9,
-                    "identity defect {}",
-                    report.identity_defect
-                );
-                foam.accept(next.t);
-                s = next;
+                foam_step(&mut foam, &mut s, dt);
                 let d = diagnostics_of::<PeriodicCell>(foam.mesh(), &s, &gas);
                 assert!(d.min_eig_a > 0.0);
                 (d.areas, ((d.gas - g0) / g0).abs())
