@@ -4,6 +4,11 @@
 //! (W-) method of order 3 with an embedded order-2 solution whose difference is the error
 //! estimate.
 //!
+//! The step is written once for both domains of the 2-D model ([`super::cell`]): the hex
+//! symmetry cell (below, in its terms: mirror offsets, ε, the trace identity and eq 22) and
+//! the foam's periodic cell ([`super::periodic_cell`]: the lattice vectors, G, its own
+//! identities). Where the text says ε and offsets, read G and the cell's frame.
+//!
 //! # The system
 //!
 //! The state y = (node positions x, mirror offsets, A at the material points, the gas)
@@ -16,7 +21,7 @@
 //!
 //! where u (and the expansion rate ε) is the Stokes solution for the current geometry,
 //! A and gas pressures (eqs 12, 16 and the ε equation of docs/model.md §5,
-//! [`StokesSystem`]): the velocity is an instantaneous function of the state, so the
+//! [`crate::fem::stokes::StokesSystem`], [`Cell::solve`]): the velocity is an instantaneous function of the state, so the
 //! kinematics and A form an ODE whose right-hand side costs one Stokes solve; the gas is
 //! stiff and is integrated implicitly.
 //!
@@ -27,7 +32,7 @@
 //! explicitly this loop is a relaxation of rate `λ ≈ De π/(1 − β)` that caps the step near
 //! rest at about `2.5/λ`, whatever the tolerance (docs/hex.md, "The bubbles'
 //! pressure–volume coupling"). Its Jacobian is small and known: with `R_k` the flow of a unit
-//! gas pressure on bubble k ([`StokesSystem::pressure_responses`]), `Q = ∂P_g/∂a` and `B`
+//! gas pressure on bubble k ([`Cell::responses`]), `Q = ∂P_g/∂a` and `B`
 //! the bubbles' area rates of a flow ([`Cell::area_rate`]),
 //!
 //! ```text
@@ -412,7 +417,7 @@ impl<C: Cell> Stepper<C> {
     }
 
     /// The size of the terms of the trace identity and of eq (22) for the flow at `state`
-    /// ([`Identities::scales`]): taken at the initial state, they scale the run's identity
+    /// ([`Cell::solve`]; the hex cell's [`crate::fem::stokes::Identities::scales`]): taken at the initial state, they scale the run's identity
     /// defects once the terms themselves fade (at rest, [`IDENTITY_FLOOR`]).
     pub fn identity_scales(&mut self, state: &CellState) -> Result<[f64; 2], StepError> {
         Ok(self.stokes(state, Factor::Fresh)?.2)
