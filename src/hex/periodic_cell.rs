@@ -57,8 +57,8 @@ fn apply_grad(g: &Grad, x: Point) -> Point {
 
 impl PeriodicCell {
     /// The step's flow of a periodic solution: the nodal velocity `G x + ũ` at the stored
-    /// nodes, the pressure in units of De, G as a matrix; `scale` multiplies velocity and
-    /// G (De for the pressure responses, whose unit load is `P_b = 1`, not `P_g = 1`).
+    /// nodes, the pressure in units of De, G as a matrix; `scale` multiplies the whole
+    /// solution (De for the pressure responses, whose unit load is `P_b = 1`, not `P_g = 1`).
     fn flow(&self, f: PeriodicFlow, scale: f64) -> Flow {
         let g = f.gradient_matrix();
         let velocity = self
@@ -74,7 +74,7 @@ impl PeriodicCell {
         let l = &self.mesh.lattice;
         Flow {
             velocity,
-            pressure: f.pressure.iter().map(|p| p / self.params.de).collect(),
+            pressure: f.pressure.iter().map(|p| scale * p / self.params.de).collect(),
             gradient: g.map(|r| r.map(|v| scale * v)),
             frame: vec![l.l1[0], l.l1[1], l.l2[0], l.l2[1]],
         }
