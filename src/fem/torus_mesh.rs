@@ -123,7 +123,7 @@ const IMAGES: [[i32; 2]; 9] = [
 ];
 
 /// A bubble of the periodic foam: a disc, repeated over the lattice.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PeriodicBubble {
     /// Centre (anywhere; the mesh stores it reduced to the fundamental cell).
     pub centre: Point,
@@ -242,7 +242,7 @@ fn winding(poly: &[Point], p: Point) -> i32 {
 }
 
 /// An edge of the mesh on a bubble.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct BubbleEdge {
     /// The end vertices, fluid on the left going from `nodes[0]` to `nodes[1]`, and the
     /// midpoint node `nodes[2]`.
@@ -259,7 +259,7 @@ pub struct BubbleEdge {
 
 /// A six-node triangle mesh of a doubly periodic cell with circular holes (see the
 /// [module documentation](self)).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PeriodicMesh {
     /// The lattice of the cell.
     pub lattice: Lattice,

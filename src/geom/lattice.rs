@@ -12,7 +12,7 @@
 use super::Point;
 
 /// A lattice spanned by `l1` and `l2`.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Lattice {
     /// First lattice vector L1.
     pub l1: Point,

@@ -12,6 +12,9 @@
 use crate::fem::domain::Domain;
 use crate::physics::constitutive::Rheology;
 use crate::physics::geometry::{Configuration, HexCell};
+use crate::fem::torus_mesh::PeriodicBubble;
+use crate::geom::lattice::Lattice;
+use crate::physics::packing::Packing;
 use crate::physics::params::{Dimensionless, ParamError, require};
 use serde::{Deserialize, Serialize};
 
@@ -32,6 +35,13 @@ pub enum CellChoice {
         /// Initial radius.
         radius: f64,
     },
+    /// The doubly periodic cell of a foam (`model = "foam"`, docs/foam.md): any bubbles,
+    /// whole, of any sizes, in the parallelogram of `foam.lattice`, with no symmetry imposed.
+    Periodic {
+        /// The cell and its bubbles (explicit, or packed from a seed by the reader).
+        #[serde(flatten)]
+        foam: Packing,
+    },
 }
 
 impl CellChoice {
@@ -42,12 +52,28 @@ impl CellChoice {
         }
     }
 
-    /// The fluid domain.
-    pub fn domain(&self) -> Domain {
+    /// The fluid domain of a symmetry cell (`None` for the periodic cell, whose domain is a
+    /// torus: [`CellChoice::periodic_bubbles`]).
+    pub fn domain(&self) -> Option<Domain> {
         match self {
-            CellChoice::Bidisperse { cell } => Domain::hex_cell(cell),
-            CellChoice::Monodisperse { spacing, radius } => Domain::monodisperse_cell(*spacing, *radius),
+            CellChoice::Bidisperse { cell } => Some(Domain::hex_cell(cell)),
+            CellChoice::Monodisperse { spacing, radius } => Some(Domain::monodisperse_cell(*spacing, *radius)),
+            CellChoice::Periodic { .. } => None,
         }
+    }
+
+    /// The lattice and bubbles of the periodic cell (`None` for a symmetry cell, or a
+    /// degenerate lattice, which validation refuses).
+    pub fn periodic_bubbles(&self) -> Option<(Lattice, Vec<PeriodicBubble>)> {
+        let CellChoice::Periodic { foam } = self else { return None };
+        let lattice = Lattice::new(foam.lattice[0], foam.lattice[1]).ok()?;
+        let bubbles = foam
+            .centres
+            .iter()
+            .zip(&foam.radii)
+            .map(|(&centre, &radius)| PeriodicBubble { centre, radius })
+            .collect();
+        Some((lattice, bubbles))
     }
 
     /// Number of bubbles in the cell.
@@ -55,6 +81,35 @@ impl CellChoice {
         match self {
             CellChoice::Bidisperse { .. } => 2,
             CellChoice::Monodisperse { .. } => 1,
+            CellChoice::Periodic { foam } => foam.radii.len(),
+        }
+    }
+
+    /// True for the periodic cell of a foam.
+    pub fn is_periodic(&self) -> bool {
+        matches!(self, CellChoice::Periodic { .. })
+    }
+
+    /// The fluid area at t = 0.
+    pub fn fluid_area(&self) -> f64 {
+        match self {
+            CellChoice::Periodic { foam } => foam.cell_area() * (1.0 - foam.gas_fraction()),
+            _ => self.domain().map_or(0.0, |d| d.fluid_area()),
+        }
+    }
+
+    /// Length of the shortest side of the fluid domain; in the periodic cell the smallest
+    /// radius (about a sixth of the smallest bubble's circumference) or the shortest
+    /// lattice vector.
+    pub fn shortest_side(&self) -> f64 {
+        match self {
+            CellChoice::Periodic { foam } => {
+                let l = foam.lattice.iter().map(|v| v[0].hypot(v[1])).fold(f64::INFINITY, f64::min);
+                foam.radii.iter().copied().fold(l, f64::min)
+            }
+            _ => self.domain().map_or(0.0, |d| {
+                d.sides.iter().map(|s| s.curve.length()).fold(f64::INFINITY, f64::min)
+            }),
         }
     }
 
@@ -70,8 +125,59 @@ impl CellChoice {
                     "a finite spacing above twice the radius",
                 )
             }
+            CellChoice::Periodic { foam } => validate_foam(foam, prefix),
         }
     }
+}
+
+/// Most bubbles of a periodic cell (the Laguerre neighbours and the nearest-image searches
+/// are O(n²); beyond this a run would spend its time there).
+pub const MAX_FOAM_BUBBLES: usize = 4096;
+
+/// The checks of an explicit foam: a non-degenerate lattice, finite centres, radii > 0,
+/// every bubble whole in the 3 × 3 block of cells the mesher uses (diameter below the
+/// cell's smaller height), and no two bubbles (or a bubble and its image) touching.
+fn validate_foam(foam: &Packing, prefix: &str) -> Result<(), ParamError> {
+    let n = foam.radii.len();
+    if n == 0 || n > MAX_FOAM_BUBBLES || foam.centres.len() != n {
+        return Err(ParamError::new(
+            format!("{prefix}.radii"),
+            n,
+            format!(
+                "from 1 to {MAX_FOAM_BUBBLES} bubbles, one centre each ({} centres given)",
+                foam.centres.len()
+            ),
+        ));
+    }
+    let lattice = Lattice::new(foam.lattice[0], foam.lattice[1])
+        .map_err(|e| ParamError::new(format!("{prefix}.lattice"), format!("{:?}", foam.lattice), e))?;
+    let height = lattice.min_height();
+    for (i, (c, r)) in foam.centres.iter().zip(&foam.radii).enumerate() {
+        if !(c[0].is_finite() && c[1].is_finite()) {
+            return Err(ParamError::new(
+                format!("{prefix}.centres[{i}]"),
+                format!("{c:?}"),
+                "a finite point",
+            ));
+        }
+        require(
+            &format!("{prefix}.radii[{i}]"),
+            *r,
+            r.is_finite() && *r > 0.0 && 2.0 * r < height,
+            &format!(
+                "a finite radius > 0 and below {:.6}, half the smaller height of the cell",
+                0.5 * height
+            ),
+        )?;
+    }
+    let film = foam.min_film();
+    require(
+        &format!("{prefix}.centres"),
+        film,
+        film > 0.0,
+        "bubbles that neither touch nor overlap (the value is the thinnest film between two bubbles, or a bubble \
+         and its own image)",
+    )
 }
 
 /// A hex case: fluid, cell and the space–time discretisation. The time span, the
@@ -184,28 +290,23 @@ impl HexCase {
             m.h,
             m.h <= shortest,
             &format!(
-                "at most {shortest:.4}, the shortest side of the cell (a bubble arc or a film along a mirror line), \
-                 or the mesh cannot resolve the bubbles"
+                "at most {shortest:.4}, the shortest side of the cell (a bubble arc or a film along a mirror line; in a \
+                 periodic cell the smallest radius or lattice vector), or the mesh cannot resolve the bubbles"
             ),
         )?;
         Ok(())
     }
 
-    /// Length of the shortest side of the cell's fluid domain.
+    /// Length of the shortest side of the cell's fluid domain ([`CellChoice::shortest_side`]).
     pub fn shortest_side(&self) -> f64 {
-        self.cell
-            .domain()
-            .sides
-            .iter()
-            .map(|s| s.curve.length())
-            .fold(f64::INFINITY, f64::min)
+        self.cell.shortest_side()
     }
 
     /// An estimate of the problem's size before anything is allocated: the Taylor–Hood
     /// unknowns of the initial mesh and the memory the run needs, from the fluid area and
     /// `h` (see the module doc; `tests` hold the estimate against real meshes).
     pub fn estimate(&self) -> Estimate {
-        let area = self.cell.domain().fluid_area();
+        let area = self.cell.fluid_area();
         let h = self.mesh.h;
         // Triangles of side ~h cover the fluid (area √3/4 h² each), refined near the arcs;
         // the constant is fitted to the meshes of the paper's cells (within a factor 1.5).

@@ -27,9 +27,11 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use super::case::HexCase;
-use super::run::{Target, initial_mesh, targets};
-use super::state::{CellState, diagnostics};
+use super::run::{Target, targets};
+use super::run_cell::RunCell;
+use super::state::{CellState, diagnostics_of};
 use super::step::{GasRates, History};
+use crate::fem::diffusion::DiffusionMesh;
 use crate::fem::mesh::Mesh;
 use crate::fem::quality::signed_area;
 use crate::model::checkpoint::{read_sealed, write_sealed};
@@ -39,15 +41,40 @@ use crate::physics::gas::GasLaw;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
-/// Node arrays of a mesh (sides and bubbles come from the case).
+/// The connectivity of a run's mesh (its nodes and frame are the state's): the hex cell's
+/// (written as in format 4, so older checkpoints read unchanged) or the periodic cell's.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct MeshRecord {
+#[serde(untagged)]
+pub enum MeshRecord {
+    /// The mesh of the torus with its nodes left out (a record without the key `periodic`
+    /// is a hex record).
+    Periodic {
+        /// The mesh, `nodes` empty.
+        periodic: crate::fem::torus_mesh::PeriodicMesh,
+    },
+    /// The hex cell's node arrays.
+    Symmetry(SymmetryRecord),
+}
+
+impl MeshRecord {
+    /// Number of triangles.
+    pub fn triangles(&self) -> usize {
+        match self {
+            MeshRecord::Periodic { periodic } => periodic.triangles.len(),
+            MeshRecord::Symmetry(r) => r.triangles.len(),
+        }
+    }
+}
+
+/// Node arrays of a hex mesh (sides and bubbles come from the case).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SymmetryRecord {
     n_vertices: usize,
     triangles: Vec<[usize; 6]>,
     boundary_edges: Vec<[usize; 6]>,
 }
 
-impl MeshRecord {
+impl SymmetryRecord {
     /// The record of `mesh`.
     pub fn of(mesh: &Mesh) -> Self {
         Self {
@@ -85,7 +112,7 @@ impl MeshRecord {
     }
 
     /// Every index in range for `nodes` nodes and `sides` sides.
-    fn check(&self, nodes: usize, sides: usize) -> Result<(), String> {
+    pub(crate) fn check(&self, nodes: usize, sides: usize) -> Result<(), String> {
         if self.n_vertices > nodes || self.triangles.is_empty() {
             return Err(format!(
                 "the mesh has {} vertices and {} triangles for {nodes} nodes",
@@ -171,6 +198,15 @@ pub fn save(path: &Path, cp: &Checkpoint) -> std::io::Result<()> {
 /// Read the checkpoint at `path` and verify it (module doc) for a run of `case` with
 /// `numerics`. Errors say what is wrong and name the file.
 pub fn load(case: &HexCase, numerics: &Numerics, path: &Path) -> Result<Checkpoint, String> {
+    if case.cell.is_periodic() {
+        load_for::<super::periodic_cell::PeriodicCell>(case, numerics, path)
+    } else {
+        load_for::<super::cell::SymmetryCell>(case, numerics, path)
+    }
+}
+
+/// [`load`] for a run on cell `C`.
+fn load_for<C: RunCell>(case: &HexCase, numerics: &Numerics, path: &Path) -> Result<Checkpoint, String> {
     let cp: Checkpoint = read_sealed(path).map_err(|e| e.to_string())?;
     if cp.input != input_json(case, numerics) {
         return Err(format!(
@@ -179,7 +215,7 @@ pub fn load(case: &HexCase, numerics: &Numerics, path: &Path) -> Result<Checkpoi
             path.display()
         ));
     }
-    verify(case, numerics, &cp).map_err(|why| {
+    verify::<C>(case, numerics, &cp).map_err(|why| {
         format!(
             "`{}` holds a state this run cannot have reached ({why}); it was not used",
             path.display()
@@ -192,13 +228,13 @@ fn all_finite<'a>(mut xs: impl Iterator<Item = &'a f64>) -> bool {
     xs.all(|x| x.is_finite())
 }
 
-fn verify(case: &HexCase, numerics: &Numerics, cp: &Checkpoint) -> Result<(), String> {
-    let template = initial_mesh(case).map_err(|e| e.to_string())?;
+fn verify<C: RunCell>(case: &HexCase, numerics: &Numerics, cp: &Checkpoint) -> Result<(), String> {
+    let template = C::initial_mesh(case).map_err(|e| e.to_string())?;
     let gas = GasLaw::new(case.fluid.pa_over_pg0, case.fluid.phi);
     let s = &cp.state;
     let p = &cp.progress;
-    let nb = template.bubbles.len();
-    cp.mesh.check(s.nodes.len(), template.sides.len())?;
+    let nb = template.n_bubbles();
+    let mesh = C::restore(&cp.mesh, &template, s)?;
     let nq = crate::fem::stokes::StokesSystem::stress_rule().len();
     let expect = |what: &str, got: usize, want: usize| {
         if got == want {
@@ -208,12 +244,12 @@ fn verify(case: &HexCase, numerics: &Numerics, cp: &Checkpoint) -> Result<(), St
         }
     };
     let polymer = super::polymer::Polymer::new(case.rheology.as_ref(), case.fluid.beta);
-    let entries = cp.mesh.triangles.len() * nq * polymer.n_modes();
+    let entries = cp.mesh.triangles() * nq * polymer.n_modes();
     expect("A", s.a.len(), entries)?;
     expect("A_zz", s.zz.len(), if polymer.carries_zz() { entries } else { 0 })?;
     expect("π", s.pi.len(), nb)?;
     expect("the bubble centres", s.centres.len(), nb)?;
-    expect("the side offsets", s.frame.len(), template.sides.len())?;
+    expect("the frame", s.frame.len(), C::frame_len(&template))?;
     if case.fluid.n.is_finite() {
         expect("c", s.c.len(), s.nodes.len())?;
     } else {
@@ -298,13 +334,16 @@ fn verify(case: &HexCase, numerics: &Numerics, cp: &Checkpoint) -> Result<(), St
         ));
     }
     // Invariants of the state against the run's start.
-    let mesh = cp.mesh.mesh(&template, s);
-    if let Some(t) = (0..mesh.triangles.len()).find(|&t| !(signed_area(mesh.corner_points(t)) > 0.0)) {
+    let corners = |t: usize| {
+        let x = mesh.element_nodes(t);
+        [x[0], x[1], x[2]]
+    };
+    if let Some(t) = (0..mesh.triangles().len()).find(|&t| !(signed_area(corners(t)) > 0.0)) {
         return Err(format!("triangle {t} is inverted or degenerate"));
     }
-    let initial = CellState::initial(&template, &gas, case.fluid.n.is_infinite());
-    let d0 = diagnostics(&template, &initial, &gas);
-    let d = diagnostics(&mesh, s, &gas);
+    let initial = C::initial_state(&template, &gas, case.fluid.n.is_infinite());
+    let d0 = diagnostics_of::<C>(&template, &initial, &gas);
+    let d = diagnostics_of::<C>(&mesh, s, &gas);
     let gas_defect = ((d.gas - d0.gas) / d0.gas).abs();
     if !(gas_defect <= 1e-8) {
         return Err(format!(

@@ -6,7 +6,10 @@
 //! * [`early`] — the t = 0⁺ flow: initial growth rates against the `circles` model.
 //! * [`polymer`] — the constitutive model and its modes at the material points (stress,
 //!   rate, Jacobian, SPD fallback, from `physics::constitutive`).
-//! * [`run`] — a case run to its end: adaptive steps, invariants, samples.
+//! * [`run`] — a case run to its end: adaptive steps, invariants, samples, remeshing,
+//!   checkpoints; one loop for both cells.
+//! * [`run_cell`] — what the loop needs of a cell beyond the step's: initial mesh and
+//!   state, remesh, snapshot, checkpoint mesh record.
 //! * [`state`] — what evolves (nodes, A on material points, c, π) and the diagnostics.
 //! * [`step`] — one time step: a linearly implicit W-method of orders 3 and 2 (the bubbles'
 //!   pressure–volume coupling and the relaxation of A implicit).
@@ -18,6 +21,7 @@ pub mod early;
 pub mod periodic_cell;
 pub mod polymer;
 pub mod run;
+pub mod run_cell;
 pub mod state;
 pub mod step;
 pub mod transfer;

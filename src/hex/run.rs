@@ -20,14 +20,17 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub use super::case::{CellChoice, HexCase, HexMesh};
-use super::checkpoint::{Checkpoint, MeshRecord, Progress, input_json};
+use super::cell::SymmetryCell;
+use super::checkpoint::{Checkpoint, Progress, input_json};
+use super::periodic_cell::PeriodicCell;
 use super::polymer::Polymer;
-use super::state::{CellState, Diagnostics, Sym2, diagnostics, eigenvalues};
+use super::run_cell::{RunCell, remesh_options};
+use super::state::{CellState, Diagnostics, Sym2, diagnostics_of};
 use super::step::{StepReport, Stepper};
 use super::transfer::nodal_peak;
+use crate::fem::diffusion::DiffusionMesh;
 use crate::fem::mesh::Mesh;
-use crate::fem::mesher::{MeshOptions, mesh_domain};
-use crate::model::frame::{UnstructuredGrid, mesh_grid};
+use crate::model::frame::UnstructuredGrid;
 use crate::model::numerics::Numerics;
 use crate::model::{
     CheckpointSpec, InvariantReport, ModelError, ModelEvent, Observer, RunOutcome, RunStatus, SolverStats, interrupt,
@@ -143,68 +146,14 @@ fn dense_row(recent: &[(f64, Vec<f64>)], t: f64, n_bubbles: usize, initial_areas
     row
 }
 
-/// The initial mesh of a case.
+/// The initial mesh of a hex case.
 pub fn initial_mesh(case: &HexCase) -> Result<Mesh, ModelError> {
-    mesh_domain(&case.cell.domain(), &MeshOptions::with_h(case.mesh.h), None)
-        .map_err(|e| ModelError::Mesh(e.to_string()))
+    SymmetryCell::initial_mesh(case)
 }
 
-/// The field snapshot of `state` on `mesh` (geometry applied) with its flow.
+/// The field snapshot of `state` on the hex cell's `mesh` (geometry applied) with its flow.
 pub fn snapshot(mesh: &Mesh, state: &CellState, flow: Option<&super::cell::Flow>) -> UnstructuredGrid {
-    let mut g = mesh_grid(mesh);
-    let nq = crate::fem::stokes::StokesSystem::stress_rule().len();
-    let mut diff = Vec::with_capacity(mesh.triangles.len());
-    let mut comps = [Vec::new(), Vec::new(), Vec::new()];
-    for t in 0..mesh.triangles.len() {
-        let a = &state.a[t * nq..(t + 1) * nq];
-        let mean: [f64; 3] = std::array::from_fn(|k| a.iter().map(|v| v[k]).sum::<f64>() / nq as f64);
-        let d = a.iter().map(|v| {
-            let (l1, l2) = eigenvalues(v);
-            l2 - l1
-        });
-        diff.push(d.sum::<f64>() / nq as f64);
-        for k in 0..3 {
-            comps[k].push(mean[k]);
-        }
-    }
-    g.cell_data.push(("eigenvalue_difference_A".into(), diff));
-    // Data-set values: the time (ParaView reads `TimeValue`), and what is needed to draw
-    // the foam around the cell: each mirror side as (n_x, n_y, offset) with n·x = offset
-    // on the line, the bubble centres, and the lattice scale L/L0.
-    g.field_data.push(("TimeValue".into(), vec![state.t]));
-    let mirrors = mesh.sides.iter().enumerate().filter_map(|(k, side)| match side {
-        crate::fem::domain::SideKind::Mirror { normal, .. } => Some([normal[0], normal[1], state.frame[k]]),
-        _ => None,
-    });
-    g.field_data.push(("mirror_lines".into(), mirrors.flatten().collect()));
-    g.field_data.push((
-        "bubble_centres".into(),
-        state.centres.iter().flatten().copied().collect(),
-    ));
-    g.field_data.push(("lattice_scale".into(), vec![state.scale]));
-    for (k, name) in ["A_xx", "A_xy", "A_yy"].iter().enumerate() {
-        g.cell_data.push(((*name).into(), std::mem::take(&mut comps[k])));
-    }
-    if !state.c.is_empty() {
-        g.point_data.push(("c".into(), state.c.clone()));
-    }
-    if let Some(f) = flow {
-        g.field_data.push(("expansion_rate".into(), vec![f.expansion_rate()])); // ε = L̇/L (io::foam)
-        g.point_vectors.push((
-            "velocity".into(),
-            f.velocity.iter().map(|u| [u[0], u[1], 0.0]).collect(),
-        ));
-        // P1 pressure at the vertices, its linear interpolant at the midpoints.
-        let mut p = vec![0.0; mesh.n_nodes()];
-        p[..mesh.n_vertices].copy_from_slice(&f.pressure);
-        for tri in &mesh.triangles {
-            for (m, [i, j]) in crate::fem::mesh::EDGE_VERTICES.iter().enumerate() {
-                p[tri[3 + m]] = 0.5 * (f.pressure[tri[*i]] + f.pressure[tri[*j]]);
-            }
-        }
-        g.point_data.push(("P".into(), p));
-    }
-    g
+    SymmetryCell::snapshot(mesh, state, flow)
 }
 
 /// Remesh the current state: a new mesh of the deformed domain sized by the local film
@@ -212,23 +161,19 @@ pub fn snapshot(mesh: &Mesh, state: &CellState, flow: Option<&super::cell::Flow>
 /// A kept SPD (`hex::transfer`). `h` stays the element size in units of R0 as the cell
 /// grows (so the element count grows with the cell area), and films get
 /// `elements_across` elements however thin they become (down to `h/20`).
-fn remesh_state(
-    mesh: &Mesh,
+fn remesh_state<C: RunCell>(
+    mesh: &C::Mesh,
     state: &CellState,
     case: &HexCase,
     gas: &GasLaw,
     total_gas: f64,
-) -> Result<(Mesh, CellState, String), String> {
-    use crate::fem::remesh::{RemeshOptions, remesh};
-    let opts = RemeshOptions {
-        elements_across: case.mesh.elements_across,
-        ..RemeshOptions::with_h(case.mesh.h)
-    };
-    let new_mesh = remesh(mesh, &opts).map_err(|e| e.to_string())?;
-    use super::transfer::{Locator, QuadratureCloud, TensorScheme, transfer_tensor_with};
+) -> Result<(C::Mesh, CellState, String), String> {
+    let new_mesh = C::remesh(mesh, &remesh_options(case))?;
+    use super::transfer::{QuadratureCloud, TensorScheme, transfer_tensor_with};
+    use crate::fem::transfer::TransferMesh;
     let mut next = state.clone();
-    next.nodes.clone_from(&new_mesh.nodes);
-    let old_len = mesh.triangles.len();
+    next.nodes = C::nodes(&new_mesh).to_vec();
+    let old_len = mesh.triangles().len();
     // One mode's entries on the old mesh; the first mode travels with the other fields
     // (the paper's fluid has only it), the others and A_zz below.
     let per_mode = old_len * crate::fem::stokes::StokesSystem::stress_rule().len();
@@ -238,18 +183,18 @@ fn remesh_state(
     let mut fallbacks = if state.c.is_empty() {
         // N = ∞: A moves; π follows from the total gas on the new geometry.
         let tensor = transfer_tensor_with(
-            &Locator::new(mesh),
+            &mesh.locator(),
             &QuadratureCloud::new(mesh),
             first,
             &new_mesh,
             scheme,
         );
         next.a = tensor.values;
-        let nb = new_mesh.bubbles.len();
+        let nb = new_mesh.n_bubbles();
         let bubbles: f64 = (0..nb)
-            .map(|b| new_mesh.bubbles[b].weight * crate::fem::measures::bubble_area(&new_mesh, b))
+            .map(|b| C::weight(&new_mesh, b) * C::bubble_area(&new_mesh, b))
             .sum();
-        let pi = total_gas / (bubbles + gas.phi * crate::fem::measures::fluid_area(&new_mesh));
+        let pi = total_gas / (bubbles + gas.phi * C::fluid_area(&new_mesh));
         next.pi = vec![pi; nb];
         tensor.convex_fallbacks
     } else {
@@ -272,7 +217,7 @@ fn remesh_state(
     if polymer.n_modes() > 1 || !state.zz.is_empty() {
         // Every further mode by the same scheme (SPD per mode), and A_zz as the diagonal
         // tensor diag(A_zz, 1) (positive: its transfer keeps it diagonal and SPD).
-        let (locator, cloud) = (Locator::new(mesh), QuadratureCloud::new(mesh));
+        let (locator, cloud) = (mesh.locator(), QuadratureCloud::new(mesh));
         let modes = |scheme: TensorScheme, from: usize, a: &mut Vec<Sym2>, zz: &mut Vec<f64>| {
             let mut fallbacks = 0;
             for m in from..polymer.n_modes() {
@@ -310,7 +255,7 @@ fn remesh_state(
     }
     let note = format!(
         "{old_len} → {} triangles, A by {how} ({fallbacks} convex fallbacks)",
-        new_mesh.triangles.len()
+        new_mesh.triangles().len()
     );
     Ok((new_mesh, next, note))
 }
@@ -323,14 +268,6 @@ fn remesh_state(
 fn step_factor(err: f64, tol: f64, order: u32) -> f64 {
     let f = 0.9 * (tol / err.max(1e-300)).powf(1.0 / f64::from(order + 1));
     if f.is_finite() { f.clamp(0.2, 2.0) } else { 0.2 }
-}
-
-/// The remesh triggers.
-fn remesh_check(case: &HexCase, _state: &CellState) -> crate::fem::remesh::RemeshOptions {
-    crate::fem::remesh::RemeshOptions {
-        elements_across: case.mesh.elements_across,
-        ..crate::fem::remesh::RemeshOptions::with_h(case.mesh.h)
-    }
 }
 
 /// One time the loop must land on: a sample of the time series, a field snapshot, or both.
@@ -388,7 +325,7 @@ pub const DISSOLVED_FRACTION: f64 = 1e-2;
 const DEFECT_LIMIT: f64 = 1e-8;
 
 /// The loop of one run: the fixed data of the run, and the evolving state.
-struct Run<'a> {
+struct Run<'a, C: RunCell> {
     case: &'a HexCase,
     observer: &'a mut dyn Observer,
     gas: GasLaw,
@@ -401,7 +338,7 @@ struct Run<'a> {
     spec: Option<CheckpointSpec>,
     input: serde_json::Value,
     state: CellState,
-    stepper: Stepper,
+    stepper: Stepper<C>,
     progress: Progress,
     /// Seconds in Stokes, diffusion, the rest of the steps, remeshing (this session of the run).
     cost: [f64; 4],
@@ -422,13 +359,27 @@ pub fn run(
     resume: Option<Checkpoint>,
 ) -> Result<RunOutcome, ModelError> {
     case.validate()?;
+    if case.cell.is_periodic() {
+        run_on::<PeriodicCell>(case, numerics, observer, resume)
+    } else {
+        run_on::<SymmetryCell>(case, numerics, observer, resume)
+    }
+}
+
+/// [`run`] on cell `C`.
+fn run_on<C: RunCell>(
+    case: &HexCase,
+    numerics: &Numerics,
+    observer: &mut dyn Observer,
+    resume: Option<Checkpoint>,
+) -> Result<RunOutcome, ModelError> {
     let wall = std::time::Instant::now();
-    let mut run = Run::start(case, numerics, observer, resume)?;
+    let mut run = Run::<C>::start(case, numerics, observer, resume)?;
     let status = run.steps(numerics);
     run.finish(status, wall.elapsed().as_secs_f64())
 }
 
-impl<'a> Run<'a> {
+impl<'a, C: RunCell> Run<'a, C> {
     /// Set up the run: the initial mesh and state (or those of the checkpoint), the
     /// samples written so far.
     fn start(
@@ -438,12 +389,12 @@ impl<'a> Run<'a> {
         resume: Option<Checkpoint>,
     ) -> Result<Self, ModelError> {
         let gas = GasLaw::new(case.fluid.pa_over_pg0, case.fluid.phi);
-        let template = initial_mesh(case)?;
+        let template = C::initial_mesh(case)?;
         let polymer = Polymer::new(case.rheology.as_ref(), case.fluid.beta);
-        let initial = CellState::initial_for(&template, &gas, case.fluid.n.is_infinite(), &polymer);
-        let d0 = diagnostics(&template, &initial, &gas);
+        let initial = C::initial_state(&template, &gas, case.fluid.n.is_infinite()).with_modes(&polymer);
+        let d0 = diagnostics_of::<C>(&template, &initial, &gas);
         let reference = {
-            let mut s = Stepper::new(template.clone(), case.fluid, polymer.clone(), &initial);
+            let mut s = Stepper::<C>::on(template.clone(), case.fluid, polymer.clone(), &initial);
             let scales = s
                 .identity_scales(&initial)
                 .map_err(|e| ModelError::Mesh(format!("the flow at t = 0 cannot be solved: {e}")))?;
@@ -454,8 +405,8 @@ impl<'a> Run<'a> {
         let targets = targets(numerics);
         let (state, stepper, progress) = match resume {
             Some(cp) => {
-                let mesh = cp.mesh.mesh(&template, &cp.state);
-                let mut stepper = Stepper::new(mesh, case.fluid, polymer.clone(), &cp.state);
+                let mesh = C::restore(&cp.mesh, &template, &cp.state).map_err(ModelError::Checkpoint)?;
+                let mut stepper = Stepper::<C>::on(mesh, case.fluid, polymer.clone(), &cp.state);
                 stepper.set_reference(reference.0, reference.1, reference.2);
                 stepper.set_history(cp.history);
                 stepper.set_gas_rates(cp.gas_rates);
@@ -465,7 +416,7 @@ impl<'a> Run<'a> {
                 (cp.state, stepper, cp.progress)
             }
             None => {
-                let mut stepper = Stepper::new(template.clone(), case.fluid, polymer.clone(), &initial);
+                let mut stepper = Stepper::<C>::on(template.clone(), case.fluid, polymer.clone(), &initial);
                 stepper.set_reference(reference.0, reference.1, reference.2);
                 let eps0 = stepper
                     .flow(&initial)
@@ -478,7 +429,7 @@ impl<'a> Run<'a> {
                     scale: 1.0,
                     gas0: d0.gas,
                     defect: 0.0,
-                    triangles: template.triangles.len(),
+                    triangles: template.triangles().len(),
                     dt: 0.0,
                 });
                 let mut progress = Progress {
@@ -609,7 +560,7 @@ impl<'a> Run<'a> {
         for (e, de) in p.time_error.iter_mut().zip(&report.area_error) {
             *e += de;
         }
-        let d = diagnostics(self.stepper.mesh(), &self.state, &self.gas);
+        let d = diagnostics_of::<C>(self.stepper.mesh(), &self.state, &self.gas);
         let gas_defect = ((d.gas - self.gas0) / self.gas0).abs();
         p.invariants[0] = p.invariants[0].max(gas_defect);
         p.invariants[1] = p.invariants[1].max(report.identity_defect);
@@ -622,7 +573,7 @@ impl<'a> Run<'a> {
             scale: self.state.scale,
             gas0: self.gas0,
             defect: report.identity_defect,
-            triangles: self.stepper.mesh().triangles.len(),
+            triangles: self.stepper.mesh().triangles().len(),
             dt: step,
         });
         // Invariants first: a row that breaks them is not written as a result.
@@ -677,8 +628,7 @@ impl<'a> Run<'a> {
         // Mesh quality: checked every few steps; a poor mesh is replaced.
         if self.case.mesh.remesh
             && self.progress.stats.steps.is_multiple_of(10)
-            && let Some(reason) =
-                crate::fem::remesh::needs_remesh(self.stepper.mesh(), &remesh_check(self.case, &self.state))
+            && let Some(reason) = C::needs_remesh(self.stepper.mesh(), &remesh_options(self.case))
         {
             return Ok(self.remesh(&reason).err());
         }
@@ -708,7 +658,7 @@ impl<'a> Run<'a> {
     /// A run whose step size collapsed: a dissolving bubble if one is shrinking towards
     /// zero (the end of Ostwald ripening at small Γ), a failure otherwise.
     fn stalled(&mut self, why: String) -> RunStatus {
-        let d = diagnostics(self.stepper.mesh(), &self.state, &self.gas);
+        let d = diagnostics_of::<C>(self.stepper.mesh(), &self.state, &self.gas);
         let shrinking = (0..d.areas.len()).find(|&b| d.areas[b] < 0.5 * self.initial_areas[b] && d.pg[b] < 0.0);
         match shrinking {
             Some(b) => {
@@ -742,7 +692,7 @@ impl<'a> Run<'a> {
     /// Replace the mesh; `Err(status)` if that fails.
     fn remesh(&mut self, reason: &str) -> Result<(), RunStatus> {
         let clock = std::time::Instant::now();
-        let remeshed = remesh_state(self.stepper.mesh(), &self.state, self.case, &self.gas, self.reference.0);
+        let remeshed = remesh_state::<C>(self.stepper.mesh(), &self.state, self.case, &self.gas, self.reference.0);
         self.cost[3] += clock.elapsed().as_secs_f64();
         let (mesh, next_state, note) =
             remeshed.map_err(|e| self.failed(format!("remeshing failed ({reason}): {e}")))?;
@@ -765,7 +715,7 @@ impl<'a> Run<'a> {
         self.factors = (self.factors.0 + f, self.factors.1 + r);
         self.fallbacks += self.stepper.spd_fallbacks();
         let rates = self.stepper.gas_rates().clone();
-        self.stepper = Stepper::new(
+        self.stepper = Stepper::on(
             mesh,
             self.case.fluid,
             Polymer::new(self.case.rheology.as_ref(), self.case.fluid.beta),
@@ -779,7 +729,7 @@ impl<'a> Run<'a> {
 
     fn write_snapshot(&mut self) -> Result<(), ModelError> {
         let flow = self.stepper.flow(&self.state).ok();
-        let grid = snapshot(self.stepper.mesh(), &self.state, flow.as_ref());
+        let grid = C::snapshot(self.stepper.mesh(), &self.state, flow.as_ref());
         self.observer.fields(self.progress.snapshots, self.state.t, &grid)?;
         self.progress.snapshots += 1;
         Ok(())
@@ -793,7 +743,7 @@ impl<'a> Run<'a> {
             &Checkpoint {
                 input: self.input.clone(),
                 state: self.state.clone(),
-                mesh: MeshRecord::of(self.stepper.mesh()),
+                mesh: C::record(self.stepper.mesh()),
                 history: self.stepper.history().cloned(),
                 gas_rates: self.stepper.gas_rates().clone(),
                 progress: self.progress.clone(),

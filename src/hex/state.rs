@@ -116,13 +116,18 @@ impl CellState {
     /// The initial state of a run of `polymer`: every mode at rest (and `A_zz = 1` where
     /// it is stored).
     pub fn initial_for(mesh: &Mesh, gas: &GasLaw, instantaneous: bool, polymer: &super::polymer::Polymer) -> Self {
-        let mut s = Self::initial(mesh, gas, instantaneous);
-        let n = s.a.len() * polymer.n_modes();
-        s.a = vec![IDENTITY; n];
+        Self::initial(mesh, gas, instantaneous).with_modes(polymer)
+    }
+
+    /// This state at rest in every mode of `polymer` (and `A_zz = 1` where it is stored):
+    /// a state of one mode, A = I, made a state of the polymer's modes.
+    pub fn with_modes(mut self, polymer: &super::polymer::Polymer) -> Self {
+        let n = self.a.len() * polymer.n_modes();
+        self.a = vec![IDENTITY; n];
         if polymer.carries_zz() {
-            s.zz = vec![1.0; n];
+            self.zz = vec![1.0; n];
         }
-        s
+        self
     }
 
     /// Scale the geometry (nodes, frame, bubble centres, lattice scale) by `factor` about

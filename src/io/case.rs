@@ -1929,7 +1929,6 @@ impl fmt::Display for CaseFile {
                 )?;
             }
             Case::Hex(c) => {
-                let dom = c.cell.domain();
                 match &c.cell {
                     CellChoice::Bidisperse { cell } => writeln!(
                         f,
@@ -1943,8 +1942,26 @@ impl fmt::Display for CaseFile {
                         f,
                         "cell: monodisperse hexagonal array, spacing d = {spacing}, radius {radius} (1/12 in the domain)"
                     )?,
+                    CellChoice::Periodic { foam } => {
+                        let [l1, l2] = foam.lattice;
+                        let stats = crate::physics::packing::SizeStatistics::of(&foam.radii);
+                        writeln!(
+                            f,
+                            "cell: periodic foam, {} bubbles (whole), lattice L1 = {l1:?}, L2 = {l2:?}, gas fraction = {:.6}, thinnest film {:.6}",
+                            foam.radii.len(),
+                            foam.gas_fraction(),
+                            foam.min_film()
+                        )?;
+                        if let Some(s) = stats {
+                            writeln!(
+                                f,
+                                "  radii: mean {:.6}, polydispersity {:.4}, skewness {:.4}, largest/smallest {:.4}",
+                                s.mean, s.polydispersity, s.skewness, s.max_over_min
+                            )?;
+                        }
+                    }
                 }
-                writeln!(f, "  fluid area A_f = {}", dom.fluid_area())?;
+                writeln!(f, "  fluid area A_f = {}", c.cell.fluid_area())?;
                 let m = &c.mesh;
                 writeln!(
                     f,

@@ -94,7 +94,7 @@ pub struct PackingSpec {
 }
 
 /// A packed foam: the cell and its bubbles (largest first).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Packing {
     /// The lattice vectors L1, L2.
     pub lattice: [Point; 2],
