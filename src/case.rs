@@ -44,7 +44,7 @@ impl Case {
             Case::Spheres(c) => crate::radial::system::columns(c.volumes.len(), false),
             Case::Circles(c) => crate::radial::system::columns(c.areas.len(), false),
             Case::Shell(_) => crate::radial::system::columns(1, true),
-            Case::Hex(c) => crate::hex::run::columns(c.cell.bubbles()),
+            Case::Hex(c) => crate::hex::run::Layout::of(&c.cell).columns(),
         }
     }
 
@@ -66,6 +66,7 @@ impl Case {
             Case::Spheres(c) => c.volumes.len(),
             Case::Circles(c) => c.areas.len(),
             Case::Shell(_) => 1,
+            Case::Hex(c) if c.cell.is_periodic() => return "size_polydispersity",
             Case::Hex(c) => return if c.cell.bubbles() == 2 { "area_ratio" } else { "area_1" },
         };
         if n > 1 { "rel_ratio_2" } else { "size_1" }

@@ -930,8 +930,14 @@ fn mesh_shapes(
             }
             let (cc, radius) = circumcentre(x);
             let p = if small_angle { cc } else { c };
+            // A small deterministic offset keeps the point set free of exact cocircularities
+            // (see the module docs on ties). The point tested is the one that would be
+            // inserted: a point clear before its offset but blocked after it was proposed
+            // again every round, and the refinement never ended.
+            let (u, v) = jitter((1 << 40) + (interior.len() + proposals.len()) as u64);
+            let q = [p[0] + PROPOSAL_JITTER * radius * u, p[1] + PROPOSAL_JITTER * radius * v];
             // A proposal inside a disc or a chord's diametral circle splits the chord instead.
-            match blocking_chord(lattice, &bubbles, &angles, p) {
+            match blocking_chord(lattice, &bubbles, &angles, q) {
                 Some((b, chord, inside)) => {
                     let (t0, t1) = chord_angles(&angles[b], chord);
                     let (e0, e1) = (bubbles[b].point(t0), bubbles[b].point(t1));
@@ -941,13 +947,7 @@ fn mesh_shapes(
                         splits.insert((b, chord));
                     }
                 }
-                None => {
-                    // A small deterministic offset keeps the point set free of exact
-                    // cocircularities (see the module docs on ties).
-                    let (u, v) = jitter((1 << 40) + (interior.len() + proposals.len()) as u64);
-                    let q = [p[0] + PROPOSAL_JITTER * radius * u, p[1] + PROPOSAL_JITTER * radius * v];
-                    proposals.push((lattice.reduce(q).0, 0.3 * radius))
-                }
+                None => proposals.push((lattice.reduce(q).0, 0.3 * radius)),
             }
         }
         let accepted = thin_out(lattice, &proposals);

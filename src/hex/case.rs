@@ -10,10 +10,10 @@
 //! with `h = 1e-6` is refused in microseconds instead of meshing for hours.
 
 use crate::fem::domain::Domain;
-use crate::physics::constitutive::Rheology;
-use crate::physics::geometry::{Configuration, HexCell};
 use crate::fem::torus_mesh::PeriodicBubble;
 use crate::geom::lattice::Lattice;
+use crate::physics::constitutive::Rheology;
+use crate::physics::geometry::{Configuration, HexCell};
 use crate::physics::packing::Packing;
 use crate::physics::params::{Dimensionless, ParamError, require};
 use serde::{Deserialize, Serialize};
@@ -65,7 +65,9 @@ impl CellChoice {
     /// The lattice and bubbles of the periodic cell (`None` for a symmetry cell, or a
     /// degenerate lattice, which validation refuses).
     pub fn periodic_bubbles(&self) -> Option<(Lattice, Vec<PeriodicBubble>)> {
-        let CellChoice::Periodic { foam } = self else { return None };
+        let CellChoice::Periodic { foam } = self else {
+            return None;
+        };
         let lattice = Lattice::new(foam.lattice[0], foam.lattice[1]).ok()?;
         let bubbles = foam
             .centres
@@ -104,7 +106,11 @@ impl CellChoice {
     pub fn shortest_side(&self) -> f64 {
         match self {
             CellChoice::Periodic { foam } => {
-                let l = foam.lattice.iter().map(|v| v[0].hypot(v[1])).fold(f64::INFINITY, f64::min);
+                let l = foam
+                    .lattice
+                    .iter()
+                    .map(|v| v[0].hypot(v[1]))
+                    .fold(f64::INFINITY, f64::min);
                 foam.radii.iter().copied().fold(l, f64::min)
             }
             _ => self.domain().map_or(0.0, |d| {

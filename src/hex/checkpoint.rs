@@ -309,7 +309,7 @@ fn verify<C: RunCell>(case: &HexCase, numerics: &Numerics, cp: &Checkpoint) -> R
             sample_times.len()
         ));
     }
-    let width = super::run::columns(nb).len();
+    let width = super::run::Layout::of(&case.cell).columns().len();
     if p.last_row.len() != width || p.rows.iter().chain(&p.recent).any(|(_, r)| r.len() != width) {
         return Err(format!("a row does not have the {width} columns of the time series"));
     }
@@ -353,7 +353,7 @@ fn verify<C: RunCell>(case: &HexCase, numerics: &Numerics, cp: &Checkpoint) -> R
     // The fluid area is conserved up to the discretisation error (1e-6 over a run at the
     // default resolution): the state's own must be the one its last row recorded, and
     // near the initial one (moved or scaled nodes are neither).
-    let cols = super::run::columns(nb);
+    let cols = super::run::Layout::of(&case.cell).columns();
     let recorded = cols.iter().position(|c| c == "fluid_area").map(|i| p.last_row[i]);
     if recorded.is_some_and(|a| !(((d.fluid_area - a) / a).abs() <= 1e-12)) {
         return Err(format!(

@@ -37,33 +37,94 @@ use crate::model::{
 };
 use crate::physics::gas::GasLaw;
 
-/// Column names of the time series.
+/// The columns of a cell's time series (after `t`): per bubble its area and gas pressure
+/// (with two bubbles their area ratio); in the periodic cell also each bubble's number of
+/// neighbours and the statistics of the size distribution; then the columns of the cell.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Layout {
+    /// Number of bubbles.
+    pub bubbles: usize,
+    /// The periodic cell of a foam.
+    pub periodic: bool,
+}
+
+/// The statistics of the size distribution in the periodic cell's rows, of the equivalent
+/// radii `√(a/π)` (docs/foam.md, "Outputs").
+const SIZE_COLUMNS: [&str; 4] = ["size_mean", "size_polydispersity", "size_skewness", "size_max_over_min"];
+
+impl Layout {
+    /// The layout of a run of `cell`.
+    pub fn of(cell: &CellChoice) -> Self {
+        Self {
+            bubbles: cell.bubbles(),
+            periodic: cell.is_periodic(),
+        }
+    }
+
+    /// True when the rows carry the area ratio (two bubbles in the hex cell).
+    fn ratio(&self) -> bool {
+        self.bubbles == 2 && !self.periodic
+    }
+
+    /// The column names.
+    pub fn columns(&self) -> Vec<String> {
+        let n = self.bubbles;
+        let mut c: Vec<String> = (1..=n).map(|b| format!("area_{b}")).collect();
+        if self.ratio() {
+            c.push("area_ratio".into());
+        }
+        c.extend((1..=n).map(|b| format!("pg_{b}")));
+        if self.periodic {
+            c.extend((1..=n).map(|b| format!("neighbours_{b}")));
+            c.extend(SIZE_COLUMNS.iter().map(|s| s.to_string()));
+        }
+        for name in [
+            "expansion_rate",
+            "scale",
+            "gas_area",
+            "fluid_area",
+            "min_eig_a",
+            "max_eig_diff",
+            "gas_defect",
+            "identity_defect",
+            "triangles",
+            "dt",
+        ] {
+            c.push(name.into());
+        }
+        c
+    }
+
+    /// The columns that follow from the areas (the ratio, the size statistics), from the
+    /// areas `row[..bubbles]`; `neighbours` from `covering` (a count belongs to a step, not
+    /// to a time: an interpolated row takes the covering step's).
+    fn derive(&self, row: &mut [f64], covering: &[f64], initial_areas: &[f64]) {
+        let n = self.bubbles;
+        if self.ratio() {
+            row[2] = area_ratio(&row[..2], initial_areas);
+        }
+        if self.periodic {
+            row[2 * n..3 * n].copy_from_slice(&covering[2 * n..3 * n]);
+            let radii: Vec<f64> = row[..n]
+                .iter()
+                .map(|a| (a.max(0.0) / std::f64::consts::PI).sqrt())
+                .collect();
+            let stats = crate::physics::packing::SizeStatistics::of(&radii);
+            let values = stats.map_or([f64::NAN; 4], |s| {
+                [s.mean, s.polydispersity, s.skewness, s.max_over_min]
+            });
+            row[3 * n..3 * n + 4].copy_from_slice(&values);
+        }
+    }
+}
+
+/// Column names of the time series of a hex cell of `n_bubbles` bubbles.
 pub fn columns(n_bubbles: usize) -> Vec<String> {
-    let mut c = Vec::new();
-    for b in 1..=n_bubbles {
-        c.push(format!("area_{b}"));
+    Layout {
+        bubbles: n_bubbles,
+        periodic: false,
     }
-    if n_bubbles == 2 {
-        c.push("area_ratio".into());
-    }
-    for b in 1..=n_bubbles {
-        c.push(format!("pg_{b}"));
-    }
-    for name in [
-        "expansion_rate",
-        "scale",
-        "gas_area",
-        "fluid_area",
-        "min_eig_a",
-        "max_eig_diff",
-        "gas_defect",
-        "identity_defect",
-        "triangles",
-        "dt",
-    ] {
-        c.push(name.into());
-    }
-    c
+    .columns()
 }
 
 /// Ratio of the initially larger bubble's area to the smaller's.
@@ -76,7 +137,10 @@ fn area_ratio(areas: &[f64], initial: &[f64]) -> f64 {
 }
 
 struct Row<'a> {
+    layout: Layout,
     diag: &'a Diagnostics,
+    /// Each bubble's number of neighbours (the periodic cell).
+    neighbours: &'a [usize],
     initial_areas: &'a [f64],
     eps: f64,
     scale: f64,
@@ -88,11 +152,16 @@ struct Row<'a> {
 
 fn row(r: &Row) -> Vec<f64> {
     let d = r.diag;
+    let l = r.layout;
     let mut v = d.areas.clone();
-    if d.areas.len() == 2 {
-        v.push(area_ratio(&d.areas, r.initial_areas));
+    if l.ratio() {
+        v.push(0.0);
     }
     v.extend(&d.pg);
+    if l.periodic {
+        v.extend(r.neighbours.iter().map(|&k| k as f64));
+        v.extend([0.0; SIZE_COLUMNS.len()]);
+    }
     let gas_area: f64 = d.gas_area;
     v.extend([
         r.eps,
@@ -106,6 +175,8 @@ fn row(r: &Row) -> Vec<f64> {
         r.triangles as f64,
         r.dt,
     ]);
+    let covering = v.clone();
+    l.derive(&mut v, &covering, r.initial_areas);
     v
 }
 
@@ -120,9 +191,9 @@ const STEP_COLUMNS: usize = 4;
 
 /// The row at `t` from the rows of the last accepted steps (`recent`, oldest first, the
 /// last at or after `t`): Lagrange interpolation through them in every column but the last
-/// [`STEP_COLUMNS`], which are the covering step's; with two bubbles the area ratio is
-/// that of the interpolated areas.
-fn dense_row(recent: &[(f64, Vec<f64>)], t: f64, n_bubbles: usize, initial_areas: &[f64]) -> Vec<f64> {
+/// [`STEP_COLUMNS`], which are the covering step's; the columns that follow from the areas
+/// are those of the interpolated areas ([`Layout::derive`]).
+fn dense_row(recent: &[(f64, Vec<f64>)], t: f64, layout: Layout, initial_areas: &[f64]) -> Vec<f64> {
     let (t_last, last) = recent.last().expect("at least the row of the step just accepted");
     if t == *t_last || recent.len() == 1 {
         return last.clone();
@@ -140,9 +211,7 @@ fn dense_row(recent: &[(f64, Vec<f64>)], t: f64, n_bubbles: usize, initial_areas
         .map(|c| recent.iter().zip(&weights).map(|((_, r), w)| w * r[c]).sum())
         .collect();
     row.extend_from_slice(&last[smooth..]);
-    if n_bubbles == 2 {
-        row[2] = area_ratio(&row[..2], initial_areas);
-    }
+    layout.derive(&mut row, last, initial_areas);
     row
 }
 
@@ -182,13 +251,7 @@ fn remesh_state<C: RunCell>(
     let first = &state.a[..per_mode];
     let mut fallbacks = if state.c.is_empty() {
         // N = ∞: A moves; π follows from the total gas on the new geometry.
-        let tensor = transfer_tensor_with(
-            &mesh.locator(),
-            &QuadratureCloud::new(mesh),
-            first,
-            &new_mesh,
-            scheme,
-        );
+        let tensor = transfer_tensor_with(&mesh.locator(), &QuadratureCloud::new(mesh), first, &new_mesh, scheme);
         next.a = tensor.values;
         let nb = new_mesh.n_bubbles();
         let bubbles: f64 = (0..nb)
@@ -327,6 +390,7 @@ const DEFECT_LIMIT: f64 = 1e-8;
 /// The loop of one run: the fixed data of the run, and the evolving state.
 struct Run<'a, C: RunCell> {
     case: &'a HexCase,
+    layout: Layout,
     observer: &'a mut dyn Observer,
     gas: GasLaw,
     targets: Vec<Target>,
@@ -400,7 +464,8 @@ impl<'a, C: RunCell> Run<'a, C> {
                 .map_err(|e| ModelError::Mesh(format!("the flow at t = 0 cannot be solved: {e}")))?;
             (s.total_gas(), s.length_scale(), scales)
         };
-        let cols = columns(d0.areas.len());
+        let layout = Layout::of(&case.cell);
+        let cols = layout.columns();
         observer.start(&cols)?;
         let targets = targets(numerics);
         let (state, stepper, progress) = match resume {
@@ -423,7 +488,9 @@ impl<'a, C: RunCell> Run<'a, C> {
                     .map_err(|e| ModelError::Mesh(format!("the flow at t = 0 cannot be solved: {e}")))?
                     .expansion_rate();
                 let last_row = row(&Row {
+                    layout,
                     diag: &d0,
+                    neighbours: &C::neighbours(&template, &initial),
                     initial_areas: &d0.areas,
                     eps: eps0,
                     scale: 1.0,
@@ -457,6 +524,7 @@ impl<'a, C: RunCell> Run<'a, C> {
         };
         Ok(Run {
             case,
+            layout,
             spec: observer.checkpoint(),
             observer,
             gas,
@@ -566,8 +634,12 @@ impl<'a, C: RunCell> Run<'a, C> {
         p.invariants[1] = p.invariants[1].max(report.identity_defect);
         p.min_eig = p.min_eig.min(d.min_eig_a);
         p.peak_eig_diff = p.peak_eig_diff.max(nodal_peak(&self.state.a));
+        let neighbours = C::neighbours(self.stepper.mesh(), &self.state);
+        let p = &mut self.progress;
         p.last_row = row(&Row {
+            layout: self.layout,
             diag: &d,
+            neighbours: &neighbours,
             initial_areas: &self.initial_areas,
             eps: report.expansion_rate,
             scale: self.state.scale,
@@ -602,12 +674,7 @@ impl<'a, C: RunCell> Run<'a, C> {
             && !target.snapshot
             && target.t <= self.state.t
         {
-            let row = dense_row(
-                &self.progress.recent,
-                target.t,
-                self.initial_areas.len(),
-                &self.initial_areas,
-            );
+            let row = dense_row(&self.progress.recent, target.t, self.layout, &self.initial_areas);
             self.observer.sample(target.t, &row)?;
             self.progress.rows.push((target.t, row));
             self.progress.next_target += 1;
@@ -784,7 +851,7 @@ impl<'a, C: RunCell> Run<'a, C> {
         let p = self.progress;
         Ok(RunOutcome {
             size_label: "area (whole bubble, units of R0²)".into(),
-            columns: columns(self.initial_areas.len()),
+            columns: self.layout.columns(),
             t_final: self.state.t,
             final_values: p.last_row,
             invariants: vec![
@@ -830,6 +897,11 @@ impl<'a, C: RunCell> Run<'a, C> {
 mod tests {
     use super::*;
 
+    const HEX2: Layout = Layout {
+        bubbles: 2,
+        periodic: false,
+    };
+
     /// A row of the two-bubble layout whose smooth columns are cubics in t and whose step
     /// columns mark the row they came from.
     fn row_at(t: f64, step: f64) -> Vec<f64> {
@@ -857,7 +929,7 @@ mod tests {
         let initial = [1.0, 4.0];
         let n = columns(2).len();
         for t in [0.5, 0.77, 0.999] {
-            let got = dense_row(&recent, t, 2, &initial);
+            let got = dense_row(&recent, t, HEX2, &initial);
             let want = row_at(t, 3.0);
             for c in 0..n {
                 assert!(
@@ -869,9 +941,9 @@ mod tests {
             assert_eq!(got[2], got[1] / got[0]);
         }
         // At a step's own time its row is returned as it is.
-        assert_eq!(dense_row(&recent, 1.0, 2, &initial), recent[3].1);
+        assert_eq!(dense_row(&recent, 1.0, HEX2, &initial), recent[3].1);
         // With one row only (the first sample before a second step), that row.
-        assert_eq!(dense_row(&recent[..1], 0.0, 2, &initial), recent[0].1);
+        assert_eq!(dense_row(&recent[..1], 0.0, HEX2, &initial), recent[0].1);
         // And a quartic is not reproduced: the test can tell an interpolant from the truth.
         let quartic: Vec<(f64, Vec<f64>)> = times
             .iter()
@@ -881,6 +953,6 @@ mod tests {
                 (t, r)
             })
             .collect();
-        assert!((dense_row(&quartic, 0.77, 2, &initial)[3] - 0.77f64.powi(4)).abs() > 1e-3);
+        assert!((dense_row(&quartic, 0.77, HEX2, &initial)[3] - 0.77f64.powi(4)).abs() > 1e-3);
     }
 }

@@ -9,12 +9,14 @@ use super::cell::{Cell, Flow, SymmetryCell};
 use super::checkpoint::{MeshRecord, SymmetryRecord};
 use super::periodic_cell::PeriodicCell;
 use super::state::{CellState, eigenvalues};
+use crate::fem::domain::Point;
 use crate::fem::mesh::{EDGE_VERTICES, Mesh};
 use crate::fem::mesher::{MeshOptions, mesh_domain};
 use crate::fem::remesh::RemeshOptions;
 use crate::fem::stokes::StokesSystem;
 use crate::fem::torus_mesh::{PeriodicMesh, mesh_torus};
 use crate::fem::transfer::TransferMesh;
+use crate::geom::laguerre::laguerre_cells;
 use crate::model::ModelError;
 use crate::model::frame::{UnstructuredGrid, mesh_grid, periodic_grid};
 use crate::physics::gas::GasLaw;
@@ -39,6 +41,9 @@ pub trait RunCell: Cell<Mesh: TransferMesh> + Sized {
     fn restore(record: &MeshRecord, template: &Self::Mesh, state: &CellState) -> Result<Self::Mesh, String>;
     /// Number of values of the frame on `mesh`.
     fn frame_len(mesh: &Self::Mesh) -> usize;
+    /// Each bubble's number of neighbours in the state of `mesh` (empty where the layout
+    /// has no such columns, the hex cell).
+    fn neighbours(mesh: &Self::Mesh, state: &CellState) -> Vec<usize>;
 }
 
 /// The remesh settings of a case: `h` the element size in units of R0 as the cell grows (so
@@ -134,10 +139,8 @@ impl RunCell for SymmetryCell {
                 "velocity".into(),
                 f.velocity.iter().map(|u| [u[0], u[1], 0.0]).collect(),
             ));
-            g.point_data.push((
-                "P".into(),
-                nodal_pressure(&mesh.triangles, mesh.n_nodes(), &f.pressure),
-            ));
+            g.point_data
+                .push(("P".into(), nodal_pressure(&mesh.triangles, mesh.n_nodes(), &f.pressure)));
         }
         g
     }
@@ -156,6 +159,10 @@ impl RunCell for SymmetryCell {
 
     fn frame_len(mesh: &Mesh) -> usize {
         mesh.sides.len()
+    }
+
+    fn neighbours(_mesh: &Mesh, _state: &CellState) -> Vec<usize> {
+        Vec::new()
     }
 }
 
@@ -258,7 +265,10 @@ impl RunCell for PeriodicCell {
         }
         let nt = periodic.triangles.len();
         if let Some(k) = periodic.boundary_edges.iter().position(|e| {
-            e.nodes.iter().any(|&i| i >= nodes) || e.triangle >= nt || e.local_edge >= 3 || e.bubble >= periodic.bubbles.len()
+            e.nodes.iter().any(|&i| i >= nodes)
+                || e.triangle >= nt
+                || e.local_edge >= 3
+                || e.bubble >= periodic.bubbles.len()
         }) {
             return Err(format!("bubble edge {k} is out of range"));
         }
@@ -272,5 +282,24 @@ impl RunCell for PeriodicCell {
 
     fn frame_len(_mesh: &PeriodicMesh) -> usize {
         4
+    }
+
+    /// The edges of each bubble's Laguerre cell (radical Voronoi, [`laguerre_cells`]) of the
+    /// discs at the bubbles' centroids with their areas: a neighbour met through two images
+    /// counts twice, as two films. A mesh whose bubble boundaries cannot be traced (never
+    /// after [`PeriodicMesh::validate`]) gives the discs at the stored centres.
+    fn neighbours(mesh: &PeriodicMesh, state: &CellState) -> Vec<usize> {
+        let n = mesh.bubbles.len();
+        let radii: Vec<f64> = (0..n)
+            .map(|b| (mesh.bubble_area(b).max(0.0) / std::f64::consts::PI).sqrt())
+            .collect();
+        let centres: Vec<Point> = match mesh.bubble_curves() {
+            Ok(curves) => curves.iter().map(|c| c.centre).collect(),
+            Err(_) => state.centres.clone(),
+        };
+        laguerre_cells(&mesh.lattice, &centres, &radii)
+            .iter()
+            .map(|c| c.n_neighbours())
+            .collect()
     }
 }

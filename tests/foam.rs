@@ -1,0 +1,136 @@
+//! The foam model (the periodic cell of `hex::run`) end to end on coarse meshes: a patch of
+//! the hex lattice follows the hex run, the invariants hold at every step, a killed run
+//! resumes bit for bit (docs/foam.md).
+
+mod common;
+
+use common::Crashing;
+use foamgrowth::hex::run::{CellChoice, HexCase, HexMesh, run};
+use foamgrowth::model::numerics::{Numerics, Sampling};
+use foamgrowth::model::{CheckpointSpec, Collect, RunOutcome, RunStatus};
+use foamgrowth::physics::geometry::{Configuration, HexCell};
+use foamgrowth::physics::packing::Packing;
+use foamgrowth::physics::params::Dimensionless;
+
+/// The fluid of Fig. 5 (β = 1/2).
+fn fig5() -> Dimensionless {
+    Dimensionless {
+        de: 9.0,
+        beta: 0.5,
+        n: 10.0,
+        gamma: f64::INFINITY,
+        phi: 0.32,
+        pa_over_pg0: 0.1,
+    }
+}
+
+fn case(cell: CellChoice, h: f64) -> HexCase {
+    HexCase {
+        fluid: fig5(),
+        cell,
+        mesh: HexMesh {
+            h,
+            ..HexMesh::default()
+        },
+        rheology: None,
+    }
+}
+
+fn numerics(t_end: f64, n: usize) -> Numerics {
+    Numerics {
+        t_end,
+        rtol: 1e-3,
+        sampling: Sampling::Linear { n },
+        ..Numerics::default()
+    }
+}
+
+fn go(c: &HexCase, n: &Numerics) -> (RunOutcome, Collect) {
+    let mut obs = Collect::default();
+    let out = run(c, n, &mut obs, None).expect("the run starts");
+    assert!(matches!(out.status, RunStatus::Completed), "{:?}", out.status);
+    (out, obs)
+}
+
+/// The primitive patch of the hex lattice of `conf` (one bubble 1, two bubbles 2).
+fn patch(conf: Configuration) -> (CellChoice, HexCell) {
+    let cell = HexCell::paper(conf, 3.0);
+    let foam = Packing::hex_lattice(&cell, [1, 1]).expect("a valid patch");
+    (CellChoice::Periodic { foam }, cell)
+}
+
+#[test]
+fn a_patch_of_the_lattice_runs_as_the_hex_cell() {
+    // A shortened run of the cross-check of docs/foam.md: the same fluid, element size and
+    // tolerance; the foam's bubbles of radius r1 and r2 against the hex cell's bubbles 1, 2.
+    for conf in [Configuration::TwoLargeOneSmall, Configuration::OneLargeTwoSmall] {
+        let n = numerics(0.3, 6);
+        let (foam_cell, cell) = patch(conf);
+        let (out, foam) = go(&case(foam_cell, 0.2), &n);
+        let (_, hex) = go(&case(CellChoice::paper(conf, 3.0), 0.2), &n);
+        assert!(out.invariant("gas_defect").unwrap() < 1e-12, "{:?}", out.invariants);
+        assert!(out.invariant("identity_defect").unwrap() < 1e-9, "{:?}", out.invariants);
+        assert!(out.invariant("min_eig_a").unwrap() > 0.0);
+        // Bubbles are listed largest first; the two copies of bubble 2 stay equal.
+        let (one, two) = if cell.r1 > cell.r2 { (1, 2) } else { (3, 1) };
+        let other_two = if cell.r1 > cell.r2 { 3 } else { 2 };
+        let a1 = foam.column(&format!("area_{one}")).unwrap();
+        let a2 = foam.column(&format!("area_{two}")).unwrap();
+        let a2b = foam.column(&format!("area_{other_two}")).unwrap();
+        let (h1, h2) = (hex.column("area_1").unwrap(), hex.column("area_2").unwrap());
+        let mut worst = 0.0f64;
+        for k in 0..a1.len() {
+            let ratio = |x: f64, y: f64| if cell.r2 >= cell.r1 { y / x } else { x / y };
+            let (f, h) = (ratio(a1[k], a2[k]), ratio(h1[k], h2[k]));
+            worst = worst.max(((f - h) / h).abs());
+            assert!(((a2[k] - a2b[k]) / a2[k]).abs() < 1e-3, "{k}: {} {}", a2[k], a2b[k]);
+        }
+        eprintln!("{conf:?}: largest relative difference of the area ratio {worst:.3e}");
+        assert!(worst < 1e-3, "{conf:?}: {worst:e}");
+        // The lattice is hexagonal: every bubble has six neighbours throughout.
+        for b in 1..=3 {
+            let nb = foam.column(&format!("neighbours_{b}")).unwrap();
+            assert!(nb.iter().all(|&k| k == 6.0), "bubble {b}: {nb:?}");
+        }
+        // The statistics are those of the areas: two sizes in ratio 1 : 2.
+        let pd = foam.column("size_polydispersity").unwrap();
+        assert!(pd.iter().all(|&p| p > 0.0 && p.is_finite()), "{pd:?}");
+    }
+}
+
+#[test]
+fn a_killed_foam_run_resumes_from_its_checkpoint_to_the_same_result() {
+    let dir = std::env::temp_dir().join(format!("foamgrowth-foam-cp-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let (cell, _) = patch(Configuration::TwoLargeOneSmall);
+    let c = case(cell, 0.25);
+    let n = numerics(0.1, 5);
+    let (reference, full) = go(&c, &n);
+    let spec = CheckpointSpec {
+        path: dir.join("checkpoint.json"),
+        every_seconds: 0.0,
+    };
+    let mut killed = Crashing {
+        inner: Collect::default(),
+        stop_after: 3,
+        spec: spec.clone(),
+    };
+    assert!(
+        run(&c, &n, &mut killed, None).is_err(),
+        "the run should have been killed"
+    );
+    let cp = foamgrowth::hex::checkpoint::load(&c, &n, &spec.path).expect("the checkpoint passes its checks");
+    let mut resumed = Crashing {
+        inner: Collect::default(),
+        stop_after: usize::MAX,
+        spec: spec.clone(),
+    };
+    let out = run(&c, &n, &mut resumed, Some(cp)).unwrap();
+    assert_eq!(out.final_values, reference.final_values, "bit for bit");
+    assert_eq!(resumed.inner.rows, full.rows);
+    // The foam's checkpoint is refused by the hex cell's case, and the other way round.
+    let hex = case(CellChoice::paper(Configuration::TwoLargeOneSmall, 3.0), 0.25);
+    assert!(foamgrowth::hex::checkpoint::load(&hex, &n, &spec.path).is_err());
+    let _ = std::fs::remove_dir_all(&dir);
+}
