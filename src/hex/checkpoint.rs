@@ -166,6 +166,10 @@ pub struct Progress {
     pub recent: Vec<(f64, Vec<f64>)>,
     /// Events so far (remeshes).
     pub events: Vec<ModelEvent>,
+    /// The thinnest film is below [`super::run::THIN_FILM`] (an event was recorded when it
+    /// fell below, and is again only after it has grown back above twice that).
+    #[serde(default)]
+    pub thin_film: bool,
 }
 
 /// Everything needed to continue a run exactly where it was.

@@ -384,6 +384,12 @@ pub fn checkpoint_matches(case: &HexCase, numerics: &Numerics, path: &std::path:
 /// cell's geometry (a sector of every bubble at a corner) cannot continue without it.
 pub const DISSOLVED_FRACTION: f64 = 1e-2;
 
+/// A film between two bubbles of the periodic cell thinner than this (in units of R0) is an
+/// event: the foam model does not rupture films (coalescence is outside the model), so the
+/// run continues with the film resolved by the remeshing down to `h/20`, and the event
+/// says where the model's assumption of intact films is being tested (docs/foam.md).
+pub const THIN_FILM: f64 = 0.02;
+
 /// Largest relative gas and identity defects a step may leave (run-time invariants).
 const DEFECT_LIMIT: f64 = 1e-8;
 
@@ -507,6 +513,7 @@ impl<'a, C: RunCell> Run<'a, C> {
                     invariants: [0.0; 2],
                     min_eig: d0.min_eig_a,
                     remesh_peak_loss: 0.0,
+                    thin_film: false,
                     peak_eig_diff: 0.0,
                     time_error: vec![0.0; d0.areas.len()],
                     rows: vec![],
@@ -692,6 +699,7 @@ impl<'a, C: RunCell> Run<'a, C> {
         if let Some(status) = self.dissolved(&d.areas) {
             return Ok(Some(status));
         }
+        self.watch_films();
         // Mesh quality: checked every few steps; a poor mesh is replaced.
         if self.case.mesh.remesh
             && self.progress.stats.steps.is_multiple_of(10)
@@ -700,6 +708,27 @@ impl<'a, C: RunCell> Run<'a, C> {
             return Ok(self.remesh(&reason).err());
         }
         Ok(None)
+    }
+
+    /// Record a film falling below [`THIN_FILM`] (once, until it grows back above twice that).
+    fn watch_films(&mut self) {
+        let Some((film, at)) = C::thinnest_film(self.stepper.mesh()) else {
+            return;
+        };
+        let p = &mut self.progress;
+        if !p.thin_film && film < THIN_FILM {
+            p.thin_film = true;
+            p.events.push(ModelEvent {
+                t: self.state.t,
+                what: format!(
+                    "thin film: the thinnest film is {film:.3e} < {THIN_FILM} at ({:.4}, {:.4}); films do not \
+                     rupture in this model (no coalescence), the run continues with the film resolved",
+                    at[0], at[1]
+                ),
+            });
+        } else if p.thin_film && film > 2.0 * THIN_FILM {
+            p.thin_film = false;
+        }
     }
 
     /// `Some` when a bubble has dissolved ([`DISSOLVED_FRACTION`]).

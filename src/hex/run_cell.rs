@@ -44,6 +44,9 @@ pub trait RunCell: Cell<Mesh: TransferMesh> + Sized {
     /// Each bubble's number of neighbours in the state of `mesh` (empty where the layout
     /// has no such columns, the hex cell).
     fn neighbours(mesh: &Self::Mesh, state: &CellState) -> Vec<usize>;
+    /// The thinnest film between two bubbles and a point on it, where the cell watches its
+    /// films (`None` in the hex cell, whose films are fixed by symmetry).
+    fn thinnest_film(mesh: &Self::Mesh) -> Option<(f64, Point)>;
 }
 
 /// The remesh settings of a case: `h` the element size in units of R0 as the cell grows (so
@@ -164,6 +167,10 @@ impl RunCell for SymmetryCell {
     fn neighbours(_mesh: &Mesh, _state: &CellState) -> Vec<usize> {
         Vec::new()
     }
+
+    fn thinnest_film(_mesh: &Mesh) -> Option<(f64, Point)> {
+        None
+    }
 }
 
 impl RunCell for PeriodicCell {
@@ -282,6 +289,10 @@ impl RunCell for PeriodicCell {
 
     fn frame_len(_mesh: &PeriodicMesh) -> usize {
         4
+    }
+
+    fn thinnest_film(mesh: &PeriodicMesh) -> Option<(f64, Point)> {
+        crate::fem::torus_remesh::thinnest_film(mesh).ok().flatten()
     }
 
     /// The edges of each bubble's Laguerre cell (radical Voronoi, [`laguerre_cells`]) of the
