@@ -814,6 +814,14 @@ fn run_single(
     if out.join(crate::io::fields::FIELDS_PVD).exists() {
         files.push(crate::io::fields::FIELDS_PVD.into());
     }
+    if out.join(crate::io::histogram::HISTOGRAM_CSV).exists() {
+        files.push(crate::io::histogram::HISTOGRAM_CSV.into());
+        let title = format!("{}: bubble sizes", case.title.as_deref().unwrap_or("run"));
+        match crate::io::histogram::write_plot(out, &title) {
+            Ok(_) => files.extend(["histogram.png".to_string(), "histogram.svg".to_string()]),
+            Err(e) => err!("warning: {e}"),
+        }
+    }
     if !record.series.t.is_empty() {
         let size_label = record.outcome.as_ref().map_or("size", |o| o.size_label.as_str());
         let plot = RunPlot::for_case(case, size_label);

@@ -1,6 +1,8 @@
 //! `docs/outputs.md` against what `foamgrowth run` writes: one short case of each
 //! model (and a small sweep) is run, and every CSV column, VTU array and
-//! `summary.json` key met must be named in the document (in backticks). Bubble
+//! `summary.json` key met must be named in the document (in backticks); the outputs of
+//! the periodic cell, which no case file reaches yet, are written by the run's field
+//! writer from a snapshot of a small periodic cell and checked the same way. Bubble
 //! numbers are collapsed to `k` (`size_2` → `size_k`, `radius_1 [m]` →
 //! `radius_k [m]`), array indices to `[]` (`outcome.invariants[].name`).
 
@@ -255,4 +257,84 @@ fn every_output_column_array_and_summary_key_is_documented() {
     assert_eq!(collapse("rel_ratio_2"), "rel_ratio_k");
     assert_eq!(collapse("radius_12 [m]"), "radius_k [m]");
     assert!(!documented("rel_ratio_2") && documented("rel_ratio_k"));
+}
+
+/// The periodic cell's snapshot of a small foam (two bubbles) with a flow, as the run
+/// loop hands it to the field writer.
+fn periodic_snapshot() -> foamgrowth::model::frame::UnstructuredGrid {
+    use foamgrowth::fem::mesher::MeshOptions;
+    use foamgrowth::fem::torus_mesh::{PeriodicBubble, mesh_torus};
+    use foamgrowth::hex::cell::Flow;
+    use foamgrowth::hex::periodic_cell::PeriodicCell;
+    use foamgrowth::hex::run_cell::RunCell;
+    use foamgrowth::hex::state::CellState;
+    let l = foamgrowth::geom::lattice::Lattice::new([1.0, 0.0], [0.35, 0.95]).expect("lattice");
+    let bubbles = [
+        PeriodicBubble {
+            centre: [0.02, 0.5],
+            radius: 0.18,
+        },
+        PeriodicBubble {
+            centre: [0.6, 0.3],
+            radius: 0.12,
+        },
+    ];
+    let mesh = mesh_torus(&l, &bubbles, &MeshOptions::with_h(0.15), None).expect("mesh");
+    let gas = foamgrowth::physics::gas::GasLaw::new(0.1, 1.0);
+    let state = CellState::initial_periodic(&mesh, &gas, false);
+    let flow = Flow {
+        velocity: vec![[0.0; 2]; mesh.nodes.len()],
+        pressure: vec![0.0; mesh.n_vertices],
+        gradient: [[0.1, 0.0], [0.0, 0.1]],
+        frame: state.frame.clone(),
+    };
+    PeriodicCell::snapshot(&mesh, &state, Some(&flow))
+}
+
+#[test]
+fn the_periodic_cell_outputs_are_documented() {
+    use foamgrowth::model::Observer;
+    let doc = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/outputs.md"))
+        .expect("docs/outputs.md");
+    let documented = |name: &str| doc.contains(&format!("`{name}`"));
+    let dir = temp_dir("periodic");
+    let g = periodic_snapshot();
+    let mut w = foamgrowth::io::fields::FieldWriter::new(&dir, 0, 30.0).expect("writer");
+    for (k, t) in [0.0, 0.5].into_iter().enumerate() {
+        w.fields(k, t, &g).expect("snapshot written");
+    }
+    foamgrowth::io::histogram::write_plot(&dir, "sizes").expect("histogram plot");
+    let mut missing = vec![];
+    for file in [
+        "fields.pvd",
+        "foam.pvd",
+        "histogram.csv",
+        "histogram.png",
+        "histogram.svg",
+    ] {
+        assert!(dir.join(file).exists(), "no {file}");
+        if !documented(file) {
+            missing.push(format!("file `{file}`"));
+        }
+    }
+    for sub in ["fields", "foam"] {
+        let frames = files_with_ext(&dir.join(sub), "vtu");
+        assert_eq!(frames.len(), 2, "{sub}/");
+        for a in vtu_arrays(&frames[0]) {
+            if !documented(&a) {
+                missing.push(format!("array `{a}` of the periodic {sub}/*.vtu"));
+            }
+        }
+    }
+    for c in csv_header(&dir.join("histogram.csv")) {
+        if !documented(&c) {
+            missing.push(format!("column `{c}` of histogram.csv"));
+        }
+    }
+    assert!(
+        missing.is_empty(),
+        "{} names of the periodic cell's outputs are not documented in docs/outputs.md:\n  {}",
+        missing.len(),
+        missing.join("\n  ")
+    );
 }

@@ -1,9 +1,12 @@
-//! Foam-patch frames for ParaView: the unit cell of a hex snapshot reflected through its
-//! mirror lines over a patch of the periodic foam, `foam/foam_NNNN.vtu` collected in
-//! `foam.pvd`, one frame for every `fields/field_NNNN.vtu` ([`write_frame`], called by
-//! [`super::fields::FieldWriter`] as each snapshot arrives).
+//! Foam-patch frames for ParaView: the cell of a snapshot repeated over a patch of the
+//! periodic foam, `foam/foam_NNNN.vtu` collected in `foam.pvd`, one frame for every
+//! `fields/field_NNNN.vtu` ([`write_frame`], called by [`super::fields::FieldWriter`] as
+//! each snapshot arrives). A hex snapshot (data-set values `mirror_lines`) is reflected
+//! through its mirror lines ([`foam_patch`], below); a snapshot of the periodic cell (data-set
+//! values `lattice`) is translated by its lattice vectors ([`lattice_patch`], "The patch of
+//! the periodic cell").
 //!
-//! # The patch
+//! # The patch of the hex cell
 //!
 //! A snapshot holds the mesh of the fundamental triangle F of the foam and, as data-set
 //! values, its three `mirror_lines` `n·x = h`, the `bubble_centres` and the
@@ -42,6 +45,21 @@
 //! are merged: each image's point within 10⁻⁹ L of a point already placed is that point
 //! (the values of the first image placing it are kept; the rules above make them agree).
 //! Cell data `image` numbers the images (0: the cell itself) and `orientation` is det m.
+//!
+//! # The patch of the periodic cell
+//!
+//! A periodic snapshot holds the cell of a doubly periodic foam, every element drawn whole
+//! in its unwrapped frame (`model::frame::periodic_grid`), and as data-set values its
+//! `lattice` `[L1x, L1y, L2x, L2y]` and, with a flow, the macroscopic `velocity_gradient`
+//! G `[G11, G12, G21, G22]`. The patch is the 3 × 3 block of translates by `t = i L1 + j L2`,
+//! i, j ∈ {−1, 0, 1} ([`LATTICE_SHIFTS`]: image 0 the cell itself, then the other eight
+//! row by row from (−1, −1)), built by `model::frame::translates` (the one translation loop,
+//! shared with `PeriodicGrid::tiled`). Translations keep every field but the velocity: the
+//! flow is periodic up to G, so the image moved by t carries `u'(x + t) = u(x) + G t`.
+//! Scalars, A and the cell data are copied, cells keep their node order, and points on the
+//! sides between images are not merged. Cell data `image` numbers the images; the data-set
+//! values are the cell's, with `patch_images` (9) and `patch_shifts` (`i, j` of each image,
+//! in image order).
 
 use super::vtu::{CellType, UnstructuredGrid, parse_pvd, write_pvd};
 use crate::geom::symmetry::{fundamental_triangle, images, lattice_length};
@@ -301,17 +319,81 @@ pub fn foam_patch(cell: &UnstructuredGrid, radius: f64) -> Result<Patch, String>
     })
 }
 
+/// The lattice shifts `[i, j]` of the images of a periodic cell's patch, in image order:
+/// the cell itself, then the eight neighbours row by row.
+pub const LATTICE_SHIFTS: [[i32; 2]; 9] = [
+    [0, 0],
+    [-1, -1],
+    [0, -1],
+    [1, -1],
+    [-1, 0],
+    [1, 0],
+    [-1, 1],
+    [0, 1],
+    [1, 1],
+];
+
+/// `name` of the data set as `N` finite values, or why not (`None`: absent).
+fn finite_field<const N: usize>(cell: &UnstructuredGrid, name: &str) -> Result<Option<[f64; N]>, String> {
+    let Some(v) = field(cell, name) else {
+        return Ok(None);
+    };
+    match <[f64; N]>::try_from(v) {
+        Ok(a) if a.iter().all(|x| x.is_finite()) => Ok(Some(a)),
+        _ => Err(format!("`{name}` is {v:?}, not {N} finite numbers")),
+    }
+}
+
+/// The 3 × 3 patch of lattice translates of a periodic cell's snapshot (module docs, "The
+/// patch of the periodic cell"). An error if the snapshot has no `lattice` of four finite
+/// numbers, or a `velocity` without a `velocity_gradient` to carry it to the images.
+pub fn lattice_patch(cell: &UnstructuredGrid) -> Result<UnstructuredGrid, String> {
+    cell.validate()?;
+    let [l1x, l1y, l2x, l2y] = finite_field::<4>(cell, "lattice")?
+        .ok_or("no `lattice` in the data set: not a snapshot of the periodic cell")?;
+    let gradient = finite_field::<4>(cell, "velocity_gradient")?;
+    let has_velocity = cell.point_vectors.iter().any(|(n, _)| n == "velocity");
+    let moving = match gradient {
+        Some([g11, g12, g21, g22]) => vec![("velocity", [[g11, g12], [g21, g22]])],
+        None if has_velocity => {
+            return Err("a `velocity` without a `velocity_gradient`: the images' velocities are unknown".into());
+        }
+        None => vec![],
+    };
+    let mut patch = crate::model::frame::translates(cell, [[l1x, l1y], [l2x, l2y]], &LATTICE_SHIFTS, &moving);
+    patch
+        .field_data
+        .push(("patch_images".into(), vec![LATTICE_SHIFTS.len() as f64]));
+    patch.field_data.push((
+        "patch_shifts".into(),
+        LATTICE_SHIFTS.iter().flatten().map(|&k| f64::from(k)).collect(),
+    ));
+    Ok(patch)
+}
+
 /// Write the foam patch of snapshot `index` (time `t`) of a run in `dir`:
 /// `foam/foam_NNNN.vtu`, and `foam.pvd` listing the frames `0..index` already there and
 /// this one (a resumed run continues the collection; a new run starts it at index 0).
-/// A snapshot that is not of a hex cell (no mirror lines) writes nothing.
+/// A snapshot of the periodic cell (a `lattice` in its data set) gets its
+/// [`lattice_patch`] (an error, `InvalidData`, if that cannot be made); any other gets its
+/// [`foam_patch`], and one that is not of a hex cell (no mirror lines) writes nothing.
 pub fn write_frame(dir: &Path, index: usize, t: f64, cell: &UnstructuredGrid) -> std::io::Result<()> {
-    let Ok(patch) = foam_patch(cell, PATCH_RADIUS) else {
-        return Ok(());
+    let grid = if field(cell, "lattice").is_some() {
+        lattice_patch(cell).map_err(|e| {
+            std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                format!("the foam patch of snapshot {index} (t = {t}): {e}"),
+            )
+        })?
+    } else {
+        let Ok(patch) = foam_patch(cell, PATCH_RADIUS) else {
+            return Ok(());
+        };
+        patch.grid
     };
     std::fs::create_dir_all(dir.join(FOAM_DIR))?;
     let name = format!("{FOAM_DIR}/foam_{index:04}.vtu");
-    patch.grid.write(&dir.join(&name))?;
+    grid.write(&dir.join(&name))?;
     let pvd = dir.join(FOAM_PVD);
     let mut entries = if index == 0 {
         vec![]

@@ -12,7 +12,9 @@
 //! * [`reuse`] — a finished run read back instead of run again (`--resume`).
 //! * [`plot`] — PNG and SVG plots of runs and sweeps.
 //! * [`vtu`] — VTK XML files (`.vtu`, `.pvd`) of fields for ParaView.
-//! * [`foam`] — the hex cell's snapshots reflected over a patch of the foam (`foam.pvd`).
+//! * [`foam`] — each snapshot's cell repeated over a patch of the foam (`foam.pvd`): the hex
+//!   cell reflected through its mirrors, the periodic cell translated by its lattice.
+//! * [`histogram`] — the bubble-size histograms of a periodic run (`histogram.csv`, its plot).
 //! * [`rheometry`] — `foamgrowth rheometry`: material functions of a fluid as CSV and plots.
 //! * [`units`] — SI columns for cases given with `[physical]` inputs.
 //!
@@ -21,6 +23,7 @@
 pub mod case;
 pub mod fields;
 pub mod foam;
+pub mod histogram;
 pub mod output;
 pub mod plan;
 pub mod plot;

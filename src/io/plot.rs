@@ -6,7 +6,7 @@
 //! stack of panels. Non-finite points, and non-positive ones on a log axis,
 //! are skipped (a line is broken there), never a panic.
 //!
-//! Two standard plots are built on them:
+//! Three standard plots are built on them:
 //! * a run ([`run_panels`]): the `size_i` columns against `t`, and below them
 //!   the `pg_i` columns, log-x when the sampling is logarithmic
 //!   (`plot.png`, `plot.svg`);
@@ -15,7 +15,9 @@
 //!   (by default, per combination of the parameters not zipped with `x`);
 //!   defaults x = first swept key, y = first final column (`sweep.png`,
 //!   `sweep.svg`). With `x = "t"`, [`sweep_time_panel`] overlays the time
-//!   series of column `y` of every member.
+//!   series of column `y` of every member;
+//! * the bubble sizes of a periodic run ([`histogram_panel`]): one histogram of the
+//!   equivalent radii per snapshot (`histogram.png`, `histogram.svg`).
 
 use crate::io::case::{CaseFile, PlotSpec};
 use crate::io::sweep::{Sweep, SweepTable, label_value};
@@ -770,6 +772,32 @@ pub fn profile_panels(title: &str, snapshots: &[(f64, Vec<crate::model::Profile>
         }
     }
     panels
+}
+
+/// The size histograms of a periodic run (`histogram.csv`, [`crate::io::histogram`]): one
+/// line per snapshot time, the count of each bin drawn as a step over its range
+/// `[lo, hi)` against the equivalent radius.
+pub fn histogram_panel(title: &str, snapshots: &[(f64, Vec<(f64, f64, usize)>)]) -> Panel {
+    let series = snapshots
+        .iter()
+        .map(|(t, bins)| Series {
+            label: format!("t = {}", crate::io::output::format_f64(*t)),
+            points: bins
+                .iter()
+                .flat_map(|&(lo, hi, n)| [(lo, n as f64), (hi, n as f64)])
+                .collect(),
+            ..Default::default()
+        })
+        .collect();
+    Panel {
+        title: title.to_string(),
+        x_label: "equivalent radius sqrt(a/pi) (units of R0)".into(),
+        y_label: "bubbles".into(),
+        logx: false,
+        logy: false,
+        series,
+        y_range: (Some(0.0), None),
+    }
 }
 
 #[cfg(test)]

@@ -171,55 +171,88 @@ impl PeriodicGrid {
         self.grid.point_vectors.push((name.to_string(), v));
     }
 
-    /// `copies[0] × copies[1]` translates of the cell's grid by `i L1 + j L2`, with cell data
-    /// `image` numbering them (0: the cell itself): a patch of the foam. Point fields are
-    /// copied (a vector field that depends on the position, like a velocity with a
-    /// macroscopic gradient, is the caller's to build on the patch). Points on the sides
-    /// between copies are not merged.
+    /// `copies[0] × copies[1]` translates of the cell's grid by `i L1 + j L2` (`i` fastest,
+    /// from 0), with cell data `image` numbering them (0: the cell itself): a patch of the
+    /// foam ([`translates`], no vector field moved; a velocity with a macroscopic gradient is
+    /// the caller's to name there).
     pub fn tiled(&self, copies: [usize; 2]) -> UnstructuredGrid {
-        let g = &self.grid;
-        let (np, nc) = (g.points.len(), g.cells.len());
-        let mut out = UnstructuredGrid {
-            field_data: g.field_data.clone(),
-            ..Default::default()
-        };
-        let mut image = Vec::with_capacity(nc * copies[0] * copies[1]);
-        let mut copy = 0usize;
-        for j in 0..copies[1] {
-            for i in 0..copies[0] {
-                let [l1, l2] = self.lattice;
-                let t = [i as f64 * l1[0] + j as f64 * l2[0], i as f64 * l1[1] + j as f64 * l2[1]];
-                let base = out.points.len();
-                out.points
-                    .extend(g.points.iter().map(|p| [p[0] + t[0], p[1] + t[1], p[2]]));
-                out.cells.extend(
-                    g.cells
-                        .iter()
-                        .map(|(ty, c)| (*ty, c.iter().map(|&k| k + base).collect::<Vec<_>>())),
-                );
-                image.extend(std::iter::repeat_n(copy as f64, nc));
-                copy += 1;
-            }
-        }
-        let n = copy;
-        out.point_data = g
-            .point_data
-            .iter()
-            .map(|(name, v)| (name.clone(), v.iter().copied().cycle().take(np * n).collect()))
+        let shifts: Vec<[i32; 2]> = (0..copies[1])
+            .flat_map(|j| (0..copies[0]).map(move |i| [i as i32, j as i32]))
             .collect();
-        out.point_vectors = g
-            .point_vectors
-            .iter()
-            .map(|(name, v)| (name.clone(), v.iter().copied().cycle().take(np * n).collect()))
-            .collect();
-        out.cell_data = g
-            .cell_data
-            .iter()
-            .map(|(name, v)| (name.clone(), v.iter().copied().cycle().take(nc * n).collect()))
-            .collect();
-        out.cell_data.push(("image".to_string(), image));
-        out
+        translates(&self.grid, self.lattice, &shifts, &[])
     }
+}
+
+/// Translates of a periodic cell's `grid`, image `k` moved by `t = i L1 + j L2` with
+/// `[i, j] = shifts[k]` (`lattice = [L1, L2]`), with cell data `image` numbering them (k).
+/// Cells, point and cell data and field data are copied; a point vector named in
+/// `moving` with its gradient G is a velocity periodic up to that macroscopic gradient,
+/// `u(x + t) = u(x) + G t`, and is `u + G t` on the image moved by t; other vectors are
+/// copied. Points on the sides between images are not merged.
+pub fn translates(
+    grid: &UnstructuredGrid,
+    lattice: [[f64; 2]; 2],
+    shifts: &[[i32; 2]],
+    moving: &[(&str, [[f64; 2]; 2])],
+) -> UnstructuredGrid {
+    let g = grid;
+    let [l1, l2] = lattice;
+    let n = shifts.len();
+    let (np, nc) = (g.points.len(), g.cells.len());
+    let mut out = UnstructuredGrid {
+        field_data: g.field_data.clone(),
+        points: Vec::with_capacity(np * n),
+        cells: Vec::with_capacity(nc * n),
+        ..Default::default()
+    };
+    let offsets: Vec<[f64; 2]> = shifts
+        .iter()
+        .map(|&[i, j]| {
+            let (i, j) = (f64::from(i), f64::from(j));
+            [i * l1[0] + j * l2[0], i * l1[1] + j * l2[1]]
+        })
+        .collect();
+    let mut image = Vec::with_capacity(nc * n);
+    for (copy, t) in offsets.iter().enumerate() {
+        let base = out.points.len();
+        out.points
+            .extend(g.points.iter().map(|p| [p[0] + t[0], p[1] + t[1], p[2]]));
+        out.cells.extend(
+            g.cells
+                .iter()
+                .map(|(ty, c)| (*ty, c.iter().map(|&k| k + base).collect::<Vec<_>>())),
+        );
+        image.extend(std::iter::repeat_n(copy as f64, nc));
+    }
+    out.point_data = g
+        .point_data
+        .iter()
+        .map(|(name, v)| (name.clone(), v.repeat(n)))
+        .collect();
+    out.point_vectors = g
+        .point_vectors
+        .iter()
+        .map(|(name, v)| {
+            let values = match moving.iter().find(|(m, _)| m == name) {
+                Some((_, gr)) => offsets
+                    .iter()
+                    .flat_map(|t| {
+                        let du = [gr[0][0] * t[0] + gr[0][1] * t[1], gr[1][0] * t[0] + gr[1][1] * t[1]];
+                        v.iter().map(move |u| [u[0] + du[0], u[1] + du[1], u[2]])
+                    })
+                    .collect(),
+                None => v.repeat(n),
+            };
+            (name.clone(), values)
+        })
+        .collect();
+    out.cell_data = g
+        .cell_data
+        .iter()
+        .map(|(name, v)| (name.clone(), v.repeat(n)))
+        .collect();
+    out.cell_data.push(("image".to_string(), image));
+    out
 }
 
 #[cfg(test)]
