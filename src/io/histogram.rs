@@ -240,9 +240,12 @@ fn parse(text: &str) -> Vec<(u64, Block)> {
     out
 }
 
-/// Read `histogram.csv`: the snapshots it holds, as `(t, [(lo, hi, count)])`, in order.
+/// One snapshot's histogram as read back: its time and each bin as `(lo, hi, count)`.
+pub type Snapshot = (f64, Vec<(f64, f64, usize)>);
+
+/// Read `histogram.csv`: the snapshots it holds, in order.
 /// An error if the file cannot be read or holds no block as written here.
-pub fn read_histogram_csv(path: &Path) -> Result<Vec<(f64, Vec<(f64, f64, usize)>)>, String> {
+pub fn read_histogram_csv(path: &Path) -> Result<Vec<Snapshot>, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("`{}`: {e}", path.display()))?;
     let blocks = parse(&text);
     if blocks.is_empty() {

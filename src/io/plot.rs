@@ -777,7 +777,7 @@ pub fn profile_panels(title: &str, snapshots: &[(f64, Vec<crate::model::Profile>
 /// The size histograms of a periodic run (`histogram.csv`, [`crate::io::histogram`]): one
 /// line per snapshot time, the count of each bin drawn as a step over its range
 /// `[lo, hi)` against the equivalent radius.
-pub fn histogram_panel(title: &str, snapshots: &[(f64, Vec<(f64, f64, usize)>)]) -> Panel {
+pub fn histogram_panel(title: &str, snapshots: &[crate::io::histogram::Snapshot]) -> Panel {
     let series = snapshots
         .iter()
         .map(|(t, bins)| Series {
