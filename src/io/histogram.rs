@@ -164,7 +164,7 @@ fn first_bins(grid: &super::vtu::UnstructuredGrid, radii: &[f64]) -> Result<Bins
     Ok(Bins { width, count: BINS })
 }
 
-/// One block of the file as read back: its byte range and bins.
+/// One block in the file: where its rows start, and the bins after it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Stored {
     /// Offset of its first row in the file.
