@@ -134,3 +134,59 @@ fn a_killed_foam_run_resumes_from_its_checkpoint_to_the_same_result() {
     assert!(foamgrowth::hex::checkpoint::load(&hex, &n, &spec.path).is_err());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_small_bubble_dissolves_and_the_foam_goes_on_with_the_gas_conserved() {
+    // Strong tension (Γ = 0.2): the small bubble's gas pressure, 1/(Γ r) above ambient at
+    // r = 0.3 against De P_g = 9, pushes its gas into the fluid and on to the large bubble
+    // (Ostwald ripening driven hard, so that it happens on a coarse mesh within t = 0.2).
+    let dir = std::env::temp_dir().join(format!("foamgrowth-foam-dissolve-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let foam = Packing {
+        lattice: [[4.0, 0.0], [0.0, 4.0]],
+        centres: vec![[1.0, 1.0], [3.0, 3.0]],
+        radii: vec![1.0, 0.3],
+    };
+    let mut c = case(CellChoice::Periodic { foam }, 0.2);
+    c.fluid.gamma = 0.2;
+    let n = numerics(0.2, 8);
+    let spec = CheckpointSpec {
+        path: dir.join("checkpoint.json"),
+        every_seconds: 0.0,
+    };
+    let mut obs = Crashing {
+        inner: Collect::default(),
+        stop_after: usize::MAX,
+        spec: spec.clone(),
+    };
+    let out = run(&c, &n, &mut obs, None).expect("the run starts");
+    assert!(matches!(out.status, RunStatus::Completed), "{:?}", out.status);
+    let event = out.events.iter().find(|e| e.what.starts_with("bubble 2 dissolved"));
+    let event = event.unwrap_or_else(|| panic!("no dissolution: {:?}", out.events));
+    assert!(
+        event.what.contains("removed, its gas given to the dissolved field"),
+        "{}",
+        event.what
+    );
+    // The total gas (bubbles and the dissolved field) through the removal, at every step.
+    assert!(out.invariant("gas_defect").unwrap() < 1e-10, "{:?}", out.invariants);
+    let obs = obs.inner;
+    let (a1, a2, nb2) = (
+        obs.column("area_1").unwrap(),
+        obs.column("area_2").unwrap(),
+        obs.column("neighbours_2").unwrap(),
+    );
+    let after: Vec<usize> = (0..obs.t.len()).filter(|&k| obs.t[k] > event.t).collect();
+    assert!(!after.is_empty());
+    for &k in &after {
+        assert_eq!((a2[k], nb2[k]), (0.0, 0.0), "t = {}", obs.t[k]);
+        assert!(a1[k] > a1[0], "the large bubble took the gas");
+    }
+    // One bubble left: a monodisperse foam.
+    let pd = obs.column("size_polydispersity").unwrap();
+    assert!(after.iter().all(|&k| pd[k] == 0.0), "{pd:?}");
+    // The final checkpoint, one bubble short of the case, passes its checks.
+    foamgrowth::hex::checkpoint::load(&c, &n, &spec.path).expect("the checkpoint after a dissolution loads");
+    let _ = std::fs::remove_dir_all(&dir);
+}

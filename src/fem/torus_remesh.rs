@@ -36,7 +36,15 @@ use super::torus_mesh::{BubbleCurve, PeriodicMesh, mesh_torus_curves};
 
 /// The film thickness of the foam of `mesh` resolved up to `cap`, with its bubble curves.
 pub fn film_thickness(mesh: &PeriodicMesh, cap: f64) -> Result<(FilmThickness, Vec<BubbleCurve>), MeshError> {
-    let curves = mesh.bubble_curves()?;
+    film_thickness_of(mesh, mesh.bubble_curves()?, cap)
+}
+
+/// The film thickness of the bubbles `curves` on the lattice of `mesh`.
+fn film_thickness_of(
+    mesh: &PeriodicMesh,
+    curves: Vec<BubbleCurve>,
+    cap: f64,
+) -> Result<(FilmThickness, Vec<BubbleCurve>), MeshError> {
     let walls: Vec<Curve> = curves.iter().map(|c| c.curve.clone()).collect();
     Ok((FilmThickness::periodic(&mesh.lattice, &walls, cap), curves))
 }
@@ -44,14 +52,31 @@ pub fn film_thickness(mesh: &PeriodicMesh, cap: f64) -> Result<(FilmThickness, V
 /// A fresh mesh of the current foam of `mesh` (module docs, steps 1–4), with the same
 /// lattice and bubbles (in the same order).
 pub fn remesh_torus(mesh: &PeriodicMesh, options: &RemeshOptions) -> Result<PeriodicMesh, MeshError> {
+    remesh_torus_dropping(mesh, options, None)
+}
+
+/// [`remesh_torus`] with bubble `dropped` left out (a dissolved bubble: its region becomes
+/// fluid; the other bubbles keep their order, those after it one index lower).
+pub fn remesh_torus_dropping(
+    mesh: &PeriodicMesh,
+    options: &RemeshOptions,
+    dropped: Option<usize>,
+) -> Result<PeriodicMesh, MeshError> {
     options.validate()?;
     let n = options.elements_across;
-    let (film, curves) = film_thickness(mesh, 1.01 * n * options.h_max)?;
+    let kept: Vec<usize> = (0..mesh.bubbles.len()).filter(|&b| Some(b) != dropped).collect();
+    let curves: Vec<BubbleCurve> = mesh
+        .bubble_curves()?
+        .into_iter()
+        .enumerate()
+        .filter_map(|(b, c)| (Some(b) != dropped).then_some(c))
+        .collect();
+    let (film, curves) = film_thickness_of(mesh, curves, 1.01 * n * options.h_max)?;
     let (h_min, h_max) = (options.h_min, options.h_max);
     let size = move |x: Point| (film.at(x) / n).min(h_max).max(h_min);
     let mut new = mesh_torus_curves(&mesh.lattice, &curves, &options.mesh_options(), Some(&size))?;
     if options.preserve_side_areas {
-        let old: Vec<f64> = (0..mesh.bubbles.len()).map(|b| mesh.bubble_area(b)).collect();
+        let old: Vec<f64> = kept.iter().map(|&b| mesh.bubble_area(b)).collect();
         restore_bubble_areas(&mut new, &old);
         new.validate().map_err(MeshError::InvalidMesh)?;
     }

@@ -237,8 +237,9 @@ fn verify<C: RunCell>(case: &HexCase, numerics: &Numerics, cp: &Checkpoint) -> R
     let gas = GasLaw::new(case.fluid.pa_over_pg0, case.fluid.phi);
     let s = &cp.state;
     let p = &cp.progress;
-    let nb = template.n_bubbles();
     let mesh = C::restore(&cp.mesh, &template, s)?;
+    // The bubbles left (the periodic cell goes on without a dissolved one).
+    let nb = mesh.n_bubbles();
     let nq = crate::fem::stokes::StokesSystem::stress_rule().len();
     let expect = |what: &str, got: usize, want: usize| {
         if got == want {
@@ -367,7 +368,8 @@ fn verify<C: RunCell>(case: &HexCase, numerics: &Numerics, cp: &Checkpoint) -> R
         ));
     }
     let area_defect = ((d.fluid_area - d0.fluid_area) / d0.fluid_area).abs();
-    if !(area_defect <= 1e-3) {
+    // (A dissolved bubble's last area became fluid.)
+    if s.alive.is_empty() && !(area_defect <= 1e-3) {
         return Err(format!(
             "its fluid area differs from the initial one by {area_defect:.3e} (relative), over 1e-3"
         ));

@@ -105,9 +105,11 @@ impl Layout {
         }
         if self.periodic {
             row[2 * n..3 * n].copy_from_slice(&covering[2 * n..3 * n]);
+            // The bubbles present (a dissolved one has area 0).
             let radii: Vec<f64> = row[..n]
                 .iter()
-                .map(|a| (a.max(0.0) / std::f64::consts::PI).sqrt())
+                .filter(|&&a| a > 0.0)
+                .map(|a| (a / std::f64::consts::PI).sqrt())
                 .collect();
             let stats = crate::physics::packing::SizeStatistics::of(&radii);
             let values = stats.map_or([f64::NAN; 4], |s| {
@@ -226,10 +228,7 @@ pub fn snapshot(mesh: &Mesh, state: &CellState, flow: Option<&super::cell::Flow>
 }
 
 /// Remesh the current state: a new mesh of the deformed domain sized by the local film
-/// thickness (`fem::remesh`), and the fields moved onto it with gas conserved exactly and
-/// A kept SPD (`hex::transfer`). `h` stays the element size in units of R0 as the cell
-/// grows (so the element count grows with the cell area), and films get
-/// `elements_across` elements however thin they become (down to `h/20`).
+/// thickness ([`RunCell::remesh`]), and the fields moved onto it ([`transfer_state`]).
 fn remesh_state<C: RunCell>(
     mesh: &C::Mesh,
     state: &CellState,
@@ -238,10 +237,36 @@ fn remesh_state<C: RunCell>(
     total_gas: f64,
 ) -> Result<(C::Mesh, CellState, String), String> {
     let new_mesh = C::remesh(mesh, &remesh_options(case))?;
+    let (next, note) = transfer_state::<C>(mesh, state, &new_mesh, case, gas, total_gas, None);
+    Ok((new_mesh, next, note))
+}
+
+/// The state on `new_mesh` of `state` on `mesh`, with gas conserved exactly and A kept SPD
+/// ([`crate::fem::transfer`]): each bubble's gas content (π from it), the concentration
+/// conservatively with Henry's values on the bubbles, every mode of A (and A_zz) by the P2
+/// logarithmic transfer. With `dropped = Some(b)`, `new_mesh` lacks bubble b (dissolved):
+/// its gas goes to the dissolved field, added uniformly at the nodes off the bubbles (with
+/// N = ∞ to the common π), so the total is unchanged (docs/foam.md, "Events").
+fn transfer_state<C: RunCell>(
+    mesh: &C::Mesh,
+    state: &CellState,
+    new_mesh: &C::Mesh,
+    case: &HexCase,
+    gas: &GasLaw,
+    total_gas: f64,
+    dropped: Option<usize>,
+) -> (CellState, String) {
     use super::transfer::{QuadratureCloud, TensorScheme, transfer_tensor_with};
     use crate::fem::transfer::TransferMesh;
     let mut next = state.clone();
-    next.nodes = C::nodes(&new_mesh).to_vec();
+    next.nodes = C::nodes(new_mesh).to_vec();
+    if let Some(b) = dropped {
+        next.centres.remove(b);
+        if next.alive.is_empty() {
+            next.alive = (0..state.pi.len()).collect();
+        }
+        next.alive.remove(b);
+    }
     let old_len = mesh.triangles().len();
     // One mode's entries on the old mesh; the first mode travels with the other fields
     // (the paper's fluid has only it), the others and A_zz below.
@@ -251,14 +276,35 @@ fn remesh_state<C: RunCell>(
     let first = &state.a[..per_mode];
     let mut fallbacks = if state.c.is_empty() {
         // N = ∞: A moves; π follows from the total gas on the new geometry.
-        let tensor = transfer_tensor_with(&mesh.locator(), &QuadratureCloud::new(mesh), first, &new_mesh, scheme);
+        let tensor = transfer_tensor_with(&mesh.locator(), &QuadratureCloud::new(mesh), first, new_mesh, scheme);
         next.a = tensor.values;
         let nb = new_mesh.n_bubbles();
         let bubbles: f64 = (0..nb)
-            .map(|b| C::weight(&new_mesh, b) * C::bubble_area(&new_mesh, b))
+            .map(|b| C::weight(new_mesh, b) * C::bubble_area(new_mesh, b))
             .sum();
-        let pi = total_gas / (bubbles + gas.phi * C::fluid_area(&new_mesh));
+        let pi = total_gas / (bubbles + gas.phi * C::fluid_area(new_mesh));
         next.pi = vec![pi; nb];
+        tensor.convex_fallbacks
+    } else if let Some(b) = dropped {
+        let locator = mesh.locator();
+        let content = crate::fem::transfer::bubble_gas(mesh, &state.pi);
+        let kept: Vec<f64> = (0..content.len()).filter(|&k| k != b).map(|k| content[k]).collect();
+        next.pi = (0..new_mesh.n_bubbles())
+            .map(|i| kept[i] / (C::weight(new_mesh, i) * C::bubble_area(new_mesh, i)))
+            .collect();
+        let conc =
+            crate::fem::transfer::transfer_concentration_with(&locator, mesh, &state.c, new_mesh, gas.phi, &next.pi);
+        next.c = conc.values;
+        // The dissolved bubble's gas, at the nodes off the bubbles (ψ = 1 there): ∫ψ is the
+        // integral of that indicator's P2 interpolant.
+        let on_bubble = crate::fem::transfer::bubble_of_node(new_mesh);
+        let psi: Vec<f64> = on_bubble.iter().map(|o| if o.is_some() { 0.0 } else { 1.0 }).collect();
+        let spread = content[b] / C::integrate_p2(new_mesh, &psi);
+        for (c, s) in next.c.iter_mut().zip(&psi) {
+            *c += spread * s;
+        }
+        let tensor = transfer_tensor_with(&locator, &QuadratureCloud::new(mesh), first, new_mesh, scheme);
+        next.a = tensor.values;
         tensor.convex_fallbacks
     } else {
         let (fields, report) = super::transfer::transfer_fields(
@@ -268,7 +314,7 @@ fn remesh_state<C: RunCell>(
                 a: first.to_vec(),
                 pi: state.pi.clone(),
             },
-            &new_mesh,
+            new_mesh,
             gas.phi,
         );
         next.c = fields.c;
@@ -288,7 +334,7 @@ fn remesh_state<C: RunCell>(
                     &locator,
                     &cloud,
                     &state.a[m * per_mode..(m + 1) * per_mode],
-                    &new_mesh,
+                    new_mesh,
                     scheme,
                 );
                 a.extend_from_slice(&t.values);
@@ -300,7 +346,7 @@ fn remesh_state<C: RunCell>(
                     .iter()
                     .map(|&z| [z, 0.0, 1.0])
                     .collect();
-                let t = transfer_tensor_with(&locator, &cloud, &diag, &new_mesh, scheme);
+                let t = transfer_tensor_with(&locator, &cloud, &diag, new_mesh, scheme);
                 zz.extend(t.values.iter().map(|v| v[0]));
             }
             fallbacks
@@ -320,7 +366,7 @@ fn remesh_state<C: RunCell>(
         "{old_len} → {} triangles, A by {how} ({fallbacks} convex fallbacks)",
         new_mesh.triangles().len()
     );
-    Ok((new_mesh, next, note))
+    (next, note)
 }
 
 /// The step-size factor after a step with error estimate `err` (O(h^(order+1))) against
@@ -632,8 +678,8 @@ impl<'a, C: RunCell> Run<'a, C> {
         self.state = state;
         let p = &mut self.progress;
         p.stats.steps += 1;
-        for (e, de) in p.time_error.iter_mut().zip(&report.area_error) {
-            *e += de;
+        for (b, de) in report.area_error.iter().enumerate() {
+            p.time_error[self.state.case_index(b)] += de;
         }
         let d = diagnostics_of::<C>(self.stepper.mesh(), &self.state, &self.gas);
         let gas_defect = ((d.gas - self.gas0) / self.gas0).abs();
@@ -641,20 +687,7 @@ impl<'a, C: RunCell> Run<'a, C> {
         p.invariants[1] = p.invariants[1].max(report.identity_defect);
         p.min_eig = p.min_eig.min(d.min_eig_a);
         p.peak_eig_diff = p.peak_eig_diff.max(nodal_peak(&self.state.a));
-        let neighbours = C::neighbours(self.stepper.mesh(), &self.state);
-        let p = &mut self.progress;
-        p.last_row = row(&Row {
-            layout: self.layout,
-            diag: &d,
-            neighbours: &neighbours,
-            initial_areas: &self.initial_areas,
-            eps: report.expansion_rate,
-            scale: self.state.scale,
-            gas0: self.gas0,
-            defect: report.identity_defect,
-            triangles: self.stepper.mesh().triangles().len(),
-            dt: step,
-        });
+        self.progress.last_row = self.row_of(&d, report.expansion_rate, report.identity_defect, step);
         // Invariants first: a row that breaks them is not written as a result.
         // (`!(x <= limit)` also catches NaN.)
         if !(gas_defect <= DEFECT_LIMIT) {
@@ -696,8 +729,8 @@ impl<'a, C: RunCell> Run<'a, C> {
             }
             self.progress.next_target += 1;
         }
-        if let Some(status) = self.dissolved(&d.areas) {
-            return Ok(Some(status));
+        if let Some(b) = self.dissolving(&d.areas, DISSOLVED_FRACTION) {
+            return Ok(self.dissolve(b, &d.areas, report, step).err());
         }
         self.watch_films();
         // Mesh quality: checked every few steps; a poor mesh is replaced.
@@ -731,39 +764,119 @@ impl<'a, C: RunCell> Run<'a, C> {
         }
     }
 
-    /// `Some` when a bubble has dissolved ([`DISSOLVED_FRACTION`]).
-    fn dissolved(&mut self, areas: &[f64]) -> Option<RunStatus> {
-        let b = (0..areas.len()).find(|&b| areas[b] < DISSOLVED_FRACTION * self.initial_areas[b])?;
-        let message = format!(
-            "bubble {} dissolved: its area {:.3e} fell below {DISSOLVED_FRACTION} of its initial area {:.4}; \
-             the cell cannot continue without it, and its gas is in the fluid and the other bubble",
-            b + 1,
+    /// The row of the time series of the current state, whose diagnostics are `d` (the
+    /// state's bubbles; a dissolved bubble of the case has area, pressure and neighbours 0).
+    fn row_of(&self, d: &Diagnostics, eps: f64, defect: f64, dt: f64) -> Vec<f64> {
+        let n = self.initial_areas.len();
+        let mut neighbours = C::neighbours(self.stepper.mesh(), &self.state);
+        let mut full = d.clone();
+        if !self.state.alive.is_empty() {
+            full.areas = vec![0.0; n];
+            full.pg = vec![0.0; n];
+            let mut count = vec![0; n];
+            for (b, &k) in self.state.alive.iter().enumerate() {
+                full.areas[k] = d.areas[b];
+                full.pg[k] = d.pg[b];
+                if let Some(c) = neighbours.get(b) {
+                    count[k] = *c;
+                }
+            }
+            neighbours = count;
+        }
+        row(&Row {
+            layout: self.layout,
+            diag: &full,
+            neighbours: &neighbours,
+            initial_areas: &self.initial_areas,
+            eps,
+            scale: self.state.scale,
+            gas0: self.gas0,
+            defect,
+            triangles: self.stepper.mesh().triangles().len(),
+            dt,
+        })
+    }
+
+    /// The state's bubble whose area `areas[b]` fell below `fraction` of its initial area.
+    fn dissolving(&self, areas: &[f64], fraction: f64) -> Option<usize> {
+        (0..areas.len()).find(|&b| areas[b] < fraction * self.initial_areas[self.state.case_index(b)])
+    }
+
+    /// Bubble `b` of the state has dissolved: the periodic cell goes on without it (its gas
+    /// to the dissolved field, a fresh mesh without it, the event recorded, the dense-output
+    /// history restarted at the new row); the hex cell, whose geometry needs both bubbles,
+    /// stops with [`RunStatus::Dissolved`] (`Err`).
+    fn dissolve(&mut self, b: usize, areas: &[f64], report: &StepReport, step: f64) -> Result<(), RunStatus> {
+        let k = self.state.case_index(b);
+        let what = format!(
+            "bubble {} dissolved: its area {:.3e} fell below {DISSOLVED_FRACTION} of its initial area {:.4}",
+            k + 1,
             areas[b],
-            self.initial_areas[b]
+            self.initial_areas[k]
         );
+        let last = areas.len() == 1;
+        let removed = (!last)
+            .then(|| C::remesh_without(self.stepper.mesh(), &remesh_options(self.case), b))
+            .flatten();
+        let Some(remeshed) = removed else {
+            let message = format!(
+                "{what}; the cell cannot continue without it, and its gas is in the fluid{}",
+                if last { "" } else { " and the other bubble" }
+            );
+            self.progress.events.push(ModelEvent {
+                t: self.state.t,
+                what: message.clone(),
+            });
+            return Err(RunStatus::Dissolved {
+                t: self.state.t,
+                message,
+            });
+        };
+        let clock = std::time::Instant::now();
+        let mesh =
+            remeshed.map_err(|e| self.failed(format!("remeshing without dissolved bubble {} failed: {e}", k + 1)))?;
+        let (next, note) = transfer_state::<C>(
+            self.stepper.mesh(),
+            &self.state,
+            &mesh,
+            self.case,
+            &self.gas,
+            self.reference.0,
+            Some(b),
+        );
+        self.cost[3] += clock.elapsed().as_secs_f64();
         self.progress.events.push(ModelEvent {
             t: self.state.t,
-            what: message.clone(),
+            what: format!("{what}; removed, its gas given to the dissolved field, and remeshed: {note}"),
         });
-        Some(RunStatus::Dissolved {
-            t: self.state.t,
-            message,
-        })
+        let mut rates = self.stepper.gas_rates().clone();
+        for (_, f) in &mut rates.points {
+            f.remove(b);
+        }
+        self.replace_stepper(mesh, next, rates);
+        let d = diagnostics_of::<C>(self.stepper.mesh(), &self.state, &self.gas);
+        let row = self.row_of(&d, report.expansion_rate, report.identity_defect, step);
+        self.progress.recent = vec![(self.state.t, row.clone())];
+        self.progress.last_row = row;
+        Ok(())
     }
 
     /// A run whose step size collapsed: a dissolving bubble if one is shrinking towards
     /// zero (the end of Ostwald ripening at small Γ), a failure otherwise.
     fn stalled(&mut self, why: String) -> RunStatus {
         let d = diagnostics_of::<C>(self.stepper.mesh(), &self.state, &self.gas);
-        let shrinking = (0..d.areas.len()).find(|&b| d.areas[b] < 0.5 * self.initial_areas[b] && d.pg[b] < 0.0);
+        let shrinking = (0..d.areas.len())
+            .map(|b| (self.state.case_index(b), d.areas[b], d.pg[b]))
+            .find(|&(k, a, pg)| a < 0.5 * self.initial_areas[k] && pg < 0.0)
+            .map(|(k, a, _)| (k, a));
         match shrinking {
-            Some(b) => {
+            Some((k, area)) => {
                 let message = format!(
                     "bubble {} is dissolving: its area fell to {:.3e} of its initial {:.4} with its gas pressure below \
                      ambient, and the step size collapsed ({why}); the cell cannot continue without it",
-                    b + 1,
-                    d.areas[b] / self.initial_areas[b],
-                    self.initial_areas[b]
+                    k + 1,
+                    area / self.initial_areas[k],
+                    self.initial_areas[k]
                 );
                 self.progress.events.push(ModelEvent {
                     t: self.state.t,
@@ -806,11 +919,18 @@ impl<'a, C: RunCell> Run<'a, C> {
                 100.0 * loss
             ),
         });
-        self.state = next_state;
+        let rates = self.stepper.gas_rates().clone();
+        self.replace_stepper(mesh, next_state, rates);
+        Ok(())
+    }
+
+    /// Continue on a new mesh with `state`: a fresh stepper (the counts of the old one kept)
+    /// with the run's reference values and the bubbles' gas `rates`.
+    fn replace_stepper(&mut self, mesh: C::Mesh, state: CellState, rates: super::step::GasRates) {
+        self.state = state;
         let (f, r) = self.stepper.factor_counts();
         self.factors = (self.factors.0 + f, self.factors.1 + r);
         self.fallbacks += self.stepper.spd_fallbacks();
-        let rates = self.stepper.gas_rates().clone();
         self.stepper = Stepper::on(
             mesh,
             self.case.fluid,
@@ -820,7 +940,6 @@ impl<'a, C: RunCell> Run<'a, C> {
         self.stepper
             .set_reference(self.reference.0, self.reference.1, self.reference.2);
         self.stepper.set_gas_rates(rates);
-        Ok(())
     }
 
     fn write_snapshot(&mut self) -> Result<(), ModelError> {

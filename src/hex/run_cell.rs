@@ -27,6 +27,10 @@ pub trait RunCell: Cell<Mesh: TransferMesh> + Sized {
     fn initial_mesh(case: &HexCase) -> Result<Self::Mesh, ModelError>;
     /// The state at rest on `mesh` (P_g = 1, c = Φ, A = I in one mode).
     fn initial_state(mesh: &Self::Mesh, gas: &GasLaw, instantaneous: bool) -> CellState;
+    /// A fresh mesh as [`RunCell::remesh`] without bubble `b` (dissolved; the others keep
+    /// their order), or `None` where the cell cannot lose a bubble (the hex cell's geometry
+    /// is that of both bubbles).
+    fn remesh_without(mesh: &Self::Mesh, options: &RemeshOptions, b: usize) -> Option<Result<Self::Mesh, String>>;
     /// Why `mesh` should be replaced, or `None`.
     fn needs_remesh(mesh: &Self::Mesh, options: &RemeshOptions) -> Option<String>;
     /// A fresh mesh of the deformed domain of `mesh`, sized by its film thickness, with the
@@ -114,6 +118,10 @@ impl RunCell for SymmetryCell {
 
     fn remesh(mesh: &Mesh, options: &RemeshOptions) -> Result<Mesh, String> {
         crate::fem::remesh::remesh(mesh, options).map_err(|e| e.to_string())
+    }
+
+    fn remesh_without(_mesh: &Mesh, _options: &RemeshOptions, _b: usize) -> Option<Result<Mesh, String>> {
+        None
     }
 
     fn snapshot(mesh: &Mesh, state: &CellState, flow: Option<&Flow>) -> UnstructuredGrid {
@@ -205,6 +213,10 @@ impl RunCell for PeriodicCell {
         crate::fem::torus_remesh::remesh_torus(mesh, options).map_err(|e| e.to_string())
     }
 
+    fn remesh_without(mesh: &PeriodicMesh, options: &RemeshOptions, b: usize) -> Option<Result<PeriodicMesh, String>> {
+        Some(crate::fem::torus_remesh::remesh_torus_dropping(mesh, options, Some(b)).map_err(|e| e.to_string()))
+    }
+
     fn snapshot(mesh: &PeriodicMesh, state: &CellState, flow: Option<&Flow>) -> UnstructuredGrid {
         let mut pg = periodic_grid(mesh);
         tensor_cells(mesh.triangles.len(), state, &mut pg.grid);
@@ -255,9 +267,17 @@ impl RunCell for PeriodicCell {
         let MeshRecord::Periodic { periodic } = record else {
             return Err("it holds the mesh of the hex cell, not of a periodic cell".into());
         };
-        if periodic.bubbles.len() != template.bubbles.len() || state.frame.len() != 4 {
+        let live = if state.alive.is_empty() {
+            template.bubbles.len()
+        } else {
+            state.alive.len()
+        };
+        let ordered = state.alive.windows(2).all(|w| w[0] < w[1])
+            && state.alive.last().is_none_or(|&b| b < template.bubbles.len());
+        if periodic.bubbles.len() != live || !ordered || state.frame.len() != 4 {
             return Err(format!(
-                "its mesh has {} bubbles and a frame of {} values where the case has {} bubbles and a lattice of 4",
+                "its mesh has {} bubbles and a frame of {} values where the case has {live} bubbles left (of {}) and a \
+                 lattice of 4",
                 periodic.bubbles.len(),
                 state.frame.len(),
                 template.bubbles.len()

@@ -46,6 +46,10 @@ pub struct CellState {
     pub pi: Vec<f64>,
     /// Lattice scale L/L0.
     pub scale: f64,
+    /// The case's index of each bubble of the state, once a bubble has dissolved (the
+    /// periodic cell goes on without it); empty while every bubble of the case is there.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub alive: Vec<usize>,
 }
 
 impl CellState {
@@ -110,6 +114,7 @@ impl CellState {
             },
             pi: vec![1.0; nb],
             scale: 1.0,
+            alive: Vec::new(),
         }
     }
 
@@ -128,6 +133,11 @@ impl CellState {
             self.zz = vec![1.0; n];
         }
         self
+    }
+
+    /// The case's index of the state's bubble `b`.
+    pub fn case_index(&self, b: usize) -> usize {
+        self.alive.get(b).copied().unwrap_or(b)
     }
 
     /// Scale the geometry (nodes, frame, bubble centres, lattice scale) by `factor` about
