@@ -13,7 +13,8 @@ use crate::physics::params::ParamError;
 use crate::radial::{CirclesCase, ShellCase, SpheresCase, circles, shell, spheres};
 use serde::{Deserialize, Serialize};
 
-/// Any case: the three 1-D models and the 2-D hexagonal array.
+/// Any case: the three 1-D models and the 2-D model, whose cell is the hexagonal array's
+/// symmetry cell (`model = "hex"`) or a doubly periodic foam (`model = "foam"`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "model", rename_all = "snake_case")]
 pub enum Case {
@@ -28,12 +29,14 @@ pub enum Case {
 }
 
 impl Case {
-    /// The model's name as in the case file (`model = "hex"`).
+    /// The model's name as in the case file (`model = "hex"`; `"foam"` for the 2-D model
+    /// on a periodic cell).
     pub fn name(&self) -> &'static str {
         match self {
             Case::Spheres(_) => "spheres",
             Case::Circles(_) => "circles",
             Case::Shell(_) => "shell",
+            Case::Hex(c) if c.cell.is_periodic() => "foam",
             Case::Hex(_) => "hex",
         }
     }

@@ -18,11 +18,13 @@
 //! [`crate::io::parse_input`] (or [`crate::io::sweep::parse_sweep`]).
 
 use crate::case::Case;
+use crate::hex::case::MAX_FOAM_BUBBLES;
 use crate::hex::run::{CellChoice, HexCase, HexMesh};
 use crate::io::output::format_f64;
 use crate::model::numerics::{Numerics, Sampling};
 use crate::physics::constitutive::{Mode, Model, PhysicalSpectrum, Rheology};
 use crate::physics::geometry::{Configuration, DOMAIN_WEIGHTS, HexCell};
+use crate::physics::packing::{Packing, PackingSpec, SizeDistribution};
 use crate::physics::params::{Dimensionless, ParamError, Physical, Scales, require};
 use crate::radial::{CirclesCase, Dimension, ShellCase, SpheresCase};
 use schemars::JsonSchema;
@@ -69,6 +71,93 @@ pub struct CaseFile {
     pub plot: PlotSpec,
     /// The polymer: constitutive model and modes (the paper's one Oldroyd-B mode by default).
     pub rheology: Rheology,
+    /// How the bubbles of a `foam` case were made (`None` for the other models).
+    pub foam: Option<FoamOrigin>,
+}
+
+/// How the bubbles of a `foam` case were made: given, packed from a seed, or a patch of the
+/// paper's lattice. `foamgrowth check` prints it and `summary.json` records it (`input.foam`),
+/// so a packed foam can be made again from its record.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "way", rename_all = "snake_case")]
+pub enum FoamOrigin {
+    /// `lattice` vectors, `centres` and `radii` as given.
+    Explicit,
+    /// Random sequential addition ([`crate::physics::packing::PackingSpec::pack`]).
+    Packed {
+        /// Number of bubbles.
+        count: usize,
+        /// The size distribution as given (`lognormal, mean = 1, cv = 0.3`).
+        sizes: String,
+        /// The sizes file as given, for `sizes = "file"`.
+        #[serde(skip_serializing_if = "Option::is_none")]
+        file: Option<String>,
+        /// Gas fraction asked for.
+        gas_fraction: f64,
+        /// Thinnest film allowed.
+        min_film: f64,
+        /// Angle between the lattice vectors, degrees.
+        angle: f64,
+        /// Aspect |L2|/|L1|.
+        aspect: f64,
+        /// Seed of the random stream.
+        seed: u64,
+        /// Trial centres per bubble.
+        attempts: usize,
+    },
+    /// A patch of the paper's bidisperse hex lattice ([`crate::physics::packing::Packing::hex_lattice`]).
+    Lattice {
+        /// `2L1S` or `1L2S`.
+        configuration: Configuration,
+        /// Lattice spacing d.
+        spacing: f64,
+        /// Copies of the primitive cell along its two vectors.
+        copies: [usize; 2],
+    },
+}
+
+impl fmt::Display for FoamOrigin {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            FoamOrigin::Explicit => write!(f, "explicit (lattice, centres and radii as given)"),
+            FoamOrigin::Packed {
+                count,
+                sizes,
+                file,
+                gas_fraction,
+                min_film,
+                angle,
+                aspect,
+                seed,
+                attempts,
+            } => {
+                write!(f, "random sequential addition of {count} bubbles, sizes {sizes}")?;
+                if let Some(file) = file {
+                    write!(f, " (file \"{}\")", shorten(file, 80))?;
+                }
+                write!(
+                    f,
+                    ", gas fraction {gas_fraction}, min_film {min_film}, angle {angle} deg, aspect {aspect}, seed \
+                     {seed}, attempts {attempts}"
+                )
+            }
+            FoamOrigin::Lattice {
+                configuration,
+                spacing,
+                copies,
+            } => {
+                let name = match configuration {
+                    Configuration::TwoLargeOneSmall => "2L1S",
+                    Configuration::OneLargeTwoSmall => "1L2S",
+                };
+                write!(
+                    f,
+                    "patch of the paper's {name} hex lattice, spacing d = {spacing}, copies [{}, {}] of its primitive cell",
+                    copies[0], copies[1]
+                )
+            }
+        }
+    }
 }
 
 /// The fluid of a case alone, as `foamgrowth rheometry` reads it: the rheology and, for
@@ -191,8 +280,9 @@ pub enum CaseError {
     /// [`parse_case`] was given a file with a `[sweep]` table.
     #[error("this case has a [sweep] table: read it with io::parse_input or io::sweep::parse_sweep")]
     HasSweep,
-    /// A spectrum file (`fluid.spectrum`, `physical.spectrum`) that cannot be used: the
-    /// key, the file as given and as found, the line (from 1) and what is wrong.
+    /// A file named in the case that cannot be used (a spectrum file `fluid.spectrum`,
+    /// `physical.spectrum`, or the sizes file `bubbles.file`): the key, the file as given
+    /// and as found, the line (from 1) and what is wrong.
     #[error("`{field}` = \"{given}\" (`{}`){}: {why}", path.display(), line.map(|l| format!(", line {l}")).unwrap_or_default())]
     Spectrum {
         /// Dotted name of the key.
@@ -410,6 +500,7 @@ pub(crate) enum ModelKind {
     Circles,
     Shell,
     Hex,
+    Foam,
 }
 
 impl ModelKind {
@@ -419,7 +510,13 @@ impl ModelKind {
             ModelKind::Circles => "circles",
             ModelKind::Shell => "shell",
             ModelKind::Hex => "hex",
+            ModelKind::Foam => "foam",
         }
+    }
+
+    /// True for the 2-D models (`hex` and `foam`), whose `[numerics]` keys are the hex ones.
+    fn is_2d(self) -> bool {
+        matches!(self, ModelKind::Hex | ModelKind::Foam)
     }
 }
 
@@ -430,7 +527,8 @@ impl ModelKind {
 pub(crate) struct RawCase {
     /// The model: `spheres` (N spherical bubbles in unbounded fluid sharing one gas
     /// reservoir), `circles` (N circular bubbles in annuli of fluid), `shell` (one bubble in a
-    /// finite shell with gas diffusion) or `hex` (the 2-D hexagonal array).
+    /// finite shell with gas diffusion), `hex` (the 2-D hexagonal array) or `foam` (the 2-D
+    /// model in a doubly periodic cell of any bubbles: a disordered foam).
     model: Option<ModelKind>,
     /// Free text: the title of plots and reports.
     pub(crate) title: Option<String>,
@@ -612,6 +710,78 @@ enum LatticeSchema {
     OneLargeTwoSmall,
 }
 
+/// `bubbles.lattice`: a configuration of the paper's cell (`"2L1S"`, `"1L2S"`), or (foam
+/// only) the two lattice vectors of a periodic cell, `[[L1x, L1y], [L2x, L2y]]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum RawLattice {
+    Paper(Configuration),
+    Vectors([[Num; 2]; 2]),
+}
+
+impl<'de> Deserialize<'de> for RawLattice {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = RawLattice;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("\"2L1S\" or \"1L2S\" (foam: or two lattice vectors [[L1x, L1y], [L2x, L2y]])")
+            }
+            fn visit_str<E: de::Error>(self, v: &str) -> Result<RawLattice, E> {
+                Configuration::deserialize(de::value::StrDeserializer::<E>::new(v)).map(RawLattice::Paper)
+            }
+            fn visit_seq<A: de::SeqAccess<'de>>(self, mut seq: A) -> Result<RawLattice, A::Error> {
+                let mut vectors = vec![];
+                while let Some(v) = seq.next_element::<[Num; 2]>()? {
+                    if vectors.len() == 2 {
+                        return Err(de::Error::invalid_length(3, &"two lattice vectors"));
+                    }
+                    vectors.push(v);
+                }
+                match vectors[..] {
+                    [a, b] => Ok(RawLattice::Vectors([a, b])),
+                    _ => Err(de::Error::invalid_length(vectors.len(), &"two lattice vectors")),
+                }
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+impl JsonSchema for RawLattice {
+    fn inline_schema() -> bool {
+        true
+    }
+    fn schema_name() -> std::borrow::Cow<'static, str> {
+        "Lattice".into()
+    }
+    fn json_schema(generator: &mut schemars::SchemaGenerator) -> schemars::Schema {
+        let paper = generator.subschema_for::<LatticeSchema>();
+        let number = generator.subschema_for::<Num>();
+        schemars::json_schema!({
+            "anyOf": [
+                paper,
+                {
+                    "type": "array",
+                    "minItems": 2,
+                    "maxItems": 2,
+                    "items": { "type": "array", "minItems": 2, "maxItems": 2, "items": number }
+                }
+            ]
+        })
+    }
+}
+
+/// The size distributions of a packed foam (`bubbles.sizes`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+enum SizesKind {
+    // (No doc comments on the variants: the schema lists them as plain values.)
+    Monodisperse,
+    Fractions,
+    Lognormal,
+    File,
+}
+
 /// The radial geometries (the case-file form of [`Dimension`]).
 #[derive(JsonSchema)]
 #[serde(rename_all = "snake_case")]
@@ -630,7 +800,8 @@ struct RawBubbles {
     volumes: Option<Vec<Num>>,
     /// spheres, circles: the initial radii (R0), finite and > 0, instead of `volumes` or
     /// `areas`. hex: `[r1, r2]`, the radii of the bidisperse cell of Fig. 1 (r1 the less
-    /// frequent bubble), instead of `lattice`.
+    /// frequent bubble), instead of `lattice`. foam: the radius of each bubble (with
+    /// `centres`), or the radii of `sizes = "fractions"`.
     radii: Option<Vec<Num>>,
     /// spheres, required: the fluid volume X of the gas reservoir (volume unit), finite, > 0.
     reservoir: Option<Num>,
@@ -646,13 +817,14 @@ struct RawBubbles {
     /// circles (without `lattice`): the weight of each bubble in the gas balance, one per
     /// bubble, finite and > 0. Default all 1.
     weights: Option<Vec<Num>>,
-    /// circles, hex: the paper's hexagonal cell with radii 1 and 1/2: `"2L1S"` (bubble 2,
-    /// twice as frequent, is the larger) or `"1L2S"` (bubble 1 is the larger). For circles
-    /// it sets the radii, the fluid areas and the weights.
-    #[schemars(with = "Option<LatticeSchema>")]
-    lattice: Option<Configuration>,
-    /// circles (with `lattice`), hex: the lattice spacing d (R0), large enough that the
-    /// bubbles do not touch. Default 3.
+    /// circles, hex, foam: the paper's hexagonal cell with radii 1 and 1/2: `"2L1S"` (bubble
+    /// 2, twice as frequent, is the larger) or `"1L2S"` (bubble 1 is the larger). For circles
+    /// it sets the radii, the fluid areas and the weights; for foam, a patch of `copies` of
+    /// the lattice's primitive cell. foam: or the lattice vectors of the periodic cell,
+    /// `[[L1x, L1y], [L2x, L2y]]` (R0), with `centres` and `radii`.
+    lattice: Option<RawLattice>,
+    /// circles (with `lattice`), hex, foam (with `lattice = "2L1S"` or `"1L2S"`): the
+    /// lattice spacing d (R0), large enough that the bubbles do not touch. Default 3.
     spacing: Option<Num>,
     /// circles (with `lattice`): how the cell's fluid is split between the bubbles, by
     /// `"area"` (default) or by `"circumference"`.
@@ -661,11 +833,55 @@ struct RawBubbles {
     #[schemars(with = "Option<GeometrySchema>")]
     geometry: Option<Dimension>,
     /// shell: the initial radius (R0), finite, > 0; default 1. hex: the radius of the
-    /// monodisperse cell of ref. [5], instead of `lattice` or `radii`.
+    /// monodisperse cell of ref. [5], instead of `lattice` or `radii`. foam: the radius of
+    /// every bubble of `sizes = "monodisperse"`.
     radius: Option<Num>,
     /// shell, required: the fluid volume (sphere, volume unit) or area (circle, R0²) of the
     /// shell, finite, > 0.
     fluid_size: Option<Num>,
+    /// foam, with `lattice = [[L1x, L1y], [L2x, L2y]]` and `radii`: the bubble centres
+    /// `[[x, y], …]` (R0), one per radius. The bubbles must be whole (diameter below the
+    /// cell's smaller height) and must not touch each other or their own images.
+    centres: Option<Vec<[Num; 2]>>,
+    /// foam, packed by random sequential addition: the number of bubbles, 1 to 4096 (not
+    /// with `sizes = "file"`, whose number is that of its radii).
+    count: Option<usize>,
+    /// foam: pack the bubbles by random sequential addition (docs/foam.md, "The initial
+    /// foam"), their radii `"monodisperse"` (`radius`), `"fractions"` (`radii` in the
+    /// number `fractions`), `"lognormal"` (`mean`, `cv`) or from a `"file"` (`file`).
+    sizes: Option<SizesKind>,
+    /// foam, `sizes = "fractions"`: the number fraction of each of `radii`, in [0, 1],
+    /// summing to 1 (the counts are rounded by largest remainder to add up to `count`).
+    fractions: Option<Vec<Num>>,
+    /// foam, `sizes = "lognormal"`, required: the mean radius (R0), finite, > 0.
+    mean: Option<Num>,
+    /// foam, `sizes = "lognormal"`, required: the coefficient of variation of the radius
+    /// (standard deviation over mean), in [0, 2].
+    cv: Option<Num>,
+    /// foam, `sizes = "file"`, required: a CSV file of radii (R0), one per line, or a
+    /// column named `radius` under a header line; empty lines and lines starting with `#`
+    /// are skipped. The path is relative to the directory of the case file (to the working
+    /// directory for a case given as text).
+    file: Option<String>,
+    /// foam, packed, required: the gas (area) fraction of the cell, in (0, 0.9); it sets
+    /// the size of the cell.
+    gas_fraction: Option<Num>,
+    /// foam, packed, required: the thinnest film (R0) left between two bubbles, and between
+    /// a bubble and its own images, finite, ≥ 0.
+    min_film: Option<Num>,
+    /// foam, packed: the angle between the lattice vectors, degrees, in [60, 120]. Default 90.
+    angle: Option<Num>,
+    /// foam, packed: the aspect |L2|/|L1| of the cell, in [0.5, 2]. Default 1.
+    aspect: Option<Num>,
+    /// foam, packed: the seed of the random stream; the same case and seed give the same
+    /// foam, bit for bit. Default 0.
+    seed: Option<u64>,
+    /// foam, packed: trial centres per bubble before the packing is refused, 1 to 1e8.
+    /// Default 100000.
+    attempts: Option<usize>,
+    /// foam, with `lattice = "2L1S"` or `"1L2S"`: the copies `[n1, n2]` of the lattice's
+    /// primitive cell (each 1 to 64) along its two vectors. Default `[1, 1]`.
+    copies: Option<[usize; 2]>,
 }
 
 /// Discretisation and integration. Times are in units of τ.
@@ -717,7 +933,7 @@ struct RawNumerics {
 }
 
 impl RawNumerics {
-    /// Refuse the keys of the other family of models (1-D or hex).
+    /// Refuse the keys of the other family of models (1-D, or the 2-D `hex` and `foam`).
     fn check_keys(&self, model: ModelKind) -> Result<(), CaseError> {
         let one_d = [
             ("cells", self.cells.is_some()),
@@ -732,15 +948,18 @@ impl RawNumerics {
             ("dt_max", self.dt_max.is_some()),
             ("dt_min", self.dt_min.is_some()),
         ];
-        let (wrong, why) = if model == ModelKind::Hex {
-            (&one_d[..], "a key of the 1-D models, not of model = \"hex\"")
+        let (wrong, why) = if model.is_2d() {
+            (
+                &one_d[..],
+                format!("a key of the 1-D models, not of model = \"{}\"", model.name()),
+            )
         } else {
-            (&hex[..], "a key of model = \"hex\" only")
+            (&hex[..], "a key of model = \"hex\" and \"foam\" only".to_string())
         };
         match wrong.iter().find(|(_, given)| *given) {
             Some((k, _)) => Err(CaseError::NotApplicable {
                 field: format!("numerics.{k}"),
-                why: why.into(),
+                why,
             }),
             None => Ok(()),
         }
@@ -799,7 +1018,7 @@ fn or(v: Option<Num>, default: f64) -> f64 {
 
 impl RawBubbles {
     /// Every `[bubbles]` key, with whether the file gives it.
-    fn given(&self) -> [(&'static str, bool); 13] {
+    fn given(&self) -> [(&'static str, bool); 27] {
         [
             ("volumes", self.volumes.is_some()),
             ("radii", self.radii.is_some()),
@@ -814,7 +1033,38 @@ impl RawBubbles {
             ("geometry", self.geometry.is_some()),
             ("radius", self.radius.is_some()),
             ("fluid_size", self.fluid_size.is_some()),
+            ("centres", self.centres.is_some()),
+            ("count", self.count.is_some()),
+            ("sizes", self.sizes.is_some()),
+            ("fractions", self.fractions.is_some()),
+            ("mean", self.mean.is_some()),
+            ("cv", self.cv.is_some()),
+            ("file", self.file.is_some()),
+            ("gas_fraction", self.gas_fraction.is_some()),
+            ("min_film", self.min_film.is_some()),
+            ("angle", self.angle.is_some()),
+            ("aspect", self.aspect.is_some()),
+            ("seed", self.seed.is_some()),
+            ("attempts", self.attempts.is_some()),
+            ("copies", self.copies.is_some()),
         ]
+    }
+
+    /// The paper's configuration of `bubbles.lattice`, refusing lattice vectors (a key of
+    /// `model = "foam"` only) for `model`.
+    fn configuration(&self, model: ModelKind) -> Result<Option<Configuration>, CaseError> {
+        match self.lattice {
+            None => Ok(None),
+            Some(RawLattice::Paper(c)) => Ok(Some(c)),
+            Some(RawLattice::Vectors(_)) => Err(CaseError::NotApplicable {
+                field: "bubbles.lattice".into(),
+                why: format!(
+                    "lattice vectors [[L1x, L1y], [L2x, L2y]] are a key of model = \"foam\"; for model = \"{}\" \
+                     give \"2L1S\" or \"1L2S\"",
+                    model.name()
+                ),
+            }),
+        }
     }
 
     /// Refuse any given key outside `keys`, the `[bubbles]` keys of `model`.
@@ -1074,12 +1324,13 @@ fn numerics_in_tau(n: &RawNumerics, tau: Option<f64>) -> Result<Numerics, CaseEr
 pub(crate) fn build(raw: RawCase) -> Result<CaseFile, CaseError> {
     let model = raw.model.ok_or_else(|| CaseError::Missing {
         field: "model".into(),
-        allowed: "one of \"spheres\", \"circles\", \"shell\", \"hex\"".into(),
+        allowed: "one of \"spheres\", \"circles\", \"shell\", \"hex\", \"foam\"".into(),
     })?;
     let (groups, physical, fluid) = fluid_input(&raw)?;
     let rheology = fluid.rheology;
     let empty = RawBubbles::default();
     let b = raw.bubbles.as_ref().unwrap_or(&empty);
+    let mut foam_origin = None;
     let (case, cell) = match model {
         ModelKind::Spheres => (Case::Spheres(spheres(b, groups)?), None),
         ModelKind::Circles => {
@@ -1088,6 +1339,15 @@ pub(crate) fn build(raw: RawCase) -> Result<CaseFile, CaseError> {
         }
         ModelKind::Shell => (Case::Shell(shell(b, groups)?), None),
         ModelKind::Hex => (Case::Hex(hex(b, groups, raw.numerics.as_ref(), &rheology)?), None),
+        ModelKind::Foam => {
+            let (packing, origin) = foam(b, raw.base_dir.as_deref())?;
+            foam_origin = Some(origin);
+            let cell = CellChoice::Periodic { foam: packing };
+            (
+                Case::Hex(hex_case(cell, groups, raw.numerics.as_ref(), &rheology)?),
+                None,
+            )
+        }
     };
     let mut case = case;
     match &mut case {
@@ -1101,7 +1361,7 @@ pub(crate) fn build(raw: RawCase) -> Result<CaseFile, CaseError> {
     raw_numerics.check_keys(model)?;
     let tau = physical.as_ref().map(|p| p.scales.time);
     let mut numerics = numerics(raw_numerics, tau)?;
-    if model == ModelKind::Hex {
+    if model.is_2d() {
         if raw_numerics.rtol.is_none() {
             numerics.rtol = 1e-3;
         }
@@ -1123,6 +1383,7 @@ pub(crate) fn build(raw: RawCase) -> Result<CaseFile, CaseError> {
         cell,
         plot,
         rheology,
+        foam: foam_origin,
     })
 }
 
@@ -1549,7 +1810,7 @@ fn hex(
             why: "give the cell as lattice (paper radii), radii = [r1, r2] or radius (monodisperse)".into(),
         });
     }
-    let cell = if let Some(config) = b.lattice {
+    let cell = if let Some(config) = b.configuration(ModelKind::Hex)? {
         CellChoice::paper(config, spacing)
     } else if let Some(r) = &b.radii {
         let r = positive_list("bubbles.radii", r, "radii")?;
@@ -1576,6 +1837,17 @@ fn hex(
             allowed: "lattice = \"2L1S\" | \"1L2S\", or radii = [r1, r2], or radius = r".into(),
         });
     };
+    hex_case(cell, fluid, n, rheology)
+}
+
+/// The hex case of `cell` (either model, `hex` or `foam`): the mesh and step settings of
+/// `[numerics]` with their defaults, the polymer, and every check of [`HexCase::validate`].
+fn hex_case(
+    cell: CellChoice,
+    fluid: Dimensionless,
+    n: Option<&RawNumerics>,
+    rheology: &Rheology,
+) -> Result<HexCase, CaseError> {
     let d = HexMesh::default();
     let e = RawNumerics::default();
     let n = n.unwrap_or(&e);
@@ -1599,6 +1871,389 @@ fn hex(
     };
     case.validate()?;
     Ok(case)
+}
+
+/// The `[bubbles]` keys of each way of giving a foam: explicit, packed, a lattice patch.
+const FOAM_EXPLICIT: [&str; 3] = ["lattice", "centres", "radii"];
+const FOAM_PACKED: [&str; 14] = [
+    "count",
+    "sizes",
+    "radius",
+    "radii",
+    "fractions",
+    "mean",
+    "cv",
+    "file",
+    "gas_fraction",
+    "min_film",
+    "angle",
+    "aspect",
+    "seed",
+    "attempts",
+];
+const FOAM_PATCH: [&str; 3] = ["lattice", "spacing", "copies"];
+
+/// The bubbles of a `foam` case and how they were made, from one of three ways: the
+/// lattice vectors with `centres` and `radii` (explicit), `sizes` (random sequential
+/// addition), or `lattice = "2L1S" | "1L2S"` (a patch of the paper's lattice). `base` is the
+/// directory against which a sizes `file` is resolved. The foam is checked by
+/// [`HexCase::validate`] afterwards (whole bubbles, no contacts).
+fn foam(b: &RawBubbles, base: Option<&Path>) -> Result<(Packing, FoamOrigin), CaseError> {
+    let model = ModelKind::Foam;
+    let mut all: Vec<&str> = FOAM_EXPLICIT.to_vec();
+    all.extend(
+        FOAM_PACKED
+            .iter()
+            .chain(&FOAM_PATCH)
+            .filter(|k| !FOAM_EXPLICIT.contains(k)),
+    );
+    b.only(&all, model)?;
+    // The key that marks each way (the first given), in the order explicit, packed, patch.
+    let explicit = match b.lattice {
+        Some(RawLattice::Vectors(_)) => Some("bubbles.lattice"),
+        _ => b.centres.as_ref().map(|_| "bubbles.centres"),
+    };
+    let packed = b.sizes.map(|_| "bubbles.sizes").or(b.count.map(|_| "bubbles.count"));
+    let patch = match b.lattice {
+        Some(RawLattice::Paper(_)) => Some("bubbles.lattice"),
+        _ => b.copies.map(|_| "bubbles.copies"),
+    };
+    let ways = "give the foam one way: lattice = [[L1x, L1y], [L2x, L2y]] with centres and radii (explicit), \
+                sizes with count, gas_fraction and min_film (random sequential addition), or lattice = \"2L1S\" | \
+                \"1L2S\" with spacing and copies (a patch of the paper's lattice)";
+    let marks: Vec<&str> = [explicit, packed, patch].into_iter().flatten().collect();
+    if marks.len() > 1 {
+        return Err(CaseError::Conflict {
+            first: marks[0].into(),
+            second: marks[1].into(),
+            why: ways.into(),
+        });
+    }
+    // Only the keys of the way chosen.
+    let (keys, way): (&[&str], &str) = if explicit.is_some() {
+        (&FOAM_EXPLICIT, "explicit bubbles (lattice vectors, centres, radii)")
+    } else if packed.is_some() {
+        (&FOAM_PACKED, "a packed foam (sizes)")
+    } else if patch.is_some() {
+        (&FOAM_PATCH, "a lattice patch (lattice = \"2L1S\" | \"1L2S\")")
+    } else {
+        return Err(CaseError::Missing {
+            field: "bubbles.lattice, bubbles.sizes or bubbles.centres".into(),
+            allowed: ways.into(),
+        });
+    };
+    if let Some((k, _)) = b.given().into_iter().find(|(k, given)| *given && !keys.contains(k)) {
+        return Err(CaseError::NotApplicable {
+            field: format!("bubbles.{k}"),
+            why: format!("not a key of {way} (its keys are {})", keys.join(", ")),
+        });
+    }
+    if explicit.is_some() {
+        foam_explicit(b)
+    } else if packed.is_some() {
+        foam_packed(b, base)
+    } else {
+        foam_patch(b)
+    }
+}
+
+/// A required key of the foam's `[bubbles]`.
+fn need<T: Copy>(v: Option<T>, key: &str, allowed: &str) -> Result<T, CaseError> {
+    v.ok_or_else(|| CaseError::Missing {
+        field: format!("bubbles.{key}"),
+        allowed: allowed.into(),
+    })
+}
+
+fn foam_explicit(b: &RawBubbles) -> Result<(Packing, FoamOrigin), CaseError> {
+    let Some(RawLattice::Vectors([l1, l2])) = b.lattice else {
+        return Err(CaseError::Missing {
+            field: "bubbles.lattice".into(),
+            allowed: "the lattice vectors [[L1x, L1y], [L2x, L2y]] of the cell of the centres".into(),
+        });
+    };
+    let centres = b.centres.as_ref().ok_or_else(|| CaseError::Missing {
+        field: "bubbles.centres".into(),
+        allowed: "the bubble centres [[x, y], ...], one per radius".into(),
+    })?;
+    let radii = b.radii.as_ref().ok_or_else(|| CaseError::Missing {
+        field: "bubbles.radii".into(),
+        allowed: "the bubble radii, one per centre".into(),
+    })?;
+    if centres.len() != radii.len() {
+        return Err(ParamError::new(
+            "bubbles.centres",
+            format!("a list of {}", centres.len()),
+            format!("one centre per bubble: {}, the length of bubbles.radii", radii.len()),
+        )
+        .into());
+    }
+    // The ranges (finite lattice, whole bubbles, no contacts) are `validate_foam`'s.
+    let packing = Packing {
+        lattice: [[l1[0].0, l1[1].0], [l2[0].0, l2[1].0]],
+        centres: centres.iter().map(|c| [c[0].0, c[1].0]).collect(),
+        radii: radii.iter().map(|r| r.0).collect(),
+    };
+    Ok((packing, FoamOrigin::Explicit))
+}
+
+fn foam_patch(b: &RawBubbles) -> Result<(Packing, FoamOrigin), CaseError> {
+    let Some(RawLattice::Paper(configuration)) = b.lattice else {
+        return Err(CaseError::Missing {
+            field: "bubbles.lattice".into(),
+            allowed: "\"2L1S\" or \"1L2S\", the configuration of the patch (with copies)".into(),
+        });
+    };
+    let spacing = or(b.spacing, 3.0);
+    let copies = b.copies.unwrap_or([1, 1]);
+    // Three bubbles per primitive cell.
+    let bubbles = copies.iter().fold(3usize, |n, &c| n.saturating_mul(c));
+    if bubbles > MAX_FOAM_BUBBLES {
+        return Err(ParamError::new(
+            "bubbles.copies",
+            format!("[{}, {}]", copies[0], copies[1]),
+            format!("at most {MAX_FOAM_BUBBLES} bubbles, three per copy of the primitive cell"),
+        )
+        .into());
+    }
+    let packing = Packing::hex_lattice(&HexCell::paper(configuration, spacing), copies)?;
+    Ok((
+        packing,
+        FoamOrigin::Lattice {
+            configuration,
+            spacing,
+            copies,
+        },
+    ))
+}
+
+fn foam_packed(b: &RawBubbles, base: Option<&Path>) -> Result<(Packing, FoamOrigin), CaseError> {
+    let kind = need(
+        b.sizes,
+        "sizes",
+        "the size distribution: \"monodisperse\", \"fractions\", \"lognormal\" or \"file\"",
+    )?;
+    // The keys of each distribution; the others' are refused.
+    let own: &[&str] = match kind {
+        SizesKind::Monodisperse => &["radius"],
+        SizesKind::Fractions => &["radii", "fractions"],
+        SizesKind::Lognormal => &["mean", "cv"],
+        SizesKind::File => &["file"],
+    };
+    let name = match kind {
+        SizesKind::Monodisperse => "monodisperse",
+        SizesKind::Fractions => "fractions",
+        SizesKind::Lognormal => "lognormal",
+        SizesKind::File => "file",
+    };
+    for (k, given) in b.given() {
+        if given && ["radius", "radii", "fractions", "mean", "cv", "file"].contains(&k) && !own.contains(&k) {
+            return Err(CaseError::NotApplicable {
+                field: format!("bubbles.{k}"),
+                why: format!("not a key of sizes = \"{name}\" (its keys are {})", own.join(", ")),
+            });
+        }
+    }
+    if kind == SizesKind::File && b.count.is_some() {
+        return Err(CaseError::NotApplicable {
+            field: "bubbles.count".into(),
+            why: "with sizes = \"file\" the number of bubbles is the number of radii in the file".into(),
+        });
+    }
+    let (sizes, description) = match kind {
+        SizesKind::Monodisperse => {
+            let radius = need(b.radius, "radius", "the radius of every bubble, a finite number > 0")?.0;
+            (
+                SizeDistribution::Monodisperse { radius },
+                format!("monodisperse, radius = {radius}"),
+            )
+        }
+        SizesKind::Fractions => {
+            let radii = b.radii.as_ref().ok_or_else(|| CaseError::Missing {
+                field: "bubbles.radii".into(),
+                allowed: "the radii of sizes = \"fractions\", finite numbers > 0".into(),
+            })?;
+            let fractions = b.fractions.as_ref().ok_or_else(|| CaseError::Missing {
+                field: "bubbles.fractions".into(),
+                allowed: "the number fraction of each radius, in [0, 1], summing to 1".into(),
+            })?;
+            let radii: Vec<f64> = radii.iter().map(|r| r.0).collect();
+            let fractions: Vec<f64> = fractions.iter().map(|x| x.0).collect();
+            let description = format!("fractions, radii = {}, fractions = {}", list(&radii), list(&fractions));
+            (SizeDistribution::Fractions { radii, fractions }, description)
+        }
+        SizesKind::Lognormal => {
+            let mean = need(
+                b.mean,
+                "mean",
+                "the mean radius of the log-normal sizes, a finite number > 0",
+            )?
+            .0;
+            let cv = need(
+                b.cv,
+                "cv",
+                "the coefficient of variation (std/mean) of the log-normal radii, in [0, 2]",
+            )?
+            .0;
+            (
+                SizeDistribution::LogNormal { mean, cv },
+                format!("lognormal, mean = {mean}, cv = {cv}"),
+            )
+        }
+        SizesKind::File => {
+            let file = b.file.as_ref().ok_or_else(|| CaseError::Missing {
+                field: "bubbles.file".into(),
+                allowed: "the CSV file of radii of sizes = \"file\"".into(),
+            })?;
+            let radii = read_sizes(file, base)?;
+            let description = format!("file, {} radii", radii.len());
+            (SizeDistribution::Given(radii), description)
+        }
+    };
+    let count = match &sizes {
+        SizeDistribution::Given(radii) => radii.len(),
+        _ => need(b.count, "count", "the number of bubbles, 1 to 4096")?,
+    };
+    if !(1..=MAX_FOAM_BUBBLES).contains(&count) {
+        let field = if kind == SizesKind::File {
+            "bubbles.file"
+        } else {
+            "bubbles.count"
+        };
+        let allowed = format!("from 1 to {MAX_FOAM_BUBBLES} bubbles");
+        return Err(ParamError::new(field, count, allowed).into());
+    }
+    let gas_fraction = need(
+        b.gas_fraction,
+        "gas_fraction",
+        "the gas (area) fraction of the cell, in (0, 0.9)",
+    )?
+    .0;
+    let min_film = need(
+        b.min_film,
+        "min_film",
+        "the thinnest film left between bubbles, a finite number >= 0",
+    )?
+    .0;
+    let angle = or(b.angle, 90.0);
+    require(
+        "bubbles.angle",
+        angle,
+        (60.0..=120.0).contains(&angle),
+        "an angle between the lattice vectors in [60, 120] degrees",
+    )?;
+    let spec = PackingSpec {
+        bubbles: count,
+        sizes,
+        gas_fraction,
+        min_film,
+        angle: angle.to_radians(),
+        aspect: or(b.aspect, 1.0),
+        seed: b.seed.unwrap_or(0),
+        attempts: b.attempts.unwrap_or(100_000),
+    };
+    // The spec's own name for the number of bubbles is `bubbles`; the case file's is `count`.
+    let packing = spec.pack("bubbles").map_err(|mut e| {
+        if e.field == "bubbles.bubbles" {
+            e.field = "bubbles.count".into();
+        }
+        e
+    })?;
+    let origin = FoamOrigin::Packed {
+        count,
+        sizes: description,
+        file: b.file.clone(),
+        gas_fraction,
+        min_film,
+        angle,
+        aspect: spec.aspect,
+        seed: spec.seed,
+        attempts: spec.attempts,
+    };
+    Ok((packing, origin))
+}
+
+/// Read the sizes file `given` of `bubbles.file`: radii (R0), one per line, or the column
+/// `radius` under a header line; `#` lines and empty lines are skipped. Errors name the
+/// key, the file, the line and the value.
+fn read_sizes(given: &str, base: Option<&Path>) -> Result<Vec<f64>, CaseError> {
+    let field = "bubbles.file";
+    let path = resolve(given, base);
+    let err = |line: Option<usize>, why: String| CaseError::Spectrum {
+        field: field.into(),
+        given: shorten(given, 200),
+        path: path.clone(),
+        line,
+        why,
+    };
+    let bytes = std::fs::read(&path).map_err(|e| err(None, format!("cannot be read: {e}")))?;
+    let text = String::from_utf8(bytes).map_err(|e| {
+        err(
+            None,
+            format!(
+                "is not UTF-8 text (first invalid byte at offset {})",
+                e.utf8_error().valid_up_to()
+            ),
+        )
+    })?;
+    // The column of the radius and the number of columns, once the first line is seen:
+    // (0, 1) for a file of bare numbers.
+    let mut layout: Option<(usize, usize)> = None;
+    let mut radii = vec![];
+    for (n, line) in text.lines().enumerate() {
+        let line_no = Some(n + 1);
+        let t = line.trim();
+        if t.is_empty() || t.starts_with('#') {
+            continue;
+        }
+        let cells: Vec<&str> = t.split(',').map(str::trim).collect();
+        let (column, width) = match layout {
+            Some(l) => l,
+            None if cells.len() == 1 && cells[0].parse::<f64>().is_ok() => {
+                layout = Some((0, 1));
+                (0, 1)
+            }
+            None => {
+                let column = cells.iter().position(|c| *c == "radius").ok_or_else(|| {
+                    err(
+                        line_no,
+                        format!(
+                            "the first line is \"{}\"; a sizes file is one radius per line, or a header line with \
+                             a column named `radius`",
+                            shorten(t, 80)
+                        ),
+                    )
+                })?;
+                layout = Some((column, cells.len()));
+                continue;
+            }
+        };
+        if cells.len() != width {
+            return Err(err(
+                line_no,
+                format!(
+                    "\"{}\" has {} values; each line has {width}",
+                    shorten(t, 80),
+                    cells.len()
+                ),
+            ));
+        }
+        let cell = cells[column];
+        let r: f64 = cell
+            .parse()
+            .map_err(|_| err(line_no, format!("radius = \"{}\" is not a number", shorten(cell, 40))))?;
+        if !(r > 0.0 && r.is_finite()) {
+            return Err(err(line_no, format!("radius = {r}: allowed is a finite number > 0")));
+        }
+        if radii.len() == MAX_FOAM_BUBBLES {
+            return Err(err(line_no, format!("more than {MAX_FOAM_BUBBLES} radii")));
+        }
+        radii.push(r);
+    }
+    if radii.is_empty() {
+        return Err(err(None, "holds no radius".into()));
+    }
+    Ok(radii)
 }
 
 fn spheres(b: &RawBubbles, fluid: Dimensionless) -> Result<SpheresCase, CaseError> {
@@ -1635,7 +2290,7 @@ fn circles(b: &RawBubbles, fluid: Dimensionless) -> Result<(CirclesCase, Option<
         ],
         ModelKind::Circles,
     )?;
-    if let Some(config) = b.lattice {
+    if let Some(config) = b.configuration(ModelKind::Circles)? {
         for (key, present) in [
             ("bubbles.areas", b.areas.is_some()),
             ("bubbles.radii", b.radii.is_some()),
@@ -1783,14 +2438,10 @@ fn unit(name: &str) -> &'static str {
     }
 }
 
-/// The model's name in the case file.
+/// The model's name in the case file ([`Case::name`]: `foam` for a hex case of the
+/// periodic cell).
 pub fn model_name(case: &Case) -> &'static str {
-    match case {
-        Case::Spheres(_) => "spheres",
-        Case::Circles(_) => "circles",
-        Case::Shell(_) => "shell",
-        Case::Hex(_) => "hex",
-    }
+    case.name()
 }
 
 fn list(v: &[f64]) -> String {
@@ -1958,6 +2609,9 @@ impl fmt::Display for CaseFile {
                                 "  radii: mean {:.6}, polydispersity {:.4}, skewness {:.4}, largest/smallest {:.4}",
                                 s.mean, s.polydispersity, s.skewness, s.max_over_min
                             )?;
+                        }
+                        if let Some(origin) = &self.foam {
+                            writeln!(f, "  made by: {origin}")?;
                         }
                     }
                 }
@@ -2242,6 +2896,269 @@ mod tests {
         ));
     }
 
+    /// The periodic cell of a foam case.
+    fn foam_of(text: &str) -> (Packing, Option<FoamOrigin>) {
+        let c = parse_case(text).unwrap_or_else(|e| panic!("{e}\n{text}"));
+        assert_eq!(c.case.name(), "foam");
+        let Case::Hex(h) = c.case else { panic!("not a 2-D case") };
+        let CellChoice::Periodic { foam } = h.cell else {
+            panic!("not a periodic cell")
+        };
+        (foam, c.foam)
+    }
+
+    const FOAM: &str = "model = \"foam\"\n[bubbles]\n";
+
+    const LOGNORMAL: &str = "model = \"foam\"\n[bubbles]\nsizes = \"lognormal\"\ncount = 32\nmean = 1.0\ncv = 0.3\n\
+                             gas_fraction = 0.3\nmin_film = 0.2\n";
+
+    #[test]
+    fn foam_explicit_is_exactly_the_given_numbers() {
+        let text = format!(
+            "{FOAM}lattice = [[6.0, 0.0], [1.5, 5.5]]\ncentres = [[1.0, 1.25], [4.0, 3.5]]\nradii = [1.0, 0.75]\n"
+        );
+        let (foam, origin) = foam_of(&text);
+        assert_eq!(
+            foam,
+            Packing {
+                lattice: [[6.0, 0.0], [1.5, 5.5]],
+                centres: vec![[1.0, 1.25], [4.0, 3.5]],
+                radii: vec![1.0, 0.75],
+            }
+        );
+        assert_eq!(origin, Some(FoamOrigin::Explicit));
+    }
+
+    #[test]
+    fn foam_patch_is_the_hex_lattice() {
+        let (foam, origin) = foam_of(&format!("{FOAM}lattice = \"2L1S\"\n"));
+        let cell = HexCell::paper(Configuration::TwoLargeOneSmall, 3.0);
+        assert_eq!(foam, Packing::hex_lattice(&cell, [1, 1]).unwrap());
+        assert_eq!(
+            origin,
+            Some(FoamOrigin::Lattice {
+                configuration: Configuration::TwoLargeOneSmall,
+                spacing: 3.0,
+                copies: [1, 1]
+            })
+        );
+        let (foam, _) = foam_of(&format!("{FOAM}lattice = \"1L2S\"\nspacing = 4\ncopies = [2, 3]\n"));
+        let cell = HexCell::paper(Configuration::OneLargeTwoSmall, 4.0);
+        assert_eq!(foam, Packing::hex_lattice(&cell, [2, 3]).unwrap());
+        assert_eq!(foam.radii.len(), 18);
+        let e = err(&format!("{FOAM}lattice = \"1L2S\"\ncopies = [0, 1]\n"));
+        assert!(e.contains("bubbles.copies[0]") && e.contains("from 1 to 64"), "{e}");
+        let e = err(&format!("{FOAM}lattice = \"1L2S\"\nspacing = 1.2\n"));
+        assert!(e.contains("bubbles.spacing") && e.contains("1.2"), "{e}");
+    }
+
+    #[test]
+    fn foam_packed_is_reproducible_and_has_the_gas_fraction_asked_for() {
+        let (a, origin) = foam_of(&format!("{LOGNORMAL}seed = 7\n"));
+        let (b, _) = foam_of(&format!("{LOGNORMAL}seed = 7\n"));
+        let (c, _) = foam_of(&format!("{LOGNORMAL}seed = 8\n"));
+        assert_eq!(a, b, "the same seed gives the same foam");
+        assert_ne!(a.radii, c.radii, "another seed another foam");
+        assert_ne!(a.centres, c.centres);
+        assert_eq!(a.radii.len(), 32);
+        for foam in [&a, &c] {
+            assert!((foam.gas_fraction() - 0.3).abs() < 1e-12, "{}", foam.gas_fraction());
+            assert!(foam.min_film() >= 0.2 - 1e-12, "{}", foam.min_film());
+        }
+        // Exactly the packing of the same specification.
+        let spec = PackingSpec {
+            bubbles: 32,
+            sizes: SizeDistribution::LogNormal { mean: 1.0, cv: 0.3 },
+            gas_fraction: 0.3,
+            min_film: 0.2,
+            angle: 90f64.to_radians(),
+            aspect: 1.0,
+            seed: 7,
+            attempts: 100_000,
+        };
+        assert_eq!(a, spec.pack("bubbles").unwrap());
+        let Some(FoamOrigin::Packed { seed, sizes, count, .. }) = origin else {
+            panic!("{origin:?}")
+        };
+        assert_eq!((seed, count), (7, 32));
+        assert!(sizes.contains("lognormal") && sizes.contains("0.3"), "{sizes}");
+        // The other distributions, and the cell's shape.
+        let (m, _) = foam_of(&format!(
+            "{FOAM}sizes = \"monodisperse\"\nradius = 0.5\ncount = 5\ngas_fraction = 0.2\nmin_film = 0.1\nangle = 60\n\
+             aspect = 1.5\n"
+        ));
+        assert_eq!(m.radii, vec![0.5; 5]);
+        assert!((m.gas_fraction() - 0.2).abs() < 1e-12);
+        let [l1, l2] = m.lattice;
+        let angle = (l1[0] * l2[0] + l1[1] * l2[1]) / (l1[0].hypot(l1[1]) * l2[0].hypot(l2[1]));
+        assert!((angle.acos().to_degrees() - 60.0).abs() < 1e-9, "{angle}");
+        assert!((l2[0].hypot(l2[1]) / l1[0].hypot(l1[1]) - 1.5).abs() < 1e-12);
+        let (f, _) = foam_of(&format!(
+            "{FOAM}sizes = \"fractions\"\nradii = [1.0, 0.5]\nfractions = [0.25, 0.75]\ncount = 8\n\
+             gas_fraction = 0.25\nmin_film = 0.1\n"
+        ));
+        assert_eq!(f.radii, vec![1.0, 1.0, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5]);
+    }
+
+    #[test]
+    fn foam_sizes_from_a_file_relative_to_the_case() {
+        let dir = std::env::temp_dir().join(format!("foamgrowth-sizes-{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("sub")).unwrap();
+        std::fs::write(
+            dir.join("sub/sizes.csv"),
+            "# radii\nradius,label\n1.0,a\n0.8,b\n\n0.6,c\n",
+        )
+        .unwrap();
+        std::fs::write(dir.join("sub/bare.csv"), "0.9\n0.7\n").unwrap();
+        let case = |file: &str| {
+            format!("{FOAM}sizes = \"file\"\nfile = \"{file}\"\ngas_fraction = 0.2\nmin_film = 0.1\nseed = 3\n")
+        };
+        std::fs::write(dir.join("a.toml"), case("sub/sizes.csv")).unwrap();
+        std::fs::write(dir.join("b.toml"), case("sub/bare.csv")).unwrap();
+        std::fs::write(dir.join("sub/bad.csv"), "radius\n1.0\n-0.5\n").unwrap();
+        std::fs::write(dir.join("c.toml"), case("sub/bad.csv")).unwrap();
+        let cell = |path: &str| {
+            let c = load_case(dir.join(path)).unwrap_or_else(|e| panic!("{e}"));
+            let Case::Hex(h) = c.case else { panic!() };
+            let CellChoice::Periodic { foam } = h.cell else {
+                panic!()
+            };
+            foam
+        };
+        assert_eq!(cell("a.toml").radii, vec![1.0, 0.8, 0.6]);
+        assert_eq!(cell("b.toml").radii, vec![0.9, 0.7]);
+        let e = load_case(dir.join("c.toml")).unwrap_err().to_string();
+        assert!(
+            e.contains("bubbles.file") && e.contains("line 3") && e.contains("-0.5"),
+            "{e}"
+        );
+        // As text, the path is the working directory's: not found, named.
+        let e = err(&case("sub/sizes.csv"));
+        assert!(e.contains("bubbles.file") && e.contains("cannot be read"), "{e}");
+        let e = err(&format!("{}count = 3\n", case("x.csv")));
+        assert!(
+            e.contains("bubbles.count") && e.contains("number of radii in the file"),
+            "{e}"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn foam_errors_name_the_field() {
+        // Ways mixed, or none.
+        let e = err(&format!("{LOGNORMAL}lattice = \"2L1S\"\n"));
+        assert!(
+            e.contains("bubbles.sizes") && e.contains("bubbles.lattice") && e.contains("one way"),
+            "{e}"
+        );
+        let e = err(&format!(
+            "{FOAM}lattice = [[6, 0], [0, 6]]\ncentres = [[1, 1]]\nradii = [1]\ncount = 1\n"
+        ));
+        assert!(e.contains("bubbles.lattice") && e.contains("bubbles.count"), "{e}");
+        let e = err(&format!("{FOAM}lattice = \"2L1S\"\ncentres = [[1, 1]]\n"));
+        assert!(e.contains("bubbles.centres") && e.contains("bubbles.lattice"), "{e}");
+        let e = err("model = \"foam\"\n");
+        assert!(e.contains("missing") && e.contains("bubbles.sizes"), "{e}");
+        // A key of another way or distribution.
+        let e = err(&format!("{FOAM}lattice = \"2L1S\"\nseed = 3\n"));
+        assert!(e.contains("bubbles.seed") && e.contains("lattice patch"), "{e}");
+        let e = err(&format!("{LOGNORMAL}radius = 1\n"));
+        assert!(e.contains("bubbles.radius") && e.contains("lognormal"), "{e}");
+        let e = err(&format!("{LOGNORMAL}fluid_size = 1\n"));
+        assert!(e.contains("bubbles.fluid_size") && e.contains("foam"), "{e}");
+        // A missing cv, a bad sizes value, a bad angle, a jammed packing.
+        let e = err(&LOGNORMAL.replace("cv = 0.3\n", ""));
+        assert!(e.contains("missing `bubbles.cv`") && e.contains("[0, 2]"), "{e}");
+        let e = err(&LOGNORMAL.replace("cv = 0.3", "cv = 3"));
+        assert!(
+            e.contains("bubbles.cv") && e.contains('3') && e.contains("[0, 2]"),
+            "{e}"
+        );
+        let e = err(&LOGNORMAL.replace("\"lognormal\"", "\"gaussian\""));
+        assert!(
+            e.contains("sizes") && e.contains("gaussian") && e.contains("lognormal"),
+            "{e}"
+        );
+        let e = err(&format!("{LOGNORMAL}angle = 30\n"));
+        assert!(
+            e.contains("bubbles.angle") && e.contains("30") && e.contains("[60, 120]"),
+            "{e}"
+        );
+        let e = err(&LOGNORMAL.replace("count = 32", "count = 0"));
+        assert!(e.contains("bubbles.count") && e.contains("= 0"), "{e}");
+        let e = err(&LOGNORMAL.replace("gas_fraction = 0.3", "gas_fraction = 0.85"));
+        assert!(e.contains("bubbles.gas_fraction") && e.contains("0.85"), "{e}");
+        let e = err(&LOGNORMAL.replace("min_film = 0.2\n", ""));
+        assert!(e.contains("missing `bubbles.min_film`"), "{e}");
+        // Explicit bubbles that overlap, a negative radius, a centre short.
+        let explicit = |centres: &str, radii: &str| {
+            format!("{FOAM}lattice = [[6.0, 0.0], [0.0, 6.0]]\ncentres = {centres}\nradii = {radii}\n")
+        };
+        let e = err(&explicit("[[1.0, 1.0], [2.5, 1.0]]", "[1.0, 1.0]"));
+        assert!(e.contains("bubbles.centres") && e.contains("touch"), "{e}");
+        let e = err(&explicit("[[1.0, 1.0], [4.0, 4.0]]", "[1.0, -0.5]"));
+        assert!(e.contains("bubbles.radii[1]") && e.contains("-0.5"), "{e}");
+        let e = err(&explicit("[[1.0, 1.0]]", "[1.0, 0.5]"));
+        assert!(
+            e.contains("bubbles.centres") && e.contains("one centre per bubble"),
+            "{e}"
+        );
+        let e = err(&explicit("[[1.0, 1.0], [4.0, 4.0]]", "[1.0, 3.5]"));
+        assert!(
+            e.contains("bubbles.radii[1]") && e.contains("half the smaller height"),
+            "{e}"
+        );
+        let e = err(&format!(
+            "{FOAM}lattice = [[6.0, 0.0], [12.0, 0.0]]\ncentres = [[1, 1]]\nradii = [1]\n"
+        ));
+        assert!(e.contains("bubbles.lattice"), "{e}");
+        let e = err(&format!(
+            "{FOAM}lattice = [[6.0, 0.0]]\ncentres = [[1, 1]]\nradii = [1]\n"
+        ));
+        assert!(e.contains("two lattice vectors"), "{e}");
+        // Lattice vectors are foam's only; the 1-D keys are refused as for hex.
+        let e = err("model = \"hex\"\n[bubbles]\nlattice = [[6.0, 0.0], [0.0, 6.0]]\n");
+        assert!(e.contains("bubbles.lattice") && e.contains("foam"), "{e}");
+        let e = err(&format!("{FOAM}lattice = \"2L1S\"\n[numerics]\ncells = 64\n"));
+        assert!(e.contains("numerics.cells") && e.contains("model = \"foam\""), "{e}");
+        let e = err(&format!("{SPHERES}[numerics]\nh = 0.1\n"));
+        assert!(e.contains("numerics.h") && e.contains("foam"), "{e}");
+    }
+
+    #[test]
+    fn foam_takes_the_hex_numerics_and_fluid() {
+        let c = parse_case(&format!("{FOAM}lattice = \"2L1S\"\n")).unwrap();
+        let h = parse_case("model = \"hex\"\n[bubbles]\nlattice = \"2L1S\"\n").unwrap();
+        assert_eq!(c.numerics, h.numerics);
+        assert_eq!(c.groups, h.groups);
+        let (Case::Hex(f), Case::Hex(x)) = (&c.case, &h.case) else {
+            panic!()
+        };
+        assert_eq!((f.mesh, f.fluid, &f.rheology), (x.mesh, x.fluid, &x.rheology));
+        assert_eq!(c.numerics.rtol, 1e-3);
+        assert_eq!(c.numerics.t_end, 10.0);
+        let c = parse_case(&format!(
+            "{FOAM}lattice = \"2L1S\"\n[numerics]\nh = 0.1\ndt_max = 0.5\nt_end = 2\n[fluid]\nbeta = 0.5\n"
+        ))
+        .unwrap();
+        let Case::Hex(f) = &c.case else { panic!() };
+        assert_eq!(
+            (f.mesh.h, f.mesh.dt_max, c.numerics.t_end, f.fluid.beta),
+            (0.1, 0.5, 2.0, 0.5)
+        );
+        let text = c.to_string();
+        assert!(text.contains("model: foam") && text.contains("periodic foam"), "{text}");
+        assert!(
+            text.contains("made by: patch of the paper's 2L1S hex lattice"),
+            "{text}"
+        );
+        let text = parse_case(&format!("{LOGNORMAL}seed = 5\n")).unwrap().to_string();
+        assert!(
+            text.contains("random sequential addition of 32 bubbles") && text.contains("seed 5"),
+            "{text}"
+        );
+    }
+
     #[test]
     fn never_panics_on_odd_input() {
         for text in [
@@ -2257,6 +3174,13 @@ mod tests {
             "model = \"circles\"\n[bubbles]\nlattice = \"2L1S\"\nspacing = inf",
             "model = \"circles\"\n[bubbles]\nlattice = \"2L1S\"\nspacing = -inf",
             "model = \"circles\"\n[bubbles]\nlattice = \"2L1S\"\nspacing = nan",
+            "model = \"foam\"\n[bubbles]\nlattice = [[1e308, 0], [0, inf]]\ncentres = [[nan, 0]]\nradii = [1]",
+            "model = \"foam\"\n[bubbles]\nlattice = []\n",
+            "model = \"foam\"\n[bubbles]\nlattice = [[0, 0], [0, 0]]\ncentres = [[0, 0]]\nradii = [1]",
+            "model = \"foam\"\n[bubbles]\nsizes = \"monodisperse\"\nradius = inf\ncount = 2\ngas_fraction = 0.1\nmin_film = 0",
+            "model = \"foam\"\n[bubbles]\nsizes = \"lognormal\"\nmean = nan\ncv = 0\ncount = 2\ngas_fraction = 0.1\nmin_film = 0",
+            "model = \"foam\"\n[bubbles]\nsizes = \"monodisperse\"\nradius = 1\ncount = 3\ngas_fraction = nan\nmin_film = 0",
+            "model = \"foam\"\n[bubbles]\nseed = -1\n",
             "\u{0}",
         ] {
             assert!(parse_case(text).is_err(), "{text:?}");

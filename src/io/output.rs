@@ -20,7 +20,7 @@
 
 use crate::case::Case;
 use crate::case::Resume;
-use crate::io::case::{CaseFile, PhysicalInput, PlotSpec, group_entries, model_name, physical_entries};
+use crate::io::case::{CaseFile, FoamOrigin, PhysicalInput, PlotSpec, group_entries, model_name, physical_entries};
 use crate::io::rundir::{self, RunDirError, WriteMode};
 use crate::io::units::SiColumns;
 use crate::model::ModelError;
@@ -367,6 +367,9 @@ pub struct InputSummary<'a> {
     pub physical: Option<PhysicalSummary>,
     /// The hexagonal cell of a `circles` lattice case.
     pub hex_cell: Option<&'a HexCell>,
+    /// How the bubbles of a `foam` case were made (given, packed from a seed, a lattice patch).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub foam: Option<&'a FoamOrigin>,
     /// The `[plot]` table.
     pub plot: &'a PlotSpec,
 }
@@ -380,6 +383,7 @@ impl<'a> InputSummary<'a> {
             dimensionless: Entries(group_entries(&case.groups)),
             physical: case.physical.as_ref().map(PhysicalSummary::from),
             hex_cell: case.cell.as_ref(),
+            foam: case.foam.as_ref(),
             plot: &case.plot,
         }
     }

@@ -168,7 +168,15 @@ fn type_name(schema: &Value, defs: &Map<String, Value>) -> String {
     }
     match schema.get("type").and_then(Value::as_str) {
         Some("array") => match schema.get("items") {
-            Some(items) => format!("array of {}s", type_name(items, defs)),
+            Some(items) => {
+                let item = type_name(items, defs);
+                // "array of numbers", and "array of array of numbers", not "numberss".
+                if item.ends_with('s') {
+                    format!("array of {item}")
+                } else {
+                    format!("array of {item}s")
+                }
+            }
             None => "array".into(),
         },
         Some("object") => "table".into(),

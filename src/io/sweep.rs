@@ -862,19 +862,21 @@ pub fn member_table(text: &str, params: &[(String, Value)]) -> Result<toml::Tabl
     Ok(table)
 }
 
-/// Resolve the relative file paths of a case table (`fluid.spectrum`, `physical.spectrum`)
-/// against `base`, so that the table, written elsewhere, names the same files.
+/// The keys of a case that name files (table, key): the spectrum files of `[fluid]` and
+/// `[physical]`, and a foam's sizes file.
+const FILE_KEYS: [(&str, &str); 3] = [("fluid", "spectrum"), ("physical", "spectrum"), ("bubbles", "file")];
+
 /// The files a member's case text names besides itself (the spectrum files of `[fluid]`
-/// and `[physical]`), as written (resolved, in a planned member's `case.toml`). A text that
-/// does not parse names none (it is refused elsewhere).
+/// and `[physical]`, a foam's `bubbles.file`), as written (resolved, in a planned member's
+/// `case.toml`). A text that does not parse names none (it is refused elsewhere).
 pub fn referenced_files(text: &str) -> Vec<String> {
     let Ok(table) = text.parse::<toml::Table>() else {
         return vec![];
     };
-    ["fluid", "physical"]
+    FILE_KEYS
         .iter()
-        .filter_map(|t| match table.get(*t) {
-            Some(Value::Table(fluid)) => match fluid.get("spectrum") {
+        .filter_map(|(t, k)| match table.get(*t) {
+            Some(Value::Table(inner)) => match inner.get(*k) {
                 Some(Value::String(file)) => Some(file.clone()),
                 _ => None,
             },
@@ -883,10 +885,12 @@ pub fn referenced_files(text: &str) -> Vec<String> {
         .collect()
 }
 
+/// Resolve the relative file paths of a case table (`fluid.spectrum`, `physical.spectrum`,
+/// `bubbles.file`) against `base`, so that the table, written elsewhere, names the same files.
 pub fn resolve_paths(table: &mut toml::Table, base: Option<&Path>) {
-    for t in ["fluid", "physical"] {
-        if let Some(Value::Table(fluid)) = table.get_mut(t)
-            && let Some(Value::String(file)) = fluid.get_mut("spectrum")
+    for (t, k) in FILE_KEYS {
+        if let Some(Value::Table(inner)) = table.get_mut(t)
+            && let Some(Value::String(file)) = inner.get_mut(k)
         {
             *file = case::resolve(file, base).to_string_lossy().into_owned();
         }
