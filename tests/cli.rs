@@ -55,6 +55,43 @@ fn check_default_case_file() {
     assert!(stdout(&o).contains("valid case"));
 }
 
+/// `check` on the foam examples: each is accepted and printed as the foam model, with the
+/// foam and how it was made; `check --json` names the model and records the origin.
+#[test]
+fn check_foam_cases_print_the_model_as_foam() {
+    let dir = temp_dir("check_foam");
+    let foam = Path::new(env!("CARGO_MANIFEST_DIR")).join("cases/foam");
+    for (stem, made) in [
+        ("lattice_2L1S", "patch of the paper's 2L1S hex lattice"),
+        ("lattice_1L2S", "patch of the paper's 1L2S hex lattice"),
+        ("lognormal32", "random sequential addition of 32 bubbles"),
+    ] {
+        let file = foam.join(format!("{stem}.toml"));
+        let o = foamgrowth(&dir, &["check", file.to_str().expect("utf-8 path")]);
+        assert!(o.status.success(), "{stem}: {}", stderr(&o));
+        let out = stdout(&o);
+        assert!(out.contains("valid case") && out.contains("model: foam"), "{out}");
+        assert!(out.contains("cell: periodic foam") && out.contains(made), "{out}");
+        let o = foamgrowth(&dir, &["check", "--json", file.to_str().expect("utf-8 path")]);
+        assert!(o.status.success(), "{stem}: {}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_str(&stdout(&o)).expect("JSON");
+        assert_eq!(v["model"], "foam", "{v}");
+        assert!(v["input"]["foam"]["way"].is_string(), "{v}");
+    }
+    let f = case(
+        &dir,
+        "mixed.toml",
+        "model = \"foam\"\n[bubbles]\nlattice = \"2L1S\"\nsizes = \"monodisperse\"\n",
+    );
+    let o = foamgrowth(&dir, &["check", &f]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("bubbles.lattice") && stderr(&o).contains("bubbles.sizes"),
+        "{}",
+        stderr(&o)
+    );
+}
+
 #[test]
 fn check_bad_value_exits_2_naming_field_and_value() {
     let dir = temp_dir("check_bad_value");

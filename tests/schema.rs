@@ -86,6 +86,15 @@ fn the_schema_refuses_what_the_reader_refuses() {
         ("model = \"spheres\"\n[fluid]\nbta = 0.5\n", "a typo in [fluid]"),
         ("model = \"spheres\"\n[fluid]\nDe = \"fast\"\n", "a string for a number"),
         ("model = \"hex\"\n[bubbles]\nlattice = \"3L\"\n", "an unknown lattice"),
+        ("model = \"foams\"\n", "an unknown model"),
+        (
+            "model = \"foam\"\n[bubbles]\nsizes = \"gaussian\"\n",
+            "an unknown size distribution",
+        ),
+        (
+            "model = \"foam\"\n[bubbles]\nlattice = [[6.0, 0.0]]\n",
+            "one lattice vector",
+        ),
         (
             "model = \"spheres\"\n[numerics]\nsampling = { kind = \"cubic\" }\n",
             "an unknown sampling kind",
@@ -104,6 +113,11 @@ fn the_schema_refuses_what_the_reader_refuses() {
               [sweep]\n\"fluid.beta\" = { from = 0.0, to = 0.5, n = 3 }\n";
     assert_eq!(errors(&v, ok), Vec::<String>::new());
     assert!(foamgrowth::io::parse_input(ok).is_ok());
+    let foam = "model = \"foam\"\n[bubbles]\nlattice = [[6.0, 0.0], [0.0, \"inf\"]]\ncentres = [[1, 1]]\nradii = [1]\n";
+    assert_eq!(errors(&v, foam), Vec::<String>::new());
+    let foam = "model = \"foam\"\n[bubbles]\nlattice = [[6.0, 0.0], [0.0, 6.0]]\ncentres = [[1, 1]]\nradii = [1]\n";
+    assert_eq!(errors(&v, foam), Vec::<String>::new());
+    assert!(foamgrowth::io::parse_input(foam).is_ok());
 }
 
 #[test]
