@@ -92,6 +92,59 @@ fn check_foam_cases_print_the_model_as_foam() {
     );
 }
 
+/// A foam's sizes file is the case file's directory's, in a sweep (over the seed) too, and a
+/// sweep plan writes it resolved, so each member's `case.toml` checks in its own directory.
+#[test]
+fn a_foam_sizes_file_is_found_from_anywhere_and_in_plans() {
+    let dir = temp_dir("foam_sizes_file");
+    std::fs::create_dir_all(dir.join("cases")).unwrap();
+    std::fs::write(dir.join("cases/sizes.csv"), "radius\n1.0\n0.8\n0.7\n0.5\n").unwrap();
+    let text = "model = \"foam\"\n[bubbles]\nsizes = \"file\"\nfile = \"sizes.csv\"\ngas_fraction = 0.2\n\
+                min_film = 0.2\n[sweep]\n\"bubbles.seed\" = [1, 2]\n";
+    std::fs::write(dir.join("cases/foam.toml"), text).unwrap();
+    let o = foamgrowth(&dir, &["check", "cases/foam.toml"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("model: foam") || stdout(&o).contains("2 members"),
+        "{}",
+        stdout(&o)
+    );
+    let o = foamgrowth(&dir, &["sweep", "plan", "cases/foam.toml", "--out", "plan"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let members: Vec<PathBuf> = std::fs::read_dir(dir.join("plan/members"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(members.len(), 2);
+    let mut cells = vec![];
+    for m in &members {
+        let o = foamgrowth(m, &["check", "case.toml"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let out = stdout(&o);
+        assert!(
+            out.contains("model: foam") && out.contains("sizes file, 4 radii"),
+            "{out}"
+        );
+        cells.push(
+            out.lines()
+                .find(|l| l.starts_with("cell:"))
+                .unwrap_or_default()
+                .to_string(),
+        );
+    }
+    // The radii and so the cell are the file's; the seeds, and so the placements, differ.
+    let split = |c: &str| {
+        c.split_once(", thinnest film")
+            .map(|(a, b)| (a.to_string(), b.to_string()))
+    };
+    let (a, b) = (
+        split(&cells[0]).expect("cell line"),
+        split(&cells[1]).expect("cell line"),
+    );
+    assert_eq!(a.0, b.0);
+    assert_ne!(a.1, b.1, "{cells:?}");
+}
+
 #[test]
 fn check_bad_value_exits_2_naming_field_and_value() {
     let dir = temp_dir("check_bad_value");
