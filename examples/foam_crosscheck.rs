@@ -28,8 +28,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         other => return Err(format!("the first argument is 2L1S or 1L2S, not {other:?}").into()),
     };
     let num = |k: usize, default: f64| -> Result<f64, String> {
-        args.get(k)
-            .map_or(Ok(default), |s| s.parse().map_err(|e| format!("argument {k} = {s}: {e}")))
+        args.get(k).map_or(Ok(default), |s| {
+            s.parse().map_err(|e| format!("argument {k} = {s}: {e}"))
+        })
     };
     let (h, t_end, beta) = (num(1, 0.08)?, num(2, 10.0)?, num(3, 0.5)?);
     let out = args
@@ -93,13 +94,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     }
     // The foam lists its bubbles largest first: bubble 1 of the hex cell is the foam's
     // third bubble when it is the small one (2L:1S), its first when it is the large one.
-    let (one, two) = if cell.r1 > cell.r2 { ("area_1", "area_2") } else { ("area_3", "area_1") };
+    let (one, two) = if cell.r1 > cell.r2 {
+        ("area_1", "area_2")
+    } else {
+        ("area_3", "area_1")
+    };
     let col = |o: &Collect, c: &str| o.column(c).ok_or(format!("no column {c}"));
     let (f1, f2) = (col(&foam_obs, one)?, col(&foam_obs, two)?);
     let (h1, h2) = (col(&hex_obs, "area_1")?, col(&hex_obs, "area_2")?);
     let ratio = |a1: f64, a2: f64| if cell.r2 >= cell.r1 { a2 / a1 } else { a1 / a2 };
     let mut csv = std::io::BufWriter::new(std::fs::File::create(&out)?);
-    writeln!(csv, "t,hex_ratio,foam_ratio,rel_diff,hex_area_1,hex_area_2,foam_area_1,foam_area_2")?;
+    writeln!(
+        csv,
+        "t,hex_ratio,foam_ratio,rel_diff,hex_area_1,hex_area_2,foam_area_1,foam_area_2"
+    )?;
     let (mut worst, mut at) = (0.0f64, 0.0);
     for k in 0..hex_obs.t.len().min(foam_obs.t.len()) {
         let (rh, rf) = (ratio(h1[k], h2[k]), ratio(f1[k], f2[k]));
@@ -107,7 +115,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         if d.abs() > worst {
             (worst, at) = (d.abs(), hex_obs.t[k]);
         }
-        writeln!(csv, "{},{rh},{rf},{d:e},{},{},{},{}", hex_obs.t[k], h1[k], h2[k], f1[k], f2[k])?;
+        writeln!(
+            csv,
+            "{},{rh},{rf},{d:e},{},{},{},{}",
+            hex_obs.t[k], h1[k], h2[k], f1[k], f2[k]
+        )?;
     }
     let last = hex_obs.t.len().min(foam_obs.t.len()) - 1;
     println!(
