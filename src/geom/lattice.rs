@@ -40,6 +40,11 @@ impl Lattice {
         Ok(Self { l1, l2 })
     }
 
+    /// The components `[L1x, L1y, L2x, L2y]` (the periodic cell's frame in a 2-D run).
+    pub fn components(&self) -> [f64; 4] {
+        [self.l1[0], self.l1[1], self.l2[0], self.l2[1]]
+    }
+
     /// `L1 × L2` (positive when L2 is counter-clockwise from L1).
     pub fn cross(&self) -> f64 {
         self.l1[0] * self.l2[1] - self.l1[1] * self.l2[0]

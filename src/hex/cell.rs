@@ -127,13 +127,14 @@ pub trait Cell {
     /// Solve the Stokes problem on the current geometry with bubble gas pressures `pg` and
     /// polymer stress `tau` at the material points, factorising as `factor` says. Returns
     /// the flow, the relative defect of the cell's identities (each scaled by at least
-    /// `floor`) and the size of their terms.
+    /// `floor`) and the size of their terms; with `floor = None` the identities are not
+    /// evaluated (defect and sizes 0: a stage solve, whose defect the step does not use).
     fn solve(
         &mut self,
         pg: &[f64],
         tau: &[Sym2],
         factor: Factor,
-        floor: [f64; 2],
+        floor: Option<[f64; 2]>,
     ) -> Result<(Flow, f64, [f64; 2]), StokesError>;
     /// The flow of a unit gas pressure on each bubble in turn, with the factor of the last
     /// (fresh) solve of this geometry.
@@ -280,7 +281,7 @@ impl Cell for SymmetryCell {
         pg: &[f64],
         tau: &[Sym2],
         factor: Factor,
-        floor: [f64; 2],
+        floor: Option<[f64; 2]>,
     ) -> Result<(Flow, f64, [f64; 2]), StokesError> {
         let input = StokesInput {
             gas_pressure: pg,
@@ -288,6 +289,9 @@ impl Cell for SymmetryCell {
             forcing: Forcing::default(),
         };
         let sol = self.stokes.solve_with(&self.mesh, &self.params, &input, factor)?;
+        let Some(floor) = floor else {
+            return Ok((Flow::of_symmetric(sol), 0.0, [0.0; 2]));
+        };
         let ids = identities(&self.mesh, &self.params, &input, &sol);
         Ok((Flow::of_symmetric(sol), ids.defect_above(floor), ids.scales()))
     }

@@ -71,12 +71,11 @@ impl PeriodicCell {
                 [scale * (a[0] + u[0]), scale * (a[1] + u[1])]
             })
             .collect();
-        let l = &self.mesh.lattice;
         Flow {
             velocity,
             pressure: f.pressure.iter().map(|p| scale * p / self.params.de).collect(),
             gradient: g.map(|r| r.map(|v| scale * v)),
-            frame: vec![l.l1[0], l.l1[1], l.l2[0], l.l2[1]],
+            frame: self.mesh.lattice.components().to_vec(),
         }
     }
 }
@@ -130,8 +129,7 @@ impl Cell for PeriodicCell {
         let rule = quadrature::interval(StokesSystem::EDGE_POINTS);
         let (u, g) = (&flow.velocity, &flow.gradient);
         // Shifts s·L of this mesh, as the flow's own lattice vectors: M = L_flow L_mesh⁻¹.
-        let l = &mesh.lattice;
-        let m = lattice_map(&[l.l1[0], l.l1[1], l.l2[0], l.l2[1]], &flow.frame);
+        let m = lattice_map(&mesh.lattice.components(), &flow.frame);
         let c = mesh.bubbles[b].centre;
         let mut rate = 0.0;
         for e in mesh.boundary_edges.iter().filter(|e| e.bubble == b) {
@@ -192,7 +190,7 @@ impl Cell for PeriodicCell {
         pg: &[f64],
         tau: &[Sym2],
         factor: Factor,
-        floor: [f64; 2],
+        floor: Option<[f64; 2]>,
     ) -> Result<(Flow, f64, [f64; 2]), StokesError> {
         let pressure: Vec<f64> = pg.iter().map(|p| self.params.de * p).collect();
         let input = PeriodicInput {
@@ -205,6 +203,9 @@ impl Cell for PeriodicCell {
             divergence: None,
         };
         let raw = self.stokes.solve_with(&self.mesh, &input, factor)?;
+        let Some(floor) = floor else {
+            return Ok((self.flow(raw, 1.0), 0.0, [0.0; 2]));
+        };
         let sigma = raw.mean_stress(&self.mesh, &input);
         let flow = self.flow(raw, 1.0);
         let mesh = &self.mesh;
@@ -441,7 +442,7 @@ mod tests {
             let state = CellState::initial_periodic(&mesh, &gas, true);
             let mut cell = PeriodicCell::new(mesh, params);
             let tau = vec![crate::hex::state::IDENTITY.map(|_| 0.0); state.a.len()];
-            let (flow, _, _) = cell.solve(&[1.0], &tau, Factor::Fresh, [0.0; 2]).unwrap();
+            let (flow, _, _) = cell.solve(&[1.0], &tau, Factor::Fresh, Some([0.0; 2])).unwrap();
             let m = cell.mesh();
             let a = m.bubble_area(0);
             let x = m.fluid_area();

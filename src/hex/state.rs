@@ -77,11 +77,10 @@ impl CellState {
     /// The initial state on the periodic cell's `mesh`: P_g = 1, c = Φ, A = I, the frame
     /// the lattice vectors.
     pub fn initial_periodic(mesh: &PeriodicMesh, gas: &GasLaw, instantaneous: bool) -> Self {
-        let (l1, l2) = (mesh.lattice.l1, mesh.lattice.l2);
         let centres = mesh.bubbles.iter().map(|b| b.centre).collect();
         Self::at_rest(
             mesh.nodes.clone(),
-            vec![l1[0], l1[1], l2[0], l2[1]],
+            mesh.lattice.components().to_vec(),
             centres,
             mesh.triangles.len(),
             gas,

@@ -420,7 +420,7 @@ impl<C: Cell> Stepper<C> {
     /// ([`Cell::solve`]; the hex cell's [`crate::fem::stokes::Identities::scales`]): taken at the initial state, they scale the run's identity
     /// defects once the terms themselves fade (at rest, [`IDENTITY_FLOOR`]).
     pub fn identity_scales(&mut self, state: &CellState) -> Result<[f64; 2], StepError> {
-        Ok(self.stokes(state, Factor::Fresh)?.2)
+        Ok(self.stokes(state, Factor::Fresh, true)?.2)
     }
 
     /// The fluid parameters.
@@ -433,8 +433,9 @@ impl<C: Cell> Stepper<C> {
         self.history = None;
     }
 
-    /// The flow at `state`, the defect of the cell's identities, and the size of their terms.
-    fn stokes(&mut self, state: &CellState, factor: Factor) -> Result<(Flow, f64, [f64; 2]), StepError> {
+    /// The flow at `state`, and with `check` the defect of the cell's identities and the
+    /// size of their terms (0 without).
+    fn stokes(&mut self, state: &CellState, factor: Factor, check: bool) -> Result<(Flow, f64, [f64; 2]), StepError> {
         C::apply(state, self.cell.mesh_mut());
         if let Some((element, det)) = cell::min_det(self.cell.mesh()) {
             return Err(StepError::Inverted { element, det });
@@ -443,13 +444,15 @@ impl<C: Cell> Stepper<C> {
         let tau = self.polymer.stress(&state.a, &state.zz);
         self.solves += 1;
         let floor = self.identity_scales.map(|s| IDENTITY_FLOOR * s);
-        Ok(self.cell.solve(&pg, &tau, factor, floor)?)
+        Ok(self.cell.solve(&pg, &tau, factor, check.then_some(floor))?)
     }
 
     /// The flow at the stage state `state`: a stage whose slope is that flow until
-    /// [`Stepper::couple`] adds the pressure responses.
+    /// [`Stepper::couple`] adds the pressure responses; the identities are checked on the
+    /// first stage's solve only (a fresh factorisation: the step's `identity_defect`).
     fn solve_stage(&mut self, state: &CellState, factor: Factor) -> Result<(Stage, f64), StepError> {
-        let (solution, defect, _) = self.stokes(state, factor)?;
+        let check = matches!(factor, Factor::Fresh);
+        let (solution, defect, _) = self.stokes(state, factor, check)?;
         let grads = cell::gradients::<C>(
             self.cell.mesh(),
             &solution.velocity,
@@ -999,7 +1002,7 @@ impl<C: Cell> Stepper<C> {
 
     /// The flow of `state` (velocity, pressure, G), for output.
     pub fn flow(&mut self, state: &CellState) -> Result<Flow, StepError> {
-        Ok(self.stokes(state, Factor::Fresh)?.0)
+        Ok(self.stokes(state, Factor::Fresh, false)?.0)
     }
 
     /// Keep the last candidate step, which ends at `t`: its start becomes the BDF2
