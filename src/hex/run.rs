@@ -244,9 +244,10 @@ fn remesh_state<C: RunCell>(
 /// The state on `new_mesh` of `state` on `mesh`, with gas conserved exactly and A kept SPD
 /// ([`crate::fem::transfer`]): each bubble's gas content (π from it), the concentration
 /// conservatively with Henry's values on the bubbles, every mode of A (and A_zz) by the P2
-/// logarithmic transfer. With `dropped = Some(b)`, `new_mesh` lacks bubble b (dissolved):
-/// its gas goes to the dissolved field, added uniformly at the nodes off the bubbles (with
-/// N = ∞ to the common π), so the total is unchanged (docs/foam.md, "Events").
+/// logarithmic transfer. With `dropped = Some((b, reach))`, `new_mesh` lacks bubble b
+/// (dissolved): its gas goes to the dissolved field around where it was, within `reach`
+/// ([`RunCell::dissolution_weights`], off the bubbles; everywhere off them if no node is
+/// that near), with N = ∞ to the common π, so the total is unchanged (docs/foam.md, "Events").
 fn transfer_state<C: RunCell>(
     mesh: &C::Mesh,
     state: &CellState,
@@ -254,13 +255,13 @@ fn transfer_state<C: RunCell>(
     case: &HexCase,
     gas: &GasLaw,
     total_gas: f64,
-    dropped: Option<usize>,
+    dropped: Option<(usize, f64)>,
 ) -> (CellState, String) {
     use super::transfer::{QuadratureCloud, TensorScheme, transfer_tensor_with};
     use crate::fem::transfer::TransferMesh;
     let mut next = state.clone();
     next.nodes = C::nodes(new_mesh).to_vec();
-    if let Some(b) = dropped {
+    if let Some((b, _)) = dropped {
         next.centres.remove(b);
         if next.alive.is_empty() {
             next.alive = (0..state.pi.len()).collect();
@@ -285,7 +286,7 @@ fn transfer_state<C: RunCell>(
         let pi = total_gas / (bubbles + gas.phi * C::fluid_area(new_mesh));
         next.pi = vec![pi; nb];
         tensor.convex_fallbacks
-    } else if let Some(b) = dropped {
+    } else if let Some((b, reach)) = dropped {
         let locator = mesh.locator();
         let content = crate::fem::transfer::bubble_gas(mesh, &state.pi);
         let kept: Vec<f64> = (0..content.len()).filter(|&k| k != b).map(|k| content[k]).collect();
@@ -295,10 +296,19 @@ fn transfer_state<C: RunCell>(
         let conc =
             crate::fem::transfer::transfer_concentration_with(&locator, mesh, &state.c, new_mesh, gas.phi, &next.pi);
         next.c = conc.values;
-        // The dissolved bubble's gas, at the nodes off the bubbles (ψ = 1 there): ∫ψ is the
-        // integral of that indicator's P2 interpolant.
+        // The dissolved bubble's gas, with weights ψ around it and 0 on the bubbles (Henry's
+        // nodes); ∫ψ is the integral of the weights' P2 interpolant.
         let on_bubble = crate::fem::transfer::bubble_of_node(new_mesh);
-        let psi: Vec<f64> = on_bubble.iter().map(|o| if o.is_some() { 0.0 } else { 1.0 }).collect();
+        let near = C::dissolution_weights(mesh, b, new_mesh, reach);
+        let weights = |w: &dyn Fn(usize) -> f64| -> Vec<f64> {
+            (0..on_bubble.len())
+                .map(|n| if on_bubble[n].is_some() { 0.0 } else { w(n) })
+                .collect()
+        };
+        let mut psi = weights(&|n| near[n]);
+        if !(C::integrate_p2(new_mesh, &psi) > 0.0) {
+            psi = weights(&|_| 1.0);
+        }
         let spread = content[b] / C::integrate_p2(new_mesh, &psi);
         for (c, s) in next.c.iter_mut().zip(&psi) {
             *c += spread * s;
@@ -835,6 +845,8 @@ impl<'a, C: RunCell> Run<'a, C> {
         let clock = std::time::Instant::now();
         let mesh =
             remeshed.map_err(|e| self.failed(format!("remeshing without dissolved bubble {} failed: {e}", k + 1)))?;
+        // The gas goes to the fluid within two initial radii of the bubble.
+        let reach = 2.0 * (self.initial_areas[k] / std::f64::consts::PI).sqrt();
         let (next, note) = transfer_state::<C>(
             self.stepper.mesh(),
             &self.state,
@@ -842,7 +854,7 @@ impl<'a, C: RunCell> Run<'a, C> {
             self.case,
             &self.gas,
             self.reference.0,
-            Some(b),
+            Some((b, reach)),
         );
         self.cost[3] += clock.elapsed().as_secs_f64();
         self.progress.events.push(ModelEvent {

@@ -31,6 +31,10 @@ pub trait RunCell: Cell<Mesh: TransferMesh> + Sized {
     /// their order), or `None` where the cell cannot lose a bubble (the hex cell's geometry
     /// is that of both bubbles).
     fn remesh_without(mesh: &Self::Mesh, options: &RemeshOptions, b: usize) -> Option<Result<Self::Mesh, String>>;
+    /// Nodal weights on `new` of where the gas of bubble `b` of `old`, dissolved, goes into
+    /// the fluid: `(1 − d/reach)²` at distance d < `reach` from the bubble's centroid
+    /// (nearest images), 0 beyond (the caller keeps Henry's nodes out and normalises).
+    fn dissolution_weights(old: &Self::Mesh, b: usize, new: &Self::Mesh, reach: f64) -> Vec<f64>;
     /// Why `mesh` should be replaced, or `None`.
     fn needs_remesh(mesh: &Self::Mesh, options: &RemeshOptions) -> Option<String>;
     /// A fresh mesh of the deformed domain of `mesh`, sized by its film thickness, with the
@@ -124,6 +128,11 @@ impl RunCell for SymmetryCell {
         None
     }
 
+    /// (Never asked: the hex cell does not lose a bubble.) Uniform.
+    fn dissolution_weights(_old: &Mesh, _b: usize, new: &Mesh, _reach: f64) -> Vec<f64> {
+        vec![1.0; new.n_nodes()]
+    }
+
     fn snapshot(mesh: &Mesh, state: &CellState, flow: Option<&Flow>) -> UnstructuredGrid {
         let mut g = mesh_grid(mesh);
         tensor_cells(mesh.triangles.len(), state, &mut g);
@@ -215,6 +224,21 @@ impl RunCell for PeriodicCell {
 
     fn remesh_without(mesh: &PeriodicMesh, options: &RemeshOptions, b: usize) -> Option<Result<PeriodicMesh, String>> {
         Some(crate::fem::torus_remesh::remesh_torus_dropping(mesh, options, Some(b)).map_err(|e| e.to_string()))
+    }
+
+    fn dissolution_weights(old: &PeriodicMesh, b: usize, new: &PeriodicMesh, reach: f64) -> Vec<f64> {
+        let centre = old
+            .bubble_curves()
+            .ok()
+            .and_then(|c| c.get(b).map(|c| c.centre))
+            .unwrap_or(old.bubbles[b].centre);
+        new.nodes
+            .iter()
+            .map(|x| {
+                let (d, _) = new.lattice.nearest_image([x[0] - centre[0], x[1] - centre[1]]);
+                (1.0 - d[0].hypot(d[1]) / reach).max(0.0).powi(2)
+            })
+            .collect()
     }
 
     fn snapshot(mesh: &PeriodicMesh, state: &CellState, flow: Option<&Flow>) -> UnstructuredGrid {
