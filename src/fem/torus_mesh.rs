@@ -110,17 +110,7 @@ const GRID_JITTER: f64 = 0.08;
 /// Offsets of refinement points, as a fraction of the circumradius of the triangle that asked.
 const PROPOSAL_JITTER: f64 = 0.02;
 /// The 3 × 3 images, in insertion order.
-const IMAGES: [[i32; 2]; 9] = [
-    [0, 0],
-    [-1, -1],
-    [0, -1],
-    [1, -1],
-    [-1, 0],
-    [1, 0],
-    [-1, 1],
-    [0, 1],
-    [1, 1],
-];
+const IMAGES: [[i32; 2]; 9] = crate::geom::lattice::IMAGES_3X3;
 
 /// A bubble of the periodic foam: a disc, repeated over the lattice.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]

@@ -11,6 +11,20 @@
 
 use super::Point;
 
+/// The shifts `[i, j]` of the 3 × 3 block of images of a cell, i, j ∈ {−1, 0, 1}: the cell
+/// itself first, then the eight neighbours row by row.
+pub const IMAGES_3X3: [[i32; 2]; 9] = [
+    [0, 0],
+    [-1, -1],
+    [0, -1],
+    [1, -1],
+    [-1, 0],
+    [1, 0],
+    [-1, 1],
+    [0, 1],
+    [1, 1],
+];
+
 /// A lattice spanned by `l1` and `l2`.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Lattice {

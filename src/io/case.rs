@@ -1562,6 +1562,32 @@ pub(crate) fn resolve(given: &str, base: Option<&Path>) -> PathBuf {
     }
 }
 
+/// The error of a data file named by a case-file key (`field = given`, read at `path`), at a
+/// line or of the whole file.
+fn file_error<'a>(field: &'a str, given: &'a str, path: &'a Path) -> impl Fn(Option<usize>, String) -> CaseError + 'a {
+    move |line, why| CaseError::Spectrum {
+        field: field.into(),
+        given: shorten(given, 200),
+        path: path.to_path_buf(),
+        line,
+        why,
+    }
+}
+
+/// The text of the data file at `path` (errors through `err`: unreadable, not UTF-8).
+fn read_data_text(path: &Path, err: &dyn Fn(Option<usize>, String) -> CaseError) -> Result<String, CaseError> {
+    let bytes = std::fs::read(path).map_err(|e| err(None, format!("cannot be read: {e}")))?;
+    String::from_utf8(bytes).map_err(|e| {
+        err(
+            None,
+            format!(
+                "is not UTF-8 text (first invalid byte at offset {})",
+                e.utf8_error().valid_up_to()
+            ),
+        )
+    })
+}
+
 /// Read the spectrum file `given` of the key `field`: the header line must be the two
 /// column names `header`, then one mode per line, two numbers, each within its `checks`
 /// range; `#` lines and empty lines are skipped. Errors name the key, the file, the line
@@ -1574,23 +1600,8 @@ fn read_spectrum(
     checks: [RangeCheck; 2],
 ) -> Result<Vec<(f64, f64)>, CaseError> {
     let path = resolve(given, base);
-    let err = |line: Option<usize>, why: String| CaseError::Spectrum {
-        field: field.into(),
-        given: shorten(given, 200),
-        path: path.clone(),
-        line,
-        why,
-    };
-    let bytes = std::fs::read(&path).map_err(|e| err(None, format!("cannot be read: {e}")))?;
-    let text = String::from_utf8(bytes).map_err(|e| {
-        err(
-            None,
-            format!(
-                "is not UTF-8 text (first invalid byte at offset {})",
-                e.utf8_error().valid_up_to()
-            ),
-        )
-    })?;
+    let err = file_error(field, given, &path);
+    let text = read_data_text(&path, &err)?;
     let mut modes = vec![];
     let mut seen_header = false;
     let want = header.join(",");
@@ -2179,23 +2190,8 @@ fn foam_packed(b: &RawBubbles, base: Option<&Path>) -> Result<(Packing, FoamOrig
 fn read_sizes(given: &str, base: Option<&Path>) -> Result<Vec<f64>, CaseError> {
     let field = "bubbles.file";
     let path = resolve(given, base);
-    let err = |line: Option<usize>, why: String| CaseError::Spectrum {
-        field: field.into(),
-        given: shorten(given, 200),
-        path: path.clone(),
-        line,
-        why,
-    };
-    let bytes = std::fs::read(&path).map_err(|e| err(None, format!("cannot be read: {e}")))?;
-    let text = String::from_utf8(bytes).map_err(|e| {
-        err(
-            None,
-            format!(
-                "is not UTF-8 text (first invalid byte at offset {})",
-                e.utf8_error().valid_up_to()
-            ),
-        )
-    })?;
+    let err = file_error(field, given, &path);
+    let text = read_data_text(&path, &err)?;
     // The column of the radius and the number of columns, once the first line is seen:
     // (0, 1) for a file of bare numbers.
     let mut layout: Option<(usize, usize)> = None;

@@ -321,17 +321,7 @@ pub fn foam_patch(cell: &UnstructuredGrid, radius: f64) -> Result<Patch, String>
 
 /// The lattice shifts `[i, j]` of the images of a periodic cell's patch, in image order:
 /// the cell itself, then the eight neighbours row by row.
-pub const LATTICE_SHIFTS: [[i32; 2]; 9] = [
-    [0, 0],
-    [-1, -1],
-    [0, -1],
-    [1, -1],
-    [-1, 0],
-    [1, 0],
-    [-1, 1],
-    [0, 1],
-    [1, 1],
-];
+pub const LATTICE_SHIFTS: [[i32; 2]; 9] = crate::geom::lattice::IMAGES_3X3;
 
 /// `name` of the data set as `N` finite values, or why not (`None`: absent).
 fn finite_field<const N: usize>(cell: &UnstructuredGrid, name: &str) -> Result<Option<[f64; N]>, String> {
