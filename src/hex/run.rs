@@ -96,15 +96,17 @@ impl Layout {
     }
 
     /// The columns that follow from the areas (the ratio, the size statistics), from the
-    /// areas `row[..bubbles]`; `neighbours` from `covering` (a count belongs to a step, not
-    /// to a time: an interpolated row takes the covering step's).
-    fn derive(&self, row: &mut [f64], covering: &[f64], initial_areas: &[f64]) {
+    /// areas `row[..bubbles]`; an interpolated row takes the neighbours from `covering`, the
+    /// row of the step that covers it (a count belongs to a step, not to a time).
+    fn derive(&self, row: &mut [f64], covering: Option<&[f64]>, initial_areas: &[f64]) {
         let n = self.bubbles;
         if self.ratio() {
             row[2] = area_ratio(&row[..2], initial_areas);
         }
         if self.periodic {
-            row[2 * n..3 * n].copy_from_slice(&covering[2 * n..3 * n]);
+            if let Some(c) = covering {
+                row[2 * n..3 * n].copy_from_slice(&c[2 * n..3 * n]);
+            }
             // The bubbles present (a dissolved one has area 0).
             let radii: Vec<f64> = row[..n]
                 .iter()
@@ -177,8 +179,7 @@ fn row(r: &Row) -> Vec<f64> {
         r.triangles as f64,
         r.dt,
     ]);
-    let covering = v.clone();
-    l.derive(&mut v, &covering, r.initial_areas);
+    l.derive(&mut v, None, r.initial_areas);
     v
 }
 
@@ -213,7 +214,7 @@ fn dense_row(recent: &[(f64, Vec<f64>)], t: f64, layout: Layout, initial_areas: 
         .map(|c| recent.iter().zip(&weights).map(|((_, r), w)| w * r[c]).sum())
         .collect();
     row.extend_from_slice(&last[smooth..]);
-    layout.derive(&mut row, last, initial_areas);
+    layout.derive(&mut row, Some(last), initial_areas);
     row
 }
 
