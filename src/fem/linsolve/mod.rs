@@ -72,10 +72,11 @@
 //! rayon share the global pool; on 2 cores sequential faer inside a parallel sweep was never
 //! slower).
 //!
-//! Under the same setting (faer's global parallelism with two or more threads) a solve with
-//! several right-hand sides refines its columns in two groups on two threads, which cannot
-//! change a bit: each column's refinement is independent of the others', and faer's
-//! triangular solves treat the columns of a block one by one with the same operations. The
+//! A solve with several right-hand sides refines its columns together, on one thread. (Two
+//! groups on two threads cannot change a bit, since each column's refinement is independent
+//! and faer's triangular solves treat the columns one by one, but side by side on the idle
+//! 2-core machine the split was 7 % slower on the default run, 3.27 s against 3.06 s, median
+//! of six alternating rounds: removed, docs/benchmarks.md.) The
 //! LDLᵀ keeps its factor with 32-bit indices (the factorisation and the triangular solves
 //! read less memory; the operations, hence the numbers, are those of 64-bit indices).
 
@@ -387,17 +388,8 @@ fn residual(a: SparseColMatRef<'_, usize, f64>, product: Product, x: &[f64], b: 
 }
 
 /// The factor applications of [`refined_solve`]: `apply` overwrites its argument with
-/// F⁻¹·rhs (all columns). `Sync`, so that column groups can be solved on their own threads.
-type Apply<'a> = dyn Fn(MatMut<'_, f64>) -> Result<(), SolveError> + Sync + 'a;
-
-/// Below this many unknowns the columns of a solve stay on one thread.
-const PARALLEL_COLUMNS_MIN_N: usize = 1000;
-
-/// Whether the solves may split their work over rayon's threads: faer's global parallelism
-/// (`Par::Seq` inside a sweep, see the module docs) with at least two threads.
-pub(crate) fn parallel() -> bool {
-    matches!(par(), Par::Rayon(n) if n.get() >= 2)
-}
+/// F⁻¹·rhs (all columns).
+type Apply<'a> = dyn Fn(MatMut<'_, f64>) -> Result<(), SolveError> + 'a;
 
 /// Solve with a factorisation (`apply`), then refine every column against `a` until
 /// [`RefineOptions`] says stop.
@@ -405,8 +397,7 @@ pub(crate) fn parallel() -> bool {
 /// Every column's refinement is independent of the others' (its own residual, steps and
 /// stopping), and the factor's triangular solves treat the columns of a block one by one
 /// with the same operations, so a block of k columns gives the same numbers to the bit as k
-/// solves of one column. With two or more columns (and [`parallel`]) the columns are
-/// therefore split into two groups refined on two threads (`rayon::join`).
+/// solves of one column.
 fn refined_solve(
     a: SparseColMatRef<'_, usize, f64>,
     product: Product,
@@ -414,23 +405,8 @@ fn refined_solve(
     opts: &RefineOptions,
     apply: &Apply<'_>,
 ) -> Result<(Mat<f64>, Vec<SolveInfo>), SolveError> {
-    let n = a.nrows();
     let k = b.ncols();
-    let (x, res, steps) = if k >= 2 && n >= PARALLEL_COLUMNS_MIN_N && parallel() {
-        let h = k / 2;
-        let (first, second) = rayon::join(
-            || refine_columns(a, product, b.subcols(0, h), opts, apply),
-            || refine_columns(a, product, b.subcols(h, k - h), opts, apply),
-        );
-        let (x0, mut r0, mut s0) = first?;
-        let (x1, r1, s1) = second?;
-        let x = Mat::from_fn(n, k, |i, j| if j < h { x0[(i, j)] } else { x1[(i, j - h)] });
-        r0.extend(r1);
-        s0.extend(s1);
-        (x, r0, s0)
-    } else {
-        refine_columns(a, product, b, opts, apply)?
-    };
+    let (x, res, steps) = refine_columns(a, product, b, opts, apply)?;
     let mut infos = Vec::with_capacity(k);
     for c in 0..k {
         if res[c].is_nan() || res[c] > opts.accept {
