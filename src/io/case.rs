@@ -876,8 +876,8 @@ struct RawBubbles {
     /// foam, packed: the seed of the random stream; the same case and seed give the same
     /// foam, bit for bit. Default 0.
     seed: Option<u64>,
-    /// foam, packed: trial centres per bubble before the packing is refused, 1 to 1e8.
-    /// Default 100000.
+    /// foam, packed: trial centres per bubble before the packing is refused, 1 to 1e8
+    /// (and 1.5e8 overlap tests in all). Default 100000.
     attempts: Option<usize>,
     /// foam, with `lattice = "2L1S"` or `"1L2S"`: the copies `[n1, n2]` of the lattice's
     /// primitive cell (each 1 to 64) along its two vectors. Default `[1, 1]`.

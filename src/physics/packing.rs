@@ -26,7 +26,9 @@
 //! ```
 //!
 //! After `attempts` failed trials for one bubble the packing is refused, naming the gas
-//! fraction (RSA jams near φ ≈ 0.55 for equal discs with no film; a film lowers that). The
+//! fraction (RSA jams near φ ≈ 0.55 for equal discs with no film; a film lowers that); so
+//! is a packing that has used up [`PACKING_TESTS`] overlap tests in all (a few seconds),
+//! so that `check` of a hopeless foam answers instead of hanging. The
 //! nearest image is found by reducing the difference to the cell in lattice coordinates and
 //! then looking at the 5 × 5 images around it, which holds every nearest image for the cells
 //! allowed (θ in [60°, 120°], ρ in [1/2, 2]; the tests check it against 9 × 9).
@@ -162,6 +164,14 @@ fn positive(field: &str, x: f64) -> Result<(), ParamError> {
     require(field, x, x > 0.0 && x.is_finite(), "a finite number > 0")
 }
 
+/// The most overlap tests (a trial centre against a placed bubble) a packing may take:
+/// some fifteen seconds on the 2-core machine of docs/benchmarks.md, where a test (the
+/// lattice reduction and 5 × 5 images of the nearest image) costs about 100 ns. A
+/// packing of 4096 bubbles at gas fraction 0.4 takes a fraction of it; random
+/// sequential addition that has not finished by then is jammed or nearly so, and is
+/// refused.
+pub const PACKING_TESTS: u64 = 150_000_000;
+
 impl PackingSpec {
     /// Check every field; errors name it (`prefix.field`).
     pub fn validate(&self, prefix: &str) -> Result<(), ParamError> {
@@ -274,8 +284,13 @@ impl PackingSpec {
         }
     }
 
-    /// Pack the foam (see the [module documentation](self)).
+    /// Pack the foam (see the [module documentation](self)), within [`PACKING_TESTS`].
     pub fn pack(&self, prefix: &str) -> Result<Packing, ParamError> {
+        self.pack_within(prefix, PACKING_TESTS)
+    }
+
+    /// [`PackingSpec::pack`] with at most `budget` overlap tests.
+    fn pack_within(&self, prefix: &str, budget: u64) -> Result<Packing, ParamError> {
         self.validate(prefix)?;
         let mut rng = ChaCha8Rng::seed_from_u64(self.seed);
         let mut radii = self.radii(&mut rng);
@@ -300,9 +315,27 @@ impl PackingSpec {
             ));
         }
         let mut centres: Vec<Point> = Vec::with_capacity(radii.len());
+        // Overlap tests so far: bounded, so that a packing that cannot succeed (or would
+        // take hours) is refused in seconds rather than hanging `check` or a run.
+        let mut tests: u64 = 0;
         for (i, &r) in radii.iter().enumerate() {
             let mut placed = None;
             for _ in 0..self.attempts {
+                tests += centres.len() as u64;
+                if tests > budget {
+                    return Err(ParamError::new(
+                        format!("{prefix}.gas_fraction"),
+                        self.gas_fraction,
+                        format!(
+                            "a packing random sequential addition finds within {budget:e} overlap tests: it \
+                             had placed {i} of {} bubbles (min_film = {}, attempts = {}); lower the gas fraction, \
+                             the film or the number of bubbles",
+                            radii.len(),
+                            self.min_film,
+                            self.attempts
+                        ),
+                    ));
+                }
                 let (u1, u2): (f64, f64) = (rng.random(), rng.random());
                 let c = [
                     u1 * lattice[0][0] + u2 * lattice[1][0],
@@ -597,6 +630,21 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("foam.gas_fraction") && e.contains("no place"), "{e}");
+        // The same with so many attempts per bubble that it would run for hours: refused
+        // when its overlap tests run out (here a budget of 1e6, PACKING_TESTS in `pack`).
+        let hopeless = PackingSpec {
+            attempts: 100_000_000,
+            ..spec(SizeDistribution::Monodisperse { radius: 1.0 }, 20, 0.8)
+        };
+        let e = hopeless
+            .pack_within("foam", 1_000_000)
+            .map(|_| ())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("foam.gas_fraction") && e.contains("1e6 overlap tests"),
+            "{e}"
+        );
         // One bubble too large for its own cell.
         // (Cell side √(π/0.8) = 1.98 < 2 r + film = 2.05.)
         let e = spec(SizeDistribution::Monodisperse { radius: 1.0 }, 1, 0.8)
