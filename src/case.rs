@@ -28,6 +28,29 @@ pub enum Case {
     Hex(HexCase),
 }
 
+/// A case as `summary.json` records it (`input.case`): the fields of its model's input
+/// under `model` = [`Case::name`], so that a foam reads `"foam"` (the serde form of
+/// [`Case`] itself is tagged by variant, and a foam is the 2-D model's variant, `"hex"`).
+pub struct NamedCase<'a>(pub &'a Case);
+
+impl Serialize for NamedCase<'_> {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        #[derive(Serialize)]
+        struct Tagged<'a, T: Serialize> {
+            model: &'static str,
+            #[serde(flatten)]
+            input: &'a T,
+        }
+        let model = self.0.name();
+        match self.0 {
+            Case::Spheres(c) => Tagged { model, input: c }.serialize(serializer),
+            Case::Circles(c) => Tagged { model, input: c }.serialize(serializer),
+            Case::Shell(c) => Tagged { model, input: c }.serialize(serializer),
+            Case::Hex(c) => Tagged { model, input: c }.serialize(serializer),
+        }
+    }
+}
+
 impl Case {
     /// The model's name as in the case file (`model = "hex"`; `"foam"` for the 2-D model
     /// on a periodic cell).

@@ -357,7 +357,8 @@ impl From<&PhysicalInput> for PhysicalSummary {
 /// The inputs of a run as understood.
 #[derive(serde::Serialize)]
 pub struct InputSummary<'a> {
-    /// The model input.
+    /// The model input, under `model` = [`Case::name`] ([`crate::case::NamedCase`]).
+    #[serde(serialize_with = "named_case")]
     pub case: &'a Case,
     /// The numerics.
     pub numerics: &'a Numerics,
@@ -372,6 +373,10 @@ pub struct InputSummary<'a> {
     pub foam: Option<&'a FoamOrigin>,
     /// The `[plot]` table.
     pub plot: &'a PlotSpec,
+}
+
+fn named_case<S: serde::Serializer>(case: &&Case, serializer: S) -> Result<S::Ok, S::Error> {
+    serde::Serialize::serialize(&crate::case::NamedCase(case), serializer)
 }
 
 impl<'a> InputSummary<'a> {
@@ -1013,5 +1018,19 @@ pub(crate) mod tests {
         assert_eq!(v["input"]["physical"]["input"]["D"], "inf");
         assert_eq!(v["input"]["physical"]["scales"]["time"], 1.0);
         assert_eq!(v["input"]["dimensionless"]["beta"], 0.5);
+    }
+
+    #[test]
+    fn the_summary_names_a_foam_foam_and_a_hex_case_hex() {
+        for (model, name) in [("foam", "foam"), ("hex", "hex")] {
+            let text =
+                format!("model = \"{model}\"\n[bubbles]\nlattice = \"2L1S\"\nspacing = 3.0\n[numerics]\nh = 0.2\n");
+            let case = crate::io::parse_case(&text).unwrap();
+            let v = serde_json::to_value(JsonSafe(&InputSummary::of(&case))).unwrap();
+            assert_eq!(v["case"]["model"], name, "{text}");
+            // The rest is the model input's serde form (Γ = ∞ written as "inf").
+            assert_eq!(v["case"]["fluid"]["Gamma"], "inf");
+            assert!(v["case"]["mesh"]["h"] == 0.2 && v["case"]["cell"].is_object());
+        }
     }
 }

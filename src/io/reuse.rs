@@ -126,7 +126,7 @@ pub fn load_completed(case: &CaseFile, dir: &Path, with_series: bool) -> Result<
         .get("input")
         .filter(|i| i.is_object())
         .ok_or_else(|| corrupt("no `input` object".into()))?;
-    if !same_json(input.get("case"), &case.case) {
+    if !same_json(input.get("case"), &crate::case::NamedCase(&case.case)) {
         return Err(NotReusable::InputDiffers { path, field: "case" });
     }
     if !same_json(input.get("numerics"), &case.numerics) {
