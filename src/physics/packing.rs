@@ -27,7 +27,7 @@
 //!
 //! After `attempts` failed trials for one bubble the packing is refused, naming the gas
 //! fraction (RSA jams near φ ≈ 0.55 for equal discs with no film; a film lowers that); so
-//! is a packing that has used up [`PACKING_TESTS`] overlap tests in all (a few seconds),
+//! is a packing that has used up [`PACKING_TESTS`] overlap tests in all (some fifteen seconds here),
 //! so that `check` of a hopeless foam answers instead of hanging. The
 //! nearest image is found by reducing the difference to the cell in lattice coordinates and
 //! then looking at the 5 × 5 images around it, which holds every nearest image for the cells
