@@ -4,11 +4,11 @@
 //! samples; the largest relative difference of the area ratio over the samples.
 //!
 //! ```text
-//! cargo run --release --example foam_crosscheck -- 2L1S|1L2S [h] [t_end] [beta] [out.csv]
+//! cargo run --release --example foam_crosscheck -- 2L1S|1L2S [h] [t_end] [beta] [out.csv] [rtol]
 //! ```
 //!
 //! Defaults: h = 0.08 (the paper runs' element size), t_end = 10, β = 1/2 (Fig. 5, De = 9,
-//! N = 10, Φ = 0.32, p_a/p_g0 = 0.1, Γ = ∞), rtol 1e-3, 60 log-spaced samples from
+//! N = 10, Φ = 0.32, p_a/p_g0 = 0.1, Γ = ∞), rtol = 1e-3, 60 log-spaced samples from
 //! t = 0.01. The two runs go on two threads. The CSV holds, per sample, t, the hex and the
 //! foam area ratio, their relative difference and both runs' bubble areas.
 
@@ -32,7 +32,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             s.parse().map_err(|e| format!("argument {k} = {s}: {e}"))
         })
     };
-    let (h, t_end, beta) = (num(1, 0.08)?, num(2, 10.0)?, num(3, 0.5)?);
+    let (h, t_end, beta, rtol) = (num(1, 0.08)?, num(2, 10.0)?, num(3, 0.5)?, num(5, 1e-3)?);
     let out = args
         .get(4)
         .cloned()
@@ -48,7 +48,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let numerics = Numerics {
         t_end,
-        rtol: 1e-3,
+        rtol,
         sampling: Sampling::Log { n: 60, t_first: 1e-2 },
         ..Numerics::default()
     };

@@ -5,9 +5,15 @@
 mod common;
 
 use common::Crashing;
+use foamgrowth::hex::cell::SymmetryCell;
+use foamgrowth::hex::periodic_cell::PeriodicCell;
+use foamgrowth::hex::polymer::Polymer;
 use foamgrowth::hex::run::{CellChoice, HexCase, HexMesh, run};
+use foamgrowth::hex::run_cell::RunCell;
+use foamgrowth::hex::step::Stepper;
 use foamgrowth::model::numerics::{Numerics, Sampling};
 use foamgrowth::model::{CheckpointSpec, Collect, RunOutcome, RunStatus};
+use foamgrowth::physics::gas::GasLaw;
 use foamgrowth::physics::geometry::{Configuration, HexCell};
 use foamgrowth::physics::packing::Packing;
 use foamgrowth::physics::params::Dimensionless;
@@ -189,4 +195,49 @@ fn a_small_bubble_dissolves_and_the_foam_goes_on_with_the_gas_conserved() {
     // The final checkpoint, one bubble short of the case, passes its checks.
     foamgrowth::hex::checkpoint::load(&c, &n, &spec.path).expect("the checkpoint after a dissolution loads");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The error estimate of one step of `probe` from the state that a plain controller on the
+/// step's own estimate (tolerance 1e-3, no remeshing) reaches at `t_probe`.
+fn one_step_error<C: RunCell>(c: &HexCase, t_probe: f64, probe: f64) -> f64 {
+    let gas = GasLaw::new(c.fluid.pa_over_pg0, c.fluid.phi);
+    let mesh = C::initial_mesh(c).expect("a mesh");
+    let polymer = Polymer::new(None, c.fluid.beta);
+    let mut state = C::initial_state(&mesh, &gas, false).with_modes(&polymer);
+    let mut stepper = Stepper::<C>::on(mesh, c.fluid, polymer, &state);
+    let scales = stepper.identity_scales(&state).expect("the identities' scales");
+    let (gas0, length) = (stepper.total_gas(), stepper.length_scale());
+    stepper.set_reference(gas0, length, scales);
+    let (mut dt, tol) = (1e-3, 1e-3);
+    while state.t < t_probe {
+        match stepper.step(&state, dt) {
+            Ok((new, report)) => {
+                if report.error <= tol {
+                    state = new;
+                    stepper.accept(state.t);
+                }
+                dt *= 0.9 * (tol / report.error.max(1e-30)).powf(1.0 / 3.0).clamp(0.2, 5.0);
+            }
+            Err(_) => dt *= 0.5,
+        }
+    }
+    stepper.step(&state, probe).expect("the probe step").1.error
+}
+
+#[test]
+fn the_foam_steps_like_the_hex_cell_once_its_films_stretch() {
+    // docs/foam.md, "The step size of a foam": without the geometry's block in the step's
+    // Jacobian the patch's films, free to turn, held the step at the edge of stability
+    // once they stretched; at mesh h = 0.4 and t = 0.2 one step of 0.032 then had an error
+    // estimate of 5.0e-2 against the hex cell's 3.5e-4 (with the block: 8.0e-4).
+    let (foam, _) = patch(Configuration::TwoLargeOneSmall);
+    let hex = one_step_error::<SymmetryCell>(
+        &case(CellChoice::paper(Configuration::TwoLargeOneSmall, 3.0), 0.4),
+        0.2,
+        0.032,
+    );
+    let periodic = one_step_error::<PeriodicCell>(&case(foam, 0.4), 0.2, 0.032);
+    eprintln!("one step of 0.032 at t = 0.2: hex {hex:.3e}, foam {periodic:.3e}");
+    assert!(hex > 0.0 && periodic > 0.0);
+    assert!(periodic < 5.0 * hex, "hex {hex:e}, foam {periodic:e}");
 }

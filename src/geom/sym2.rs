@@ -121,9 +121,31 @@ pub fn congruence(g: &[[f64; 2]; 2], a: &Sym2) -> Sym2 {
     ]
 }
 
+/// The inverse of a 2 × 2 matrix (`None` when it is singular or not finite).
+pub fn inverse(g: &[[f64; 2]; 2]) -> Option<[[f64; 2]; 2]> {
+    let det = g[0][0] * g[1][1] - g[0][1] * g[1][0];
+    let inv = 1.0 / det;
+    (det != 0.0 && inv.is_finite()).then(|| [[g[1][1] * inv, -g[0][1] * inv], [-g[1][0] * inv, g[0][0] * inv]])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The inverse of a 2 × 2 matrix times the matrix is the identity; a singular one has none.
+    #[test]
+    fn inverse_of_a_matrix_and_of_a_singular_one() {
+        let g = [[1.3, -0.4], [2.1, 0.7]];
+        let inv = inverse(&g).unwrap();
+        for i in 0..2 {
+            for j in 0..2 {
+                let p: f64 = (0..2).map(|k| inv[i][k] * g[k][j]).sum();
+                assert!((p - f64::from(u8::from(i == j))).abs() < 1e-15, "{i}{j}: {p}");
+            }
+        }
+        assert!(inverse(&[[1.0, 2.0], [2.0, 4.0]]).is_none());
+        assert!(inverse(&[[f64::NAN, 0.0], [0.0, 1.0]]).is_none());
+    }
 
     /// `R diag(l1, l2) Rᵀ` for the rotation by `theta`.
     fn rotated(l1: f64, l2: f64, theta: f64) -> Sym2 {

@@ -87,6 +87,13 @@ impl Flow {
 pub trait Cell {
     /// The mesh of the cell.
     type Mesh: DiffusionMesh + Clone;
+    /// Whether the step integrates A in the frame of the step's start, `A = F Ã Fᵀ` with F
+    /// the deformation gradient of the mesh's motion since the start ([`super::step`]):
+    /// then the stage stresses move with the stage geometry, and the fast mode in which
+    /// the mesh moves under a stress that does not follow it is not there to limit the
+    /// step (docs/foam.md, "The step size of a foam"). The periodic cell does; the hex
+    /// cell, whose symmetry forbids that mode, keeps the spatial A (its results unchanged).
+    const CONVECTED_A: bool = false;
 
     /// The cell on `mesh` for a fluid of `params`.
     fn new(mesh: Self::Mesh, params: StokesParams) -> Self;

@@ -82,6 +82,7 @@ impl PeriodicCell {
 
 impl Cell for PeriodicCell {
     type Mesh = PeriodicMesh;
+    const CONVECTED_A: bool = true;
 
     fn new(mesh: PeriodicMesh, params: StokesParams) -> Self {
         Self {
@@ -373,11 +374,16 @@ mod tests {
             .collect()
     }
 
-    /// Renumbering the bubbles, or moving every bubble by any vector, gives the same sizes
-    /// to round-off; the gas is conserved to round-off at every step (finite N, with
+    /// Renumbering the bubbles, or moving every bubble by a lattice vector, gives the same
+    /// sizes to round-off; the gas is conserved to round-off at every step (finite N, with
     /// tension). A translation by a vector that is not a lattice vector moves nodes across
     /// the cell's sides, so that they are stored through other lattice images: the test of
-    /// the step's frame bookkeeping (docs/foam.md, "Area rates across frames").
+    /// the step's frame bookkeeping (docs/foam.md, "Area rates across frames"). Its sizes
+    /// agree to the geometry block of the step's Jacobian (`super::step`): the difference
+    /// quotients that apply it see the nodes' stored positions through a truncation error
+    /// of 1e-5 of J, which moves a step's result by about 1e-9 (6e-10 here, 1.6e-14 before
+    /// the block), a millionth of the time error; the bound is the block's Krylov
+    /// tolerance, 1e-8.
     #[test]
     fn translation_relabelling_and_gas() {
         let cell = HexCell::paper(Configuration::OneLargeTwoSmall, 3.0);
@@ -413,7 +419,8 @@ mod tests {
             "lattice translation {dl:e}, other translation {dt:e}, relabelling {dr:e}, gas defect {gas:e}; areas {:?}",
             base.last().unwrap().0
         );
-        assert!(dl < 1e-12 && dt < 1e-12 && dr < 1e-12, "{dl} {dt} {dr}");
+        assert!(dl < 1e-12 && dr < 1e-12, "{dl} {dr}");
+        assert!(dt < 1e-8, "{dt}");
         assert!(gas < 1e-12, "{gas}");
         assert!(base.last().unwrap().0[0] > 1.2 * base[0].0[0].min(std::f64::consts::PI));
     }

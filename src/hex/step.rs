@@ -39,6 +39,39 @@
 //! J = R Q B          (rank = number of bubbles; in area space Λ = B R Q, nb × nb).
 //! ```
 //!
+//! # The periodic cell's second stiff part: the geometry's own Jacobian
+//!
+//! In the periodic cell the films between bubbles can turn and the bubbles can move off
+//! their lattice sites, which the hex cell's mirrors forbid. A stretched film carries a
+//! polymer tension `β A_∥` and, between two inviscid bubbles, little viscous resistance
+//! to being turned, so the network of films is a stiff elastic structure in a weak
+//! viscous one: a displacement ξ of the geometry (A carried with it) is answered by a
+//! velocity `J_xx ξ = ∂u/∂x · ξ` whose largest eigenvalue is large and negative (−430 at
+//! t = 0.2 of the 2L:1S patch, mesh h = 0.2, where the A–flow loop's is −7). Left out of J
+//! it held the step at the edge of stability, Δt ≈ 2.5/430, whatever the tolerance
+//! (docs/foam.md, "The step size of a foam"). So the periodic cell's J is
+//!
+//! ```text
+//! J = J_pv + J_xx,    J_pv = R Q B (above),    J_xx ξ = (u(x + εξ, Ã) − u(x, Ã))/ε,
+//! ```
+//!
+//! the second applied without being formed: each application is a Stokes solve on the
+//! geometry moved by εξ (ε a displacement of 1e-5 of the cell), with the stresses carried
+//! by the deformation, refined from the step's factor. The stage equation
+//! `(I − γhJ) Kᵢ = f(Yᵢ) + hJ Σⱼ γᵢⱼ Kⱼ` is written for `Mᵢ = γKᵢ + Pᵢ`, `Pᵢ = Σⱼ γᵢⱼ Kⱼ`,
+//! as `(I − γhJ) Mᵢ = γ f(Yᵢ) + Pᵢ`, and solved by GCR ([`crate::ode::krylov`]) to a
+//! relative residual of 1e-8; the four stages share the operator, so the later ones start
+//! from the directions the first found (the large eigenvalues of J are few: 8–40
+//! applications per step in the runs measured). The W-method keeps its order with this J as with
+//! any other. A step whose stage equation GCR cannot solve fails and is retried shorter.
+//!
+//! For the same reason the periodic cell integrates A in the frame of the step's start
+//! ([`Cell::CONVECTED_A`]): the stage values are `Ã = F⁻¹ A F⁻ᵀ`, F the deformation
+//! gradient of the mesh since the start, whose rate is the relaxation alone pulled back,
+//! `F⁻¹ (−R(A)/λ) F⁻ᵀ`, and the stage stress is `F Ã Fᵀ`: it moves with the stage
+//! geometry, so `J_xx` at fixed Ã is the objective response of the films. The hex cell
+//! keeps the spatial A and J_pv alone (its results are unchanged to the bit).
+//!
 //! # The step from tⁿ to tⁿ + h
 //!
 //! **Kinematics: ROS34PW2 as a W-method** (Rang and Angermann; the tableau of
@@ -124,7 +157,9 @@ use crate::fem::diffusion::{
     ArcCondition, DiffusionError, DiffusionForcing, DiffusionStep, DiffusionSystem, mass_action,
 };
 use crate::fem::mesh::Mesh;
-use crate::fem::stokes::{Factor, StokesError, StokesParams};
+use crate::fem::stokes::{Factor, StokesError, StokesParams, StokesSystem};
+use crate::geom::sym2::{self, congruence};
+use crate::ode::krylov::{Gcr, KrylovVector};
 use crate::ode::linalg::DenseLu;
 use crate::ode::rosenbrock as ros;
 use crate::physics::gas::GasLaw;
@@ -189,6 +224,13 @@ pub enum StepError {
     /// A non-finite value appeared.
     #[error("non-finite {0} after the step")]
     NonFinite(&'static str),
+    /// The Krylov solve of a stage equation did not converge (the periodic cell's
+    /// geometry block; the run loop retries a shorter step).
+    #[error("the stage equation's Krylov solve reached a relative residual of {residual:e} only")]
+    Krylov {
+        /// The relative residual reached.
+        residual: f64,
+    },
 }
 
 /// History of the previous accepted step (for BDF2 diffusion); part of a checkpoint.
@@ -342,6 +384,14 @@ impl<C: Cell> Coupling<C> {
     }
 }
 
+/// `A ← F A Fᵀ` at every entry of `a` (modes after modes), F of its material point.
+fn push_forward(a: &mut [Sym2], f: &[Grad]) {
+    let n = f.len();
+    for (k, a) in a.iter_mut().enumerate() {
+        *a = congruence(&f[k % n], a);
+    }
+}
+
 /// `m v` for a row-major square matrix.
 fn mat_vec(m: &[f64], v: &[f64]) -> Vec<f64> {
     let n = v.len();
@@ -450,7 +500,12 @@ impl<C: Cell> Stepper<C> {
     /// The flow at the stage state `state`: a stage whose slope is that flow until
     /// [`Stepper::couple`] adds the pressure responses; the identities are checked on the
     /// first stage's solve only (a fresh factorisation: the step's `identity_defect`).
-    fn solve_stage(&mut self, state: &CellState, factor: Factor) -> Result<(Stage, f64), StepError> {
+    fn solve_stage(
+        &mut self,
+        state: &CellState,
+        factor: Factor,
+        pull_back: Option<&[Grad]>,
+    ) -> Result<(Stage, f64), StepError> {
         let check = matches!(factor, Factor::Fresh);
         let (solution, defect, _) = self.stokes(state, factor, check)?;
         let grads = cell::gradients::<C>(
@@ -459,7 +514,7 @@ impl<C: Cell> Stepper<C> {
             C::velocity_jump(&solution.gradient).as_ref(),
         );
         let n = grads.len();
-        let (a_rates, zz_rates) = self.rates(state, &grads);
+        let (a_rates, zz_rates) = self.rates(state, &grads, pull_back);
         debug_assert_eq!(state.a.len(), n * self.polymer.n_modes());
         let velocity = solution.velocity.clone();
         let frame_rates = C::frame_rates(&solution.gradient, &state.frame);
@@ -481,7 +536,6 @@ impl<C: Cell> Stepper<C> {
     /// stage equation `(I − γhΛ) ζᵢ = B f(Yᵢ) + hΛ Σⱼ γᵢⱼ ζⱼ` and add the pressure responses
     /// `Σₖ cₖ Rₖ`, `c = h Q (γ ζᵢ + Σⱼ γᵢⱼ ζⱼ)`, to the slope (module docs).
     fn couple(stage: &mut Stage, stages: &[Stage], coupling: &Coupling<C>, h: f64) {
-        let stiffness = &coupling.stiffness;
         let i = stages.len();
         let nb = coupling.responses.len();
         let gamma = ros::GAMMA;
@@ -526,10 +580,17 @@ impl<C: Cell> Stepper<C> {
             *rate += d;
         }
         stage.area_rates = zeta;
-        // The relaxation of A is the A rows' part of J, `−(s/λ) I` per point and mode
-        // (exactly −I for the paper's fluid, approximately otherwise: [`Polymer`]): linearly
-        // implicit, so the step is not limited by it near rest.
-        // `Kᴬᵢ = (f_A(Yᵢ) − h (s/λ) Σⱼ γᵢⱼ Kᴬⱼ)/(1 + γh s/λ)`.
+        Self::relax(stage, stages, coupling, h);
+    }
+
+    /// The A rows of stage `i` (`stages` the earlier ones). The relaxation of A is the A
+    /// rows' part of J, `−(s/λ) I` per point and mode (exactly −I for the paper's fluid,
+    /// approximately otherwise: [`Polymer`]): linearly implicit, so the step is not limited
+    /// by it near rest. `Kᴬᵢ = (f_A(Yᵢ) − h (s/λ) Σⱼ γᵢⱼ Kᴬⱼ)/(1 + γh s/λ)`.
+    fn relax(stage: &mut Stage, stages: &[Stage], coupling: &Coupling<C>, h: f64) {
+        let stiffness = &coupling.stiffness;
+        let i = stages.len();
+        let gamma = ros::GAMMA;
         for (q, r) in stage.a_rates.iter_mut().enumerate() {
             let scale = 1.0 / (1.0 + gamma * h * stiffness[q]);
             for k in 0..3 {
@@ -554,15 +615,22 @@ impl<C: Cell> Stepper<C> {
 
     /// The rates of every mode at every material point of `state` in the gradients `grads`
     /// (one per point): `(A rates, A_zz rates)`, the second empty unless A_zz is stored.
-    fn rates(&self, state: &CellState, grads: &[Grad]) -> (Vec<Sym2>, Vec<f64>) {
+    /// In a cell that integrates A in the frame of the step's start ([`Cell::CONVECTED_A`])
+    /// they are the rates of `Ã = F⁻¹ A F⁻ᵀ`, the relaxation alone pulled back,
+    /// `F⁻¹ (−R(A)/λ) F⁻ᵀ`, with `pull_back` the `F⁻¹` of the stage (none at the start,
+    /// where F = I).
+    fn rates(&self, state: &CellState, grads: &[Grad], pull_back: Option<&[Grad]>) -> (Vec<Sym2>, Vec<f64>) {
         let n = grads.len();
         let p = &self.polymer;
         let mut a_rates = Vec::with_capacity(state.a.len());
         let mut zz_rates = Vec::with_capacity(state.zz.len());
+        let still = [[0.0; 2]; 2];
         for (k, a) in state.a.iter().enumerate() {
-            let (r, rz) = p
-                .model
-                .rate_planar(p.lambda(k, n), a, Polymer::zz(&state.zz, k), &grads[k % n]);
+            let l = if C::CONVECTED_A { &still } else { &grads[k % n] };
+            let (mut r, rz) = p.model.rate_planar(p.lambda(k, n), a, Polymer::zz(&state.zz, k), l);
+            if let Some(f) = pull_back {
+                r = congruence(&f[k % n], &r);
+            }
             a_rates.push(r);
             if !state.zz.is_empty() {
                 zz_rates.push(rz);
@@ -687,7 +755,19 @@ impl<C: Cell> Stepper<C> {
 
     /// Stage state `Yᵢ = yⁿ + h Σ aᵢⱼ Kⱼ` in the geometry and in A, with the gas pressures
     /// the stage's Stokes solve needs (module docs).
-    fn stage(&mut self, start: &CellState, gas0: &[f64], stages: &[Stage], h: f64) -> Result<CellState, StepError> {
+    ///
+    /// In a cell that integrates A in the frame of the step's start ([`Cell::CONVECTED_A`])
+    /// the combination is `Ã`, and the stage's A is `F Ã Fᵀ` with F the deformation
+    /// gradient of the stage geometry from the start; the second value is then `F⁻¹` at
+    /// every material point, for the stage's rates.
+    fn stage(
+        &mut self,
+        start: &CellState,
+        gas0: &[f64],
+        stages: &[Stage],
+        mesh: &C::Mesh,
+        h: f64,
+    ) -> Result<(CellState, Option<Vec<Grad>>), StepError> {
         let i = stages.len();
         let c = stage_time(i);
         let w = &ros::A[i][..i];
@@ -695,6 +775,23 @@ impl<C: Cell> Stepper<C> {
         s.t = start.t + c * h;
         s.a = Self::combined_a(start, stages, w, h);
         s.zz = Self::combined_zz(start, stages, w, h);
+        let pull_back = if C::CONVECTED_A {
+            let f = Self::deformation(mesh, start, &s);
+            push_forward(&mut s.a, &f);
+            let inverse = f
+                .iter()
+                .enumerate()
+                .map(|(element, f)| {
+                    sym2::inverse(f).ok_or(StepError::Inverted {
+                        element: element / StokesSystem::stress_rule().len(),
+                        det: f[0][0] * f[1][1] - f[0][1] * f[1][0],
+                    })
+                })
+                .collect::<Result<Vec<_>, _>>()?;
+            Some(inverse)
+        } else {
+            None
+        };
         if self.polymer.bounded()
             && let Some(point) = (0..s.a.len()).find(|&k| !self.polymer.admissible(&s.a[k], Polymer::zz(&s.zz, k)))
         {
@@ -715,7 +812,14 @@ impl<C: Cell> Stepper<C> {
                 })
                 .collect();
         }
-        Ok(s)
+        Ok((s, pull_back))
+    }
+
+    /// The deformation gradient `F = ∂x/∂xⁿ` of the geometry of `moved` from that of
+    /// `start` at every material point of `mesh` (the start geometry).
+    fn deformation(mesh: &C::Mesh, start: &CellState, moved: &CellState) -> Vec<Grad> {
+        let jump = C::deformation_jump(&start.frame, &moved.frame);
+        cell::gradients::<C>(mesh, &moved.nodes, jump.as_ref())
     }
 
     /// What the gas step needs from the start of the step, on its mesh: `M c` and the
@@ -823,17 +927,26 @@ impl<C: Cell> Stepper<C> {
         // other stages.
         let t = std::time::Instant::now();
         let mut stages: Vec<Stage> = Vec::with_capacity(STAGES);
-        let (mut first, defect) = self.solve_stage(state, Factor::Fresh)?;
+        let (mut first, defect) = self.solve_stage(state, Factor::Fresh, None)?;
         let coupling = self.coupling(state, h)?;
-        Self::couple(&mut first, &stages, &coupling, h);
+        // The periodic cell's J also holds the geometry's own block (module docs, "The
+        // geometry's Jacobian"): its stage equations are solved by GCR.
+        let mut geometry = C::CONVECTED_A.then(|| GeometryCoupling::new::<C>(state, &first, &coupling));
+        match geometry.as_mut() {
+            Some(g) => self.couple_krylov(state, &mut first, &stages, &coupling, g, h)?,
+            None => Self::couple(&mut first, &stages, &coupling, h),
+        }
         stages.push(first);
         for _ in 1..STAGES {
-            let y = self.stage(state, &start.1, &stages, h)?;
+            let (y, pull_back) = self.stage(state, &start.1, &stages, &coupling.mesh, h)?;
             // The identities are checked on the first solve only: the stage solves stop at a
             // residual of 1e-10 (`fem::stokes::REUSE_REFINE`), and their defects are of that
             // size, while the first is factorised and refined to round-off (docs/hex.md).
-            let (mut k, _) = self.solve_stage(&y, Factor::Reuse)?;
-            Self::couple(&mut k, &stages, &coupling, h);
+            let (mut k, _) = self.solve_stage(&y, Factor::Reuse, pull_back.as_deref())?;
+            match geometry.as_mut() {
+                Some(g) => self.couple_krylov(state, &mut k, &stages, &coupling, g, h)?,
+                None => Self::couple(&mut k, &stages, &coupling, h),
+            }
             stages.push(k);
         }
         seconds[0] += t.elapsed().as_secs_f64();
@@ -841,6 +954,10 @@ impl<C: Cell> Stepper<C> {
         let mut next = self.moved(state, &stages, &ros::B, h);
         next.t = state.t + h;
         let unprojected = next.nodes.clone();
+        // The deformation of the step (before the projection below), by which a cell that
+        // integrates A in the frame of the step's start carries Ã to A.
+        let mut deformation: Option<Vec<Grad>> =
+            C::CONVECTED_A.then(|| Self::deformation(&coupling.mesh, state, &next));
         C::apply(&next, self.cell.mesh_mut());
         if let Some((element, det)) = cell::min_det(self.cell.mesh()) {
             return Err(StepError::Inverted { element, det });
@@ -858,8 +975,10 @@ impl<C: Cell> Stepper<C> {
         // too long for a polynomial to follow an exponential stretch), the update from
         // the deformation of the mesh, SPD for any step.
         next.a = Self::combined_a(state, &stages, &ros::B, h);
+        if let Some(f) = &deformation {
+            push_forward(&mut next.a, f);
+        }
         next.zz = Self::combined_zz(state, &stages, &ros::B, h);
-        let mut deformation: Option<Vec<Grad>> = None;
         let n = stages[0].grads.len();
         for (k, a) in next.a.iter_mut().enumerate() {
             let zz = Polymer::zz(&next.zz, k);
@@ -929,7 +1048,11 @@ impl<C: Cell> Stepper<C> {
             .map(|b| ((areas[b] - C::bubble_area(self.cell.mesh(), b)) / areas[b]).abs())
             .collect();
         C::apply(&next, self.cell.mesh_mut());
-        for (a, e) in next.a.iter().zip(Self::combined_a(state, &stages, &ros::BHAT, h)) {
+        let mut embedded_a = Self::combined_a(state, &stages, &ros::BHAT, h);
+        if C::CONVECTED_A {
+            push_forward(&mut embedded_a, &Self::deformation(&coupling.mesh, state, &embedded));
+        }
+        for (a, e) in next.a.iter().zip(embedded_a) {
             let d = (a[0] - e[0]).abs().max((a[1] - e[1]).abs()).max((a[2] - e[2]).abs());
             err = err.max(d / (1.0 + a[0].abs().max(a[2].abs())));
         }
@@ -1016,5 +1139,198 @@ impl<C: Cell> Stepper<C> {
                 self.rates.push(t, f);
             }
         }
+    }
+}
+
+/// A rate of the geometry, the x rows of the W-method: node velocities and frame rates.
+#[derive(Debug, Clone, PartialEq)]
+struct Motion {
+    velocity: Vec<[f64; 2]>,
+    frame: Vec<f64>,
+}
+
+impl KrylovVector for Motion {
+    fn dot(&self, other: &Self) -> f64 {
+        let v: f64 = self
+            .velocity
+            .iter()
+            .zip(&other.velocity)
+            .map(|(a, b)| a[0] * b[0] + a[1] * b[1])
+            .sum();
+        v + self.frame.iter().zip(&other.frame).map(|(a, b)| a * b).sum::<f64>()
+    }
+    fn axpy(&mut self, a: f64, x: &Self) {
+        for (s, o) in self.velocity.iter_mut().zip(&x.velocity) {
+            s[0] += a * o[0];
+            s[1] += a * o[1];
+        }
+        for (s, o) in self.frame.iter_mut().zip(&x.frame) {
+            *s += a * o;
+        }
+    }
+    fn scale(&mut self, a: f64) {
+        for s in &mut self.velocity {
+            s[0] *= a;
+            s[1] *= a;
+        }
+        for s in &mut self.frame {
+            *s *= a;
+        }
+    }
+    fn zero_like(&self) -> Self {
+        Self {
+            velocity: vec![[0.0; 2]; self.velocity.len()],
+            frame: vec![0.0; self.frame.len()],
+        }
+    }
+}
+
+impl Motion {
+    /// The geometry rate of `flow` in a frame `frame`: its velocity, and `G L`.
+    fn of<C: Cell>(flow: &Flow, frame: &[f64]) -> Self {
+        Self {
+            velocity: flow.velocity.clone(),
+            frame: C::frame_rates(&flow.gradient, frame),
+        }
+    }
+
+    /// The slope of a stage (after coupling).
+    fn slope(stage: &Stage) -> Self {
+        Self {
+            velocity: stage.velocity.clone(),
+            frame: stage.frame_rates.clone(),
+        }
+    }
+
+    /// As a flow on the start geometry (frame `start`), for the area rates `B`: the
+    /// macroscopic gradient is `L̇ L⁻¹`.
+    fn flow<C: Cell>(&self, start: &[f64]) -> Flow {
+        Flow {
+            velocity: self.velocity.clone(),
+            pressure: Vec::new(),
+            gradient: C::deformation_jump(start, &self.frame).unwrap_or([[0.0; 2]; 2]),
+            frame: start.to_vec(),
+        }
+    }
+}
+
+/// The stage equations of a cell whose J holds the geometry's own block (module docs,
+/// "The geometry's Jacobian"), over one step: the start's flow the difference quotients
+/// are taken from, the pressure responses as geometry rates, and the GCR directions of
+/// the step's `I − γhJ`.
+struct GeometryCoupling {
+    base: Motion,
+    responses: Vec<Motion>,
+    gcr: Gcr<Motion>,
+}
+
+impl GeometryCoupling {
+    fn new<C: Cell>(start: &CellState, first: &Stage, coupling: &Coupling<C>) -> Self {
+        Self {
+            base: Motion::of::<C>(&first.solution, &start.frame),
+            responses: coupling
+                .responses
+                .iter()
+                .map(|r| Motion::of::<C>(r, &start.frame))
+                .collect(),
+            gcr: Gcr::default(),
+        }
+    }
+}
+
+/// GCR stops at this relative residual of a stage equation...
+const KRYLOV_TOL: f64 = 1e-8;
+/// ...and a step whose stage equation it cannot bring below this in
+/// [`KRYLOV_APPLICATIONS`] applications of the operator fails (the run loop retries a
+/// shorter one, whose `I − γhJ` is nearer the identity).
+const KRYLOV_ACCEPT: f64 = 1e-6;
+/// New applications of the operator allowed per stage equation.
+const KRYLOV_APPLICATIONS: usize = 200;
+
+impl<C: Cell> Stepper<C> {
+    /// `J_xx ξ = ∂u/∂x · ξ` at the start state, Ã fixed: the difference quotient of the
+    /// flow of the geometry moved by `ε ξ` (the frame with it, A carried by the
+    /// deformation, the gas pressures fixed) against `base`, the start's flow.
+    fn geometry_jacobian(
+        &mut self,
+        start: &CellState,
+        mesh: &C::Mesh,
+        base: &Motion,
+        xi: &Motion,
+    ) -> Result<Motion, StepError> {
+        let largest = xi.velocity.iter().map(|v| v[0].hypot(v[1])).fold(0.0, f64::max);
+        if largest == 0.0 && xi.frame.iter().all(|f| *f == 0.0) {
+            return Ok(xi.zero_like());
+        }
+        // A displacement of 1e-5 of the cell size: the difference quotient's truncation
+        // (∝ ε) and the stage solves' tolerance (1e-10 of the flow, divided by ε) are
+        // both about 1e-5 of J ξ.
+        let eps = 1e-5 * start.scale * self.mesh_size / largest.max(f64::MIN_POSITIVE);
+        let mut s = start.clone();
+        for (x, v) in s.nodes.iter_mut().zip(&xi.velocity) {
+            x[0] += eps * v[0];
+            x[1] += eps * v[1];
+        }
+        for (f, r) in s.frame.iter_mut().zip(&xi.frame) {
+            *f += eps * r;
+        }
+        C::follow_frame(&mut s, &start.frame);
+        let f = Self::deformation(mesh, start, &s);
+        push_forward(&mut s.a, &f);
+        let (flow, _, _) = self.stokes(&s, Factor::Reuse, false)?;
+        let mut out = Motion::of::<C>(&flow, &s.frame);
+        out.axpy(-1.0, base);
+        out.scale(1.0 / eps);
+        Ok(out)
+    }
+
+    /// Complete stage `i` of a cell whose J is `J_pv + J_xx` (the pressure–volume coupling
+    /// and the geometry's block; module docs): with `Pᵢ = Σⱼ γᵢⱼ Kⱼ`, solve
+    /// `(I − γhJ) Mᵢ = γ f(Yᵢ) + Pᵢ` by GCR, then `Kᵢ = (Mᵢ − Pᵢ)/γ`; the A rows as in
+    /// [`Stepper::couple`].
+    fn couple_krylov(
+        &mut self,
+        start: &CellState,
+        stage: &mut Stage,
+        stages: &[Stage],
+        coupling: &Coupling<C>,
+        geometry: &mut GeometryCoupling,
+        h: f64,
+    ) -> Result<(), StepError> {
+        let i = stages.len();
+        let gamma = ros::GAMMA;
+        let gh = gamma * h;
+        let mut past = Motion::slope(stage).zero_like();
+        for (j, s) in stages.iter().enumerate() {
+            past.axpy(ros::G[i][j], &Motion::slope(s));
+        }
+        let mut rhs = Motion::slope(stage);
+        rhs.scale(gamma);
+        rhs.axpy(1.0, &past);
+        let GeometryCoupling { base, responses, gcr } = geometry;
+        let mut apply = |v: &Motion| -> Result<Motion, StepError> {
+            let mut jv = self.geometry_jacobian(start, &coupling.mesh, base, v)?;
+            let dp = mat_vec(&coupling.q, &coupling.area_rates(&v.flow::<C>(&start.frame)));
+            for (r, p) in responses.iter().zip(&dp) {
+                jv.axpy(*p, r);
+            }
+            let mut out = v.clone();
+            out.axpy(-gh, &jv);
+            Ok(out)
+        };
+        // Every application is a Stokes solve, counted with the others (`take_solves`).
+        let (mut m, outcome) = gcr.solve(&rhs, KRYLOV_TOL, KRYLOV_APPLICATIONS, &mut apply)?;
+        if outcome.residual.is_nan() || outcome.residual > KRYLOV_ACCEPT {
+            return Err(StepError::Krylov {
+                residual: outcome.residual,
+            });
+        }
+        m.axpy(-1.0, &past);
+        m.scale(1.0 / gamma);
+        stage.area_rates = coupling.area_rates(&m.flow::<C>(&start.frame));
+        stage.velocity = m.velocity;
+        stage.frame_rates = m.frame;
+        Self::relax(stage, stages, coupling, h);
+        Ok(())
     }
 }

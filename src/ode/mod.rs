@@ -21,6 +21,7 @@
 //! invariants exactly (up to round-off), so gas conservation written as a linear
 //! invariant of the semi-discrete system holds to round-off.
 
+pub mod krylov;
 pub mod linalg;
 pub mod rosenbrock;
 
