@@ -87,13 +87,15 @@ impl Flow {
 pub trait Cell {
     /// The mesh of the cell.
     type Mesh: DiffusionMesh + Clone;
-    /// Whether the step integrates A in the frame of the step's start, `A = F Ã Fᵀ` with F
-    /// the deformation gradient of the mesh's motion since the start ([`super::step`]):
-    /// then the stage stresses move with the stage geometry, and the fast mode in which
-    /// the mesh moves under a stress that does not follow it is not there to limit the
-    /// step (docs/foam.md, "The step size of a foam"). The periodic cell does; the hex
-    /// cell, whose symmetry forbids that mode, keeps the spatial A (its results unchanged).
-    const CONVECTED_A: bool = false;
+    /// Whether the cell's films are free to turn and its bubbles to leave their lattice
+    /// sites (no mirrors hold them): then the step's Jacobian holds the geometry's own
+    /// block, the stiff response of the stretched films, and the step integrates A in the
+    /// frame of the step's start, `A = F Ã Fᵀ` with F the deformation gradient of the
+    /// mesh's motion since the start, so that the stage stresses move with the stage
+    /// geometry ([`super::step`]; docs/foam.md, "The step size of a foam"). The periodic
+    /// cell is; the hex cell, whose mirrors forbid that mode, keeps the spatial A and the
+    /// pressure–volume Jacobian alone (its results unchanged).
+    const FREE_FILMS: bool = false;
 
     /// The cell on `mesh` for a fluid of `params`.
     fn new(mesh: Self::Mesh, params: StokesParams) -> Self;

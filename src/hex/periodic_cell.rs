@@ -82,7 +82,7 @@ impl PeriodicCell {
 
 impl Cell for PeriodicCell {
     type Mesh = PeriodicMesh;
-    const CONVECTED_A: bool = true;
+    const FREE_FILMS: bool = true;
 
     fn new(mesh: PeriodicMesh, params: StokesParams) -> Self {
         Self {

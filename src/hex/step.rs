@@ -66,7 +66,7 @@
 //! any other. A step whose stage equation GCR cannot solve fails and is retried shorter.
 //!
 //! For the same reason the periodic cell integrates A in the frame of the step's start
-//! ([`Cell::CONVECTED_A`]): the stage values are `Ã = F⁻¹ A F⁻ᵀ`, F the deformation
+//! ([`Cell::FREE_FILMS`]): the stage values are `Ã = F⁻¹ A F⁻ᵀ`, F the deformation
 //! gradient of the mesh since the start, whose rate is the relaxation alone pulled back,
 //! `F⁻¹ (−R(A)/λ) F⁻ᵀ`, and the stage stress is `F Ã Fᵀ`: it moves with the stage
 //! geometry, so `J_xx` at fixed Ã is the objective response of the films. The hex cell
@@ -615,7 +615,7 @@ impl<C: Cell> Stepper<C> {
 
     /// The rates of every mode at every material point of `state` in the gradients `grads`
     /// (one per point): `(A rates, A_zz rates)`, the second empty unless A_zz is stored.
-    /// In a cell that integrates A in the frame of the step's start ([`Cell::CONVECTED_A`])
+    /// In a cell that integrates A in the frame of the step's start ([`Cell::FREE_FILMS`])
     /// they are the rates of `Ã = F⁻¹ A F⁻ᵀ`, the relaxation alone pulled back,
     /// `F⁻¹ (−R(A)/λ) F⁻ᵀ`, with `pull_back` the `F⁻¹` of the stage (none at the start,
     /// where F = I).
@@ -626,7 +626,7 @@ impl<C: Cell> Stepper<C> {
         let mut zz_rates = Vec::with_capacity(state.zz.len());
         let still = [[0.0; 2]; 2];
         for (k, a) in state.a.iter().enumerate() {
-            let l = if C::CONVECTED_A { &still } else { &grads[k % n] };
+            let l = if C::FREE_FILMS { &still } else { &grads[k % n] };
             let (mut r, rz) = p.model.rate_planar(p.lambda(k, n), a, Polymer::zz(&state.zz, k), l);
             if let Some(f) = pull_back {
                 r = congruence(&f[k % n], &r);
@@ -756,7 +756,7 @@ impl<C: Cell> Stepper<C> {
     /// Stage state `Yᵢ = yⁿ + h Σ aᵢⱼ Kⱼ` in the geometry and in A, with the gas pressures
     /// the stage's Stokes solve needs (module docs).
     ///
-    /// In a cell that integrates A in the frame of the step's start ([`Cell::CONVECTED_A`])
+    /// In a cell that integrates A in the frame of the step's start ([`Cell::FREE_FILMS`])
     /// the combination is `Ã`, and the stage's A is `F Ã Fᵀ` with F the deformation
     /// gradient of the stage geometry from the start; the second value is then `F⁻¹` at
     /// every material point, for the stage's rates.
@@ -775,7 +775,7 @@ impl<C: Cell> Stepper<C> {
         s.t = start.t + c * h;
         s.a = Self::combined_a(start, stages, w, h);
         s.zz = Self::combined_zz(start, stages, w, h);
-        let pull_back = if C::CONVECTED_A {
+        let pull_back = if C::FREE_FILMS {
             let f = Self::deformation(mesh, start, &s);
             push_forward(&mut s.a, &f);
             let inverse = f
@@ -930,8 +930,8 @@ impl<C: Cell> Stepper<C> {
         let (mut first, defect) = self.solve_stage(state, Factor::Fresh, None)?;
         let coupling = self.coupling(state, h)?;
         // The periodic cell's J also holds the geometry's own block (module docs, "The
-        // geometry's Jacobian"): its stage equations are solved by GCR.
-        let mut geometry = C::CONVECTED_A.then(|| GeometryCoupling::new::<C>(state, &first, &coupling));
+        // periodic cell's second stiff part"): its stage equations are solved by GCR.
+        let mut geometry = C::FREE_FILMS.then(|| GeometryCoupling::new::<C>(state, &first, &coupling));
         match geometry.as_mut() {
             Some(g) => self.couple_krylov(state, &mut first, &stages, &coupling, g, h)?,
             None => Self::couple(&mut first, &stages, &coupling, h),
@@ -956,8 +956,7 @@ impl<C: Cell> Stepper<C> {
         let unprojected = next.nodes.clone();
         // The deformation of the step (before the projection below), by which a cell that
         // integrates A in the frame of the step's start carries Ã to A.
-        let mut deformation: Option<Vec<Grad>> =
-            C::CONVECTED_A.then(|| Self::deformation(&coupling.mesh, state, &next));
+        let mut deformation: Option<Vec<Grad>> = C::FREE_FILMS.then(|| Self::deformation(&coupling.mesh, state, &next));
         C::apply(&next, self.cell.mesh_mut());
         if let Some((element, det)) = cell::min_det(self.cell.mesh()) {
             return Err(StepError::Inverted { element, det });
@@ -1049,7 +1048,7 @@ impl<C: Cell> Stepper<C> {
             .collect();
         C::apply(&next, self.cell.mesh_mut());
         let mut embedded_a = Self::combined_a(state, &stages, &ros::BHAT, h);
-        if C::CONVECTED_A {
+        if C::FREE_FILMS {
             push_forward(&mut embedded_a, &Self::deformation(&coupling.mesh, state, &embedded));
         }
         for (a, e) in next.a.iter().zip(embedded_a) {
@@ -1215,7 +1214,7 @@ impl Motion {
 }
 
 /// The stage equations of a cell whose J holds the geometry's own block (module docs,
-/// "The geometry's Jacobian"), over one step: the start's flow the difference quotients
+/// "The periodic cell's second stiff part"), over one step: the start's flow the difference quotients
 /// are taken from, the pressure responses as geometry rates, and the GCR directions of
 /// the step's `I − γhJ`.
 struct GeometryCoupling {
