@@ -61,8 +61,9 @@
 //! `(I − γhJ) Kᵢ = f(Yᵢ) + hJ Σⱼ γᵢⱼ Kⱼ` is written for `Mᵢ = γKᵢ + Pᵢ`, `Pᵢ = Σⱼ γᵢⱼ Kⱼ`,
 //! as `(I − γhJ) Mᵢ = γ f(Yᵢ) + Pᵢ`, and solved by GCR ([`crate::ode::krylov`]) to a
 //! relative residual of 1e-8; the four stages share the operator, so the later ones start
-//! from the directions the first found (the large eigenvalues of J are few: 8–40
-//! applications per step in the runs measured). The W-method keeps its order with this J as with
+//! from the directions the first found (the large eigenvalues of J are few: 6–32
+//! applications per step for the 2L:1S patch at h = 0.2, 9–44 for a 32-bubble foam at
+//! h = 0.25). The W-method keeps its order with this J as with
 //! any other. A step whose stage equation GCR cannot solve fails and is retried shorter.
 //!
 //! For the same reason the periodic cell integrates A in the frame of the step's start
